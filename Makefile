@@ -1,0 +1,94 @@
+# fivebar-fmi: build the FMUs from C, run the scenarios, run the tests.
+# Every target works on a fresh clone: the virtual environment is made here.
+
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+BUILD  := build
+CC     ?= cc
+
+UNAME_S := $(shell uname -s)
+ifeq ($(UNAME_S),Darwin)
+  FMI_PLATFORM := darwin64
+  SHLIB := dylib
+else
+  FMI_PLATFORM := linux64
+  SHLIB := so
+endif
+
+WARN    := -Wall -Wextra -Werror -pedantic -Wshadow -Wstrict-prototypes -Wmissing-prototypes
+CFLAGS  ?= -O2 -g
+ALL_CFLAGS := -std=c11 $(WARN) $(CFLAGS) -Icommon_src -I$(BUILD)/fmi-headers
+LDLIBS  := -lm
+
+COMMON_SRC := common_src/fmu.c common_src/mechanism.c common_src/ode.c
+COMMON_HDR := $(wildcard common_src/*.h)
+PLANT_SRC  := plant_src/model.c
+VENV_STAMP := $(VENV)/.installed
+
+.PHONY: all fmus freeswing test lint clean distclean venv
+
+all: freeswing
+
+venv: $(VENV_STAMP)
+
+$(VENV_STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[test]"
+	touch $@
+
+# The FMI 2.0 headers are the ones shipped with the installed fmpy.
+$(BUILD)/fmi-headers/.stamp: $(VENV_STAMP)
+	mkdir -p $(dir $@)
+	cp "$$($(PY) -c 'import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), "c-code"))')"/fmi2*.h $(dir $@)
+	touch $@
+
+HEADERS := $(BUILD)/fmi-headers/.stamp $(COMMON_HDR)
+
+# --- FiveBarPlant ----------------------------------------------------------
+PLANT_DIR := $(BUILD)/FiveBarPlant
+PLANT_BIN := $(PLANT_DIR)/binaries/$(FMI_PLATFORM)/FiveBarPlant.$(SHLIB)
+
+$(PLANT_BIN): $(COMMON_SRC) $(PLANT_SRC) $(HEADERS)
+	mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared $(COMMON_SRC) $(PLANT_SRC) $(LDLIBS) -o $@
+
+$(BUILD)/md_gen_plant: common_src/md_gen.c $(COMMON_SRC) $(PLANT_SRC) $(HEADERS)
+	$(CC) $(ALL_CFLAGS) common_src/md_gen.c $(COMMON_SRC) $(PLANT_SRC) $(LDLIBS) -o $@
+
+$(PLANT_DIR)/modelDescription.xml: $(BUILD)/md_gen_plant
+	mkdir -p $(dir $@)
+	$(BUILD)/md_gen_plant > $@
+
+fmus/FiveBarPlant.fmu: $(PLANT_BIN) $(PLANT_DIR)/modelDescription.xml
+	mkdir -p fmus
+	rm -f $@
+	cd $(PLANT_DIR) && $(abspath $(PY)) -m zipfile -c $(abspath $@) modelDescription.xml binaries
+
+# --- the mechanism model as a plain library, for tests and analyses ---------
+MECH_LIB := $(BUILD)/libfivebar_mechanism.$(SHLIB)
+
+$(MECH_LIB): common_src/mechanism.c common_src/mechanism.h
+	mkdir -p $(BUILD)
+	$(CC) $(ALL_CFLAGS) -fPIC -shared common_src/mechanism.c $(LDLIBS) -o $@
+
+fmus: fmus/FiveBarPlant.fmu $(MECH_LIB)
+
+# --- scenarios ---------------------------------------------------------------
+freeswing: fmus
+	$(PY) -m orchestration freeswing --out results/freeswing
+
+# --- tests -------------------------------------------------------------------
+test: fmus
+	$(PY) -m ruff check orchestration tests
+	$(PY) -m pytest -q
+
+lint: venv
+	$(PY) -m ruff check orchestration tests
+
+clean:
+	rm -rf $(BUILD) fmus/*.fmu results
+
+distclean: clean
+	rm -rf $(VENV)

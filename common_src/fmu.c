@@ -1,0 +1,895 @@
+/* fmu.c - the generic FMI 2.0 co-simulation layer; see fmu.h. */
+#include "fmu.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+/* States of the FMI 2.0 co-simulation state machine, as bits so that the
+ * states a function is allowed in form a mask. */
+enum {
+    ST_INSTANTIATED = 1 << 0,
+    ST_INIT = 1 << 1,
+    ST_STEP_COMPLETE = 1 << 2,
+    ST_STEP_FAILED = 1 << 3,
+    ST_TERMINATED = 1 << 4,
+    ST_ERROR = 1 << 5,
+    ST_FATAL = 1 << 6
+};
+#define ST_ANY_ALIVE \
+    (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
+#define ST_READABLE (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
+
+/* Log categories (fmi2SetDebugLogging). */
+static const char *const kCategories[] = {"logEvents", "logStatusWarning", "logStatusError",
+                                          "logAll"};
+#define N_CATEGORIES 4
+
+#define MSG_SIZE 512
+
+struct fmu_instance {
+    const fmu_model *model;
+    fmi2CallbackFunctions cb;
+    char *name;
+    int state;
+    int logging_on;
+    unsigned categories;      /* bit i: kCategories[i] enabled            */
+    double time;
+    double stop_time;
+    int stop_defined;
+    int started;              /* start() has run since the last parameter change */
+    int outputs_dirty;        /* an input changed since the outputs were computed */
+    double *v;                /* variable values                          */
+    void *data;               /* the model's plain-data state             */
+    char last_message[MSG_SIZE];
+};
+
+/* Snapshot made by fmi2GetFMUstate: the instance's dynamic part. */
+#define SNAPSHOT_MAGIC 0x46425354u /* "FBST" */
+typedef struct {
+    uint32_t magic;
+    const fmu_model *model;
+    int state, started;
+    double time, stop_time;
+    int stop_defined;
+    /* followed by nvars doubles and data_size bytes */
+} snapshot_header;
+
+double *fmu_values(fmu_instance *inst) { return inst->v; }
+void *fmu_data(fmu_instance *inst) { return inst->data; }
+double fmu_time(const fmu_instance *inst) { return inst->time; }
+
+static int category_index(const char *category)
+{
+    for (int i = 0; i < N_CATEGORIES; ++i)
+        if (category && strcmp(category, kCategories[i]) == 0)
+            return i;
+    return -1;
+}
+
+void fmu_log(fmu_instance *inst, fmi2Status status, const char *category, const char *fmt, ...)
+{
+    char buf[MSG_SIZE];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    /* The logger is printf-like: a literal '%' would be read as a format. */
+    for (char *c = buf; *c; ++c)
+        if (*c == '%')
+            *c = '#';
+    const int important = status != fmi2OK;
+    if (important)
+        memcpy(inst->last_message, buf, sizeof buf);
+    if (!important) {
+        const int ci = category_index(category);
+        const int all = category_index("logAll");
+        if (!inst->logging_on || ci < 0 ||
+            !((inst->categories >> ci) & 1u || (inst->categories >> all) & 1u))
+            return;
+    }
+    if (inst->cb.logger)
+        inst->cb.logger(inst->cb.componentEnvironment, inst->name, status, category, buf);
+}
+
+static fmi2Status log_error(fmu_instance *inst, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+static fmi2Status log_error(fmu_instance *inst, const char *fmt, ...)
+{
+    char buf[MSG_SIZE];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    fmu_log(inst, fmi2Error, "logStatusError", "%s", buf);
+    return fmi2Error;
+}
+
+static const char *state_name(int state)
+{
+    switch (state) {
+    case ST_INSTANTIATED: return "Instantiated";
+    case ST_INIT: return "Initialization Mode";
+    case ST_STEP_COMPLETE: return "Step Complete";
+    case ST_STEP_FAILED: return "Step Failed";
+    case ST_TERMINATED: return "Terminated";
+    case ST_ERROR: return "Error";
+    case ST_FATAL: return "Fatal";
+    }
+    return "unknown";
+}
+
+/* Checks that `func` may be called now; logs and returns 0 if not. */
+static int allowed(fmu_instance *inst, const char *func, int mask)
+{
+    if (inst->state & mask)
+        return 1;
+    log_error(inst, "%s may not be called in state %s", func, state_name(inst->state));
+    return 0;
+}
+
+/* Records the status a model callback returned: an error stops the
+ * instance (only fmi2Get*, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance
+ * remain possible). */
+static fmi2Status model_status(fmu_instance *inst, fmi2Status s)
+{
+    if (s == fmi2Error)
+        inst->state = ST_ERROR;
+    else if (s == fmi2Fatal)
+        inst->state = ST_FATAL;
+    return s;
+}
+
+/* ------------------------------------------------------------------ GUID */
+
+static uint64_t fnv1a(uint64_t h, const char *s)
+{
+    for (; s && *s; ++s) {
+        h ^= (unsigned char)*s;
+        h *= 1099511628211ull;
+    }
+    return h;
+}
+
+void fmu_guid(const fmu_model *m, char out[FMU_GUID_SIZE])
+{
+    uint64_t a = 14695981039346656037ull, b = 0x9ae16a3b2f90404full;
+    char buf[512];
+    snprintf(buf, sizeof buf, "%s|%s|%d", m->identifier, m->version, m->nvars);
+    a = fnv1a(a, buf);
+    b = fnv1a(b, buf);
+    for (int i = 0; i < m->nvars; ++i) {
+        const fmu_variable *v = &m->vars[i];
+        snprintf(buf, sizeof buf, "%s|%d|%d|%d|%.17g|%.17g|%.17g|%s", v->name, (int)v->type,
+                 (int)v->causality, (int)v->variability, v->start, v->min, v->max,
+                 v->unit ? v->unit : "");
+        a = fnv1a(a, buf);
+        b = fnv1a(b, buf);
+    }
+    snprintf(out, FMU_GUID_SIZE, "{%08x-%04x-%04x-%04x-%012llx}", (unsigned)(a >> 32),
+             (unsigned)((a >> 16) & 0xffff), (unsigned)(a & 0xffff), (unsigned)(b >> 48),
+             (unsigned long long)(b & 0xffffffffffffull));
+}
+
+/* ----------------------------------------------------------- lifecycle */
+
+static void reset_values(fmu_instance *inst)
+{
+    const fmu_model *m = inst->model;
+    for (int i = 0; i < m->nvars; ++i)
+        inst->v[i] = (m->vars[i].causality == FMU_PARAMETER ||
+                      m->vars[i].causality == FMU_INPUT) ? m->vars[i].start : 0.0;
+    memset(inst->data, 0, m->data_size);
+    inst->time = 0.0;
+    inst->stop_time = 0.0;
+    inst->stop_defined = 0;
+    inst->started = 0;
+    inst->outputs_dirty = 1;
+    inst->last_message[0] = '\0';
+    inst->state = ST_INSTANTIATED;
+}
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                              fmi2Boolean loggingOn)
+{
+    const fmu_model *m = &fmu_model_definition;
+    (void)fmuResourceLocation;
+    (void)visible;
+    if (!functions || !functions->allocateMemory || !functions->freeMemory)
+        return NULL; /* no way to allocate, nor to report */
+    fmu_instance tmp; /* for logging before the instance exists */
+    memset(&tmp, 0, sizeof tmp);
+    tmp.cb = *functions;
+    tmp.name = (char *)(instanceName ? instanceName : m->identifier);
+    if (!instanceName || !instanceName[0]) {
+        log_error(&tmp, "fmi2Instantiate: missing instance name");
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation) {
+        log_error(&tmp, "fmi2Instantiate: %s supports co-simulation only", m->identifier);
+        return NULL;
+    }
+    char guid[FMU_GUID_SIZE];
+    fmu_guid(m, guid);
+    if (!fmuGUID || strcmp(fmuGUID, guid) != 0) {
+        log_error(&tmp, "fmi2Instantiate: GUID %s does not match this binary's %s: the "
+                  "modelDescription.xml belongs to another build", fmuGUID ? fmuGUID : "(null)",
+                  guid);
+        return NULL;
+    }
+    fmu_instance *inst = functions->allocateMemory(1, sizeof *inst);
+    if (!inst)
+        return NULL;
+    memset(inst, 0, sizeof *inst);
+    inst->model = m;
+    inst->cb = *functions;
+    inst->name = functions->allocateMemory(strlen(instanceName) + 1, 1);
+    inst->v = functions->allocateMemory((size_t)m->nvars, sizeof(double));
+    inst->data = functions->allocateMemory(m->data_size ? m->data_size : 1, 1);
+    if (!inst->name || !inst->v || !inst->data) {
+        log_error(&tmp, "fmi2Instantiate: out of memory");
+        if (inst->name) functions->freeMemory(inst->name);
+        if (inst->v) functions->freeMemory(inst->v);
+        if (inst->data) functions->freeMemory(inst->data);
+        functions->freeMemory(inst);
+        return NULL;
+    }
+    strcpy(inst->name, instanceName);
+    inst->logging_on = loggingOn ? 1 : 0;
+    inst->categories = (1u << N_CATEGORIES) - 1u;
+    reset_values(inst);
+    fmu_log(inst, fmi2OK, "logEvents", "fmi2Instantiate: %s instance '%s'", m->identifier,
+            inst->name);
+    return inst;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return;
+    fmi2CallbackFreeMemory free_memory = inst->cb.freeMemory;
+    free_memory(inst->data);
+    free_memory(inst->v);
+    free_memory(inst->name);
+    free_memory(inst);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[])
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!allowed(inst, "fmi2SetDebugLogging", ST_ANY_ALIVE))
+        return fmi2Error;
+    if (nCategories > 0 && !categories)
+        return log_error(inst, "fmi2SetDebugLogging: categories is NULL");
+    unsigned mask = nCategories ? 0u : (1u << N_CATEGORIES) - 1u;
+    for (size_t i = 0; i < nCategories; ++i) {
+        const int ci = category_index(categories[i]);
+        if (ci < 0)
+            return log_error(inst, "fmi2SetDebugLogging: unknown log category '%s'",
+                             categories[i] ? categories[i] : "(null)");
+        mask |= 1u << ci;
+    }
+    inst->logging_on = loggingOn ? 1 : 0;
+    inst->categories = mask;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
+                               fmi2Real tolerance, fmi2Real startTime,
+                               fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    fmu_instance *inst = c;
+    (void)toleranceDefined;
+    (void)tolerance;
+    if (!inst)
+        return fmi2Error;
+    if (!allowed(inst, "fmi2SetupExperiment", ST_INSTANTIATED))
+        return fmi2Error;
+    if (!isfinite(startTime))
+        return log_error(inst, "fmi2SetupExperiment: startTime = %g is not finite", startTime);
+    if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime))
+        return log_error(inst, "fmi2SetupExperiment: stopTime = %g is before startTime = %g",
+                         stopTime, startTime);
+    inst->time = startTime;
+    inst->stop_defined = stopTimeDefined ? 1 : 0;
+    inst->stop_time = stopTime;
+    return fmi2OK;
+}
+
+/* Runs the model's start() if a parameter changed since it last ran. */
+static fmi2Status ensure_started(fmu_instance *inst)
+{
+    if (inst->started)
+        return fmi2OK;
+    fmi2Status s = inst->model->start(inst);
+    if (s <= fmi2Warning) {
+        inst->started = 1;
+        inst->model->outputs(inst);
+        inst->outputs_dirty = 0;
+    }
+    return s;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!allowed(inst, "fmi2EnterInitializationMode", ST_INSTANTIATED))
+        return fmi2Error;
+    inst->state = ST_INIT;
+    inst->started = 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!allowed(inst, "fmi2ExitInitializationMode", ST_INIT))
+        return fmi2Error;
+    fmi2Status s = ensure_started(inst);
+    if (s > fmi2Warning)
+        return model_status(inst, s);
+    inst->state = ST_STEP_COMPLETE;
+    return s;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!allowed(inst, "fmi2Terminate", ST_STEP_COMPLETE | ST_STEP_FAILED))
+        return fmi2Error;
+    inst->state = ST_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!allowed(inst, "fmi2Reset", ST_ANY_ALIVE))
+        return fmi2Error;
+    reset_values(inst);
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------- get and set */
+
+static int check_vrs(fmu_instance *inst, const char *func, const fmi2ValueReference vr[],
+                     size_t nvr, const void *values, fmu_type type)
+{
+    if (nvr == 0)
+        return 1;
+    if (!vr || !values) {
+        log_error(inst, "%s: NULL %s with nvr = %zu", func, !vr ? "value references" : "values",
+                  nvr);
+        return 0;
+    }
+    for (size_t i = 0; i < nvr; ++i) {
+        if (vr[i] >= (fmi2ValueReference)inst->model->nvars) {
+            log_error(inst, "%s: unknown value reference %u", func, (unsigned)vr[i]);
+            return 0;
+        }
+        if (inst->model->vars[vr[i]].type != type) {
+            log_error(inst, "%s: variable %s (value reference %u) is not of this type", func,
+                      inst->model->vars[vr[i]].name, (unsigned)vr[i]);
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* Brings the outputs up to date before they are read. */
+static fmi2Status refresh_outputs(fmu_instance *inst)
+{
+    if (inst->state == ST_INIT)
+        return ensure_started(inst);
+    if (inst->outputs_dirty && (inst->state & (ST_STEP_COMPLETE | ST_STEP_FAILED |
+                                               ST_TERMINATED))) {
+        inst->model->outputs(inst);
+        inst->outputs_dirty = 0;
+    }
+    return fmi2OK;
+}
+
+static fmi2Status get_values(fmu_instance *inst, const char *func, const fmi2ValueReference vr[],
+                             size_t nvr, double *dst_real, fmi2Integer *dst_int)
+{
+    const fmu_type type = dst_real ? FMU_REAL : FMU_INTEGER;
+    if (!allowed(inst, func, ST_READABLE))
+        return fmi2Error;
+    if (!check_vrs(inst, func, vr, nvr, dst_real ? (const void *)dst_real : (const void *)dst_int,
+                   type))
+        return fmi2Error;
+    fmi2Status s = refresh_outputs(inst);
+    if (s > fmi2Warning) {
+        /* Parameters can be read even when the start state cannot be made. */
+        for (size_t i = 0; i < nvr; ++i)
+            if (inst->model->vars[vr[i]].causality != FMU_PARAMETER)
+                return model_status(inst, s) == fmi2Fatal ? fmi2Fatal : fmi2Error;
+        s = fmi2OK;
+    }
+    for (size_t i = 0; i < nvr; ++i) {
+        if (dst_real)
+            dst_real[i] = inst->v[vr[i]];
+        else
+            dst_int[i] = (fmi2Integer)inst->v[vr[i]];
+    }
+    return s;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       fmi2Real value[])
+{
+    if (!c)
+        return fmi2Error;
+    return get_values(c, "fmi2GetReal", vr, nvr, value, NULL);
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Integer value[])
+{
+    if (!c)
+        return fmi2Error;
+    if (nvr > 0 && !value)
+        return log_error(c, "fmi2GetInteger: NULL values with nvr = %zu", nvr);
+    return get_values(c, "fmi2GetInteger", vr, nvr, NULL, value);
+}
+
+static int settable(fmu_instance *inst, const fmu_variable *var, const char *func)
+{
+    const int st = inst->state;
+    int ok = 0;
+    if (var->causality == FMU_INPUT)
+        ok = st & (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE);
+    else if (var->causality == FMU_PARAMETER)
+        ok = (st & (ST_INSTANTIATED | ST_INIT)) ||
+             (var->variability == FMU_TUNABLE && (st & ST_STEP_COMPLETE));
+    if (!ok) {
+        if (var->causality == FMU_OUTPUT || var->causality == FMU_LOCAL)
+            log_error(inst, "%s: %s is an %s and cannot be set", func, var->name,
+                      var->causality == FMU_OUTPUT ? "output" : "internal variable");
+        else
+            log_error(inst, "%s: %s %s cannot be set in state %s", func,
+                      var->causality == FMU_INPUT ? "input" : "fixed parameter", var->name,
+                      state_name(st));
+    }
+    return ok;
+}
+
+static fmi2Status set_values(fmu_instance *inst, const char *func, const fmi2ValueReference vr[],
+                             size_t nvr, const double *real, const fmi2Integer *integer)
+{
+    const fmu_type type = real ? FMU_REAL : FMU_INTEGER;
+    if (!allowed(inst, func, ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE))
+        return fmi2Error;
+    if (!check_vrs(inst, func, vr, nvr, real ? (const void *)real : (const void *)integer, type))
+        return fmi2Error;
+    /* Check every value before storing any: a rejected call changes nothing. */
+    for (size_t i = 0; i < nvr; ++i) {
+        const fmu_variable *var = &inst->model->vars[vr[i]];
+        const double x = real ? real[i] : (double)integer[i];
+        if (!settable(inst, var, func))
+            return fmi2Error;
+        if (!isfinite(x))
+            return log_error(inst, "%s: %s = %g at t = %g is not a finite number", func,
+                             var->name, x, inst->time);
+        if ((!isnan(var->min) && x < var->min) || (!isnan(var->max) && x > var->max))
+            return log_error(inst, "%s: %s = %g at t = %g is out of its range [%g, %g]", func,
+                             var->name, x, inst->time, var->min, var->max);
+    }
+    for (size_t i = 0; i < nvr; ++i) {
+        const fmu_variable *var = &inst->model->vars[vr[i]];
+        inst->v[vr[i]] = real ? real[i] : (double)integer[i];
+        if (var->causality == FMU_PARAMETER)
+            inst->started = 0;
+        else
+            inst->outputs_dirty = 1;
+    }
+    if (nvr && inst->state == ST_STEP_COMPLETE)
+        refresh_outputs(inst);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       const fmi2Real value[])
+{
+    if (!c)
+        return fmi2Error;
+    return set_values(c, "fmi2SetReal", vr, nvr, value, NULL);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Integer value[])
+{
+    if (!c)
+        return fmi2Error;
+    if (nvr > 0 && !value)
+        return log_error(c, "fmi2SetInteger: NULL values with nvr = %zu", nvr);
+    return set_values(c, "fmi2SetInteger", vr, nvr, NULL, value);
+}
+
+/* The models have no Boolean or String variables. */
+static fmi2Status no_such_type(fmi2Component c, const char *func, size_t nvr)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!allowed(inst, func, ST_ANY_ALIVE))
+        return fmi2Error;
+    if (nvr == 0)
+        return fmi2OK;
+    return log_error(inst, "%s: %s has no variables of this type", func,
+                     inst->model->identifier);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Boolean value[])
+{
+    (void)vr;
+    (void)value;
+    return no_such_type(c, "fmi2GetBoolean", nvr);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                         fmi2String value[])
+{
+    (void)vr;
+    (void)value;
+    return no_such_type(c, "fmi2GetString", nvr);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Boolean value[])
+{
+    (void)vr;
+    (void)value;
+    return no_such_type(c, "fmi2SetBoolean", nvr);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                         const fmi2String value[])
+{
+    (void)vr;
+    (void)value;
+    return no_such_type(c, "fmi2SetString", nvr);
+}
+
+/* --------------------------------------------------------- FMU state */
+
+static size_t snapshot_size(const fmu_model *m)
+{
+    return sizeof(snapshot_header) + (size_t)m->nvars * sizeof(double) + m->data_size;
+}
+
+static void snapshot_write(const fmu_instance *inst, unsigned char *buf)
+{
+    snapshot_header hd;
+    memset(&hd, 0, sizeof hd);
+    hd.magic = SNAPSHOT_MAGIC;
+    hd.model = inst->model;
+    hd.state = inst->state;
+    hd.started = inst->started;
+    hd.time = inst->time;
+    hd.stop_time = inst->stop_time;
+    hd.stop_defined = inst->stop_defined;
+    memcpy(buf, &hd, sizeof hd);
+    memcpy(buf + sizeof hd, inst->v, (size_t)inst->model->nvars * sizeof(double));
+    memcpy(buf + sizeof hd + (size_t)inst->model->nvars * sizeof(double), inst->data,
+           inst->model->data_size);
+}
+
+static int snapshot_valid(const fmu_instance *inst, const unsigned char *buf)
+{
+    snapshot_header hd;
+    memcpy(&hd, buf, sizeof hd);
+    return hd.magic == SNAPSHOT_MAGIC && hd.model == inst->model &&
+           (hd.state & ST_ANY_ALIVE) && hd.state != ST_FATAL;
+}
+
+static void snapshot_read(fmu_instance *inst, const unsigned char *buf)
+{
+    snapshot_header hd;
+    memcpy(&hd, buf, sizeof hd);
+    inst->state = hd.state;
+    inst->started = hd.started;
+    inst->time = hd.time;
+    inst->stop_time = hd.stop_time;
+    inst->stop_defined = hd.stop_defined;
+    memcpy(inst->v, buf + sizeof hd, (size_t)inst->model->nvars * sizeof(double));
+    memcpy(inst->data, buf + sizeof hd + (size_t)inst->model->nvars * sizeof(double),
+           inst->model->data_size);
+    inst->outputs_dirty = 1;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!allowed(inst, "fmi2GetFMUstate", ST_ANY_ALIVE))
+        return fmi2Error;
+    if (!FMUstate)
+        return log_error(inst, "fmi2GetFMUstate: FMUstate is NULL");
+    unsigned char *buf = *FMUstate;
+    if (buf && !snapshot_valid(inst, buf))
+        return log_error(inst, "fmi2GetFMUstate: *FMUstate is not a state of this instance");
+    if (!buf) {
+        buf = inst->cb.allocateMemory(1, snapshot_size(inst->model));
+        if (!buf)
+            return log_error(inst, "fmi2GetFMUstate: out of memory");
+    }
+    snapshot_write(inst, buf);
+    *FMUstate = buf;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!allowed(inst, "fmi2SetFMUstate", ST_ANY_ALIVE))
+        return fmi2Error;
+    if (!FMUstate || !snapshot_valid(inst, FMUstate))
+        return log_error(inst, "fmi2SetFMUstate: not a state of a %s instance",
+                         inst->model->identifier);
+    snapshot_read(inst, FMUstate);
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!FMUstate)
+        return log_error(inst, "fmi2FreeFMUstate: FMUstate is NULL");
+    if (!*FMUstate)
+        return fmi2OK;
+    if (!snapshot_valid(inst, *FMUstate))
+        return log_error(inst, "fmi2FreeFMUstate: not a state of this instance");
+    inst->cb.freeMemory(*FMUstate);
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+/* Serialized form: a header that identifies the model build, then the
+ * snapshot with its model pointer left out. */
+#define SERIAL_MAGIC "FIVEBAR-FMU-STATE-1"
+#define SERIAL_HEADER (sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE + sizeof(uint64_t))
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!FMUstate || !snapshot_valid(inst, FMUstate) || !size)
+        return log_error(inst, "fmi2SerializedFMUstateSize: invalid FMU state or size pointer");
+    *size = SERIAL_HEADER + snapshot_size(inst->model);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serialized[],
+                                 size_t size)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!FMUstate || !snapshot_valid(inst, FMUstate) || !serialized)
+        return log_error(inst, "fmi2SerializeFMUstate: invalid FMU state or buffer");
+    const size_t need = SERIAL_HEADER + snapshot_size(inst->model);
+    if (size < need)
+        return log_error(inst, "fmi2SerializeFMUstate: buffer of %zu bytes, %zu needed", size,
+                         need);
+    char guid[FMU_GUID_SIZE];
+    fmu_guid(inst->model, guid);
+    const uint64_t n = snapshot_size(inst->model);
+    unsigned char *out = (unsigned char *)serialized;
+    memcpy(out, SERIAL_MAGIC, sizeof(SERIAL_MAGIC));
+    memcpy(out + sizeof(SERIAL_MAGIC), guid, FMU_GUID_SIZE);
+    memcpy(out + sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE, &n, sizeof n);
+    memcpy(out + SERIAL_HEADER, FMUstate, n);
+    /* The model pointer is only meaningful in this process: blank it. */
+    memset(out + SERIAL_HEADER + offsetof(snapshot_header, model), 0, sizeof(void *));
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serialized[], size_t size,
+                                   fmi2FMUstate *FMUstate)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!serialized || !FMUstate)
+        return log_error(inst, "fmi2DeSerializeFMUstate: NULL argument");
+    const size_t need = SERIAL_HEADER + snapshot_size(inst->model);
+    char guid[FMU_GUID_SIZE];
+    fmu_guid(inst->model, guid);
+    const unsigned char *in = (const unsigned char *)serialized;
+    uint64_t n = 0;
+    if (size >= SERIAL_HEADER)
+        memcpy(&n, in + sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE, sizeof n);
+    if (size != need || memcmp(in, SERIAL_MAGIC, sizeof(SERIAL_MAGIC)) != 0 ||
+        memcmp(in + sizeof(SERIAL_MAGIC), guid, FMU_GUID_SIZE) != 0 || n != snapshot_size(inst->model))
+        return log_error(inst, "fmi2DeSerializeFMUstate: the %zu bytes are not a serialized "
+                         "state of this %s build", size, inst->model->identifier);
+    unsigned char *buf = *FMUstate;
+    if (buf && !snapshot_valid(inst, buf))
+        return log_error(inst, "fmi2DeSerializeFMUstate: *FMUstate is not a state of this "
+                         "instance");
+    if (!buf) {
+        buf = inst->cb.allocateMemory(1, (size_t)n);
+        if (!buf)
+            return log_error(inst, "fmi2DeSerializeFMUstate: out of memory");
+    }
+    memcpy(buf, in + SERIAL_HEADER, (size_t)n);
+    snapshot_header hd;
+    memcpy(&hd, buf, sizeof hd);
+    hd.model = inst->model;
+    memcpy(buf, &hd, sizeof hd);
+    if (!snapshot_valid(inst, buf)) {
+        if (!*FMUstate)
+            inst->cb.freeMemory(buf);
+        return log_error(inst, "fmi2DeSerializeFMUstate: corrupt state");
+    }
+    *FMUstate = buf;
+    return fmi2OK;
+}
+
+/* ------------------------------------------------ unsupported features */
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
+                                        size_t nUnknown, const fmi2ValueReference vKnown_ref[],
+                                        size_t nKnown, const fmi2Real dvKnown[],
+                                        fmi2Real dvUnknown[])
+{
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown;
+    (void)dvUnknown;
+    if (!c)
+        return fmi2Error;
+    return log_error(c, "fmi2GetDirectionalDerivative is not provided "
+                     "(providesDirectionalDerivative = false)");
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[])
+{
+    (void)vr; (void)order; (void)value;
+    if (!c)
+        return fmi2Error;
+    if (nvr == 0)
+        return fmi2OK;
+    return log_error(c, "fmi2SetRealInputDerivatives: inputs are held constant over a step "
+                     "(canInterpolateInputs = false)");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                        size_t nvr, const fmi2Integer order[], fmi2Real value[])
+{
+    (void)vr; (void)order; (void)value;
+    if (!c)
+        return fmi2Error;
+    if (nvr == 0)
+        return fmi2OK;
+    return log_error(c, "fmi2GetRealOutputDerivatives: not provided "
+                     "(maxOutputDerivativeOrder = 0)");
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    if (!c)
+        return fmi2Error;
+    return log_error(c, "fmi2CancelStep: fmi2DoStep always completes synchronously");
+}
+
+/* ----------------------------------------------------------- stepping */
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                      fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    fmu_instance *inst = c;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!inst)
+        return fmi2Error;
+    if (!allowed(inst, "fmi2DoStep", ST_STEP_COMPLETE))
+        return fmi2Error;
+    const double t = currentCommunicationPoint, h = communicationStepSize;
+    if (!isfinite(h) || h <= 0.0)
+        return log_error(inst, "fmi2DoStep: communication step size %g at t = %.17g must be "
+                         "positive and finite", h, inst->time);
+    if (!isfinite(t) || fabs(t - inst->time) > 1e-9 * fmax(1.0, fabs(inst->time)))
+        return log_error(inst, "fmi2DoStep: communication point %.17g does not match the "
+                         "FMU's time %.17g", t, inst->time);
+    const double t_end = inst->time + h;
+    if (inst->stop_defined &&
+        t_end > inst->stop_time + 1e-9 * fmax(1.0, fabs(inst->stop_time)))
+        return log_error(inst, "fmi2DoStep: step to t = %.17g goes past the stop time %.17g",
+                         t_end, inst->stop_time);
+    fmi2Status s = inst->model->do_step(inst, inst->time, h);
+    if (s > fmi2Warning)
+        return model_status(inst, s);
+    inst->time = t_end;
+    inst->model->outputs(inst);
+    inst->outputs_dirty = 0;
+    return s;
+}
+
+/* Asynchronous stepping is not supported: every status query answers for
+ * the last, completed step. */
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)s;
+    if (!c)
+        return fmi2Error;
+    if (!value)
+        return log_error(c, "fmi2GetStatus: value is NULL");
+    return log_error(c, "fmi2GetStatus: fmi2DoStep never returns fmi2Pending");
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!value)
+        return log_error(inst, "fmi2GetRealStatus: value is NULL");
+    if (s != fmi2LastSuccessfulTime)
+        return log_error(inst, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is provided");
+    *value = inst->time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)s;
+    (void)value;
+    if (!c)
+        return fmi2Error;
+    return log_error(c, "fmi2GetIntegerStatus: no integer status is provided");
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return fmi2Error;
+    if (!value)
+        return log_error(inst, "fmi2GetBooleanStatus: value is NULL");
+    if (s != fmi2Terminated)
+        return log_error(inst, "fmi2GetBooleanStatus: only fmi2Terminated is provided");
+    *value = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)s;
+    (void)value;
+    if (!c)
+        return fmi2Error;
+    return log_error(c, "fmi2GetStringStatus: no string status is provided");
+}
+
+/* Model Exchange functions are not exported: co-simulation only. */

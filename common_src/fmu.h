@@ -1,0 +1,80 @@
+/*
+ * fmu.h - the generic FMI 2.0 co-simulation layer.
+ *
+ * One implementation of the fmi2* functions, shared by every FMU of the
+ * project.  A model plugs in by defining `fmu_model_definition` (its
+ * variables, the size of its plain-data state, and three callbacks), in the
+ * manner of the Modelica Association's Reference-FMUs: the layer owns the
+ * state machine, the checks of every call and value, logging, reset and the
+ * FMU state; the model owns only its equations.
+ *
+ * Value references are the indices into the model's variable table; Real and
+ * Integer variables share one numbering and are all stored as doubles.
+ */
+#ifndef FIVEBAR_FMU_H
+#define FIVEBAR_FMU_H
+
+#include <stddef.h>
+
+#include "fmi2Functions.h"
+
+#define FMU_GUID_SIZE 39 /* "{8-4-4-4-12}" and the terminating NUL */
+
+typedef enum { FMU_REAL, FMU_INTEGER } fmu_type;
+typedef enum { FMU_PARAMETER, FMU_INPUT, FMU_OUTPUT, FMU_LOCAL } fmu_causality;
+typedef enum { FMU_FIXED, FMU_TUNABLE, FMU_DISCRETE, FMU_CONTINUOUS } fmu_variability;
+
+typedef struct {
+    const char *name;
+    fmu_type type;
+    fmu_causality causality;
+    fmu_variability variability;
+    double start;            /* start value of parameters and inputs            */
+    double min, max;         /* declared bounds, checked on every set; NAN: none */
+    const char *unit;        /* one of the units known to the XML generator, or NULL */
+    const char *description;
+    const char *depends_on;  /* outputs: the inputs they depend on directly, as a
+                                space-separated list of names; "" for none       */
+} fmu_variable;
+
+typedef struct fmu_instance fmu_instance;
+
+typedef struct {
+    const char *identifier;   /* modelIdentifier: the binary's name            */
+    const char *version;      /* model version, part of the GUID               */
+    const char *description;
+    const fmu_variable *vars;
+    int nvars;
+    size_t data_size;         /* bytes of the model's plain-data state        */
+    double default_stop, default_step, default_tolerance;
+    /* Computes the start state from the parameters (Initialization Mode:
+     * before outputs are read, and at fmi2ExitInitializationMode). */
+    fmi2Status (*start)(fmu_instance *inst);
+    /* Advances the model state over [t, t + h] with the current inputs. */
+    fmi2Status (*do_step)(fmu_instance *inst, double t, double h);
+    /* Updates the outputs from the state and the current inputs. */
+    void (*outputs)(fmu_instance *inst);
+} fmu_model;
+
+/* Each FMU defines this (read-only) table. */
+extern const fmu_model fmu_model_definition;
+
+/* What a model may use of an instance. */
+double *fmu_values(fmu_instance *inst);     /* variable values, by value reference */
+void *fmu_data(fmu_instance *inst);         /* the model's plain-data state        */
+double fmu_time(const fmu_instance *inst);
+
+/* Logs a message through the FMI logger.  Warnings and errors are always
+ * passed on; fmi2OK messages only when debug logging is on for `category`
+ * ("logEvents" or "logAll").  The last error or warning is also kept. */
+void fmu_log(fmu_instance *inst, fmi2Status status, const char *category, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 4, 5)))
+#endif
+    ;
+
+/* GUID derived from the model's variable table and version: the XML
+ * generator writes it, fmi2Instantiate checks it. */
+void fmu_guid(const fmu_model *m, char out[FMU_GUID_SIZE]);
+
+#endif

@@ -1,0 +1,221 @@
+/*
+ * md_gen.c - writes an FMU's modelDescription.xml from its variable table.
+ *
+ * Linked with a model (its fmu_model_definition) into a host program at
+ * build time, so the XML and the binary come from one declaration of the
+ * variables: names, value references, units, starts, bounds, dependencies
+ * and the GUID cannot disagree.
+ *
+ * usage: md_gen > modelDescription.xml
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmu.h"
+
+/* SI base-unit exponents of the units the models use. */
+typedef struct {
+    const char *name;
+    int kg, m, s, A;
+} unit_def;
+
+static const unit_def kUnits[] = {
+    {"kg", 1, 0, 0, 0},     {"m", 0, 1, 0, 0},       {"s", 0, 0, 1, 0},
+    {"A", 0, 0, 0, 1},      {"rad", 0, 0, 0, 0},     {"rad/s", 0, 0, -1, 0},
+    {"rad/s2", 0, 0, -2, 0}, {"m/s", 0, 1, -1, 0},    {"m/s2", 0, 1, -2, 0},
+    {"N.m", 1, 2, -2, 0},   {"N.m/A", 1, 2, -2, -1}, {"kg.m2", 1, 2, 0, 0},
+    {"1/s", 0, 0, -1, 0},   {"J", 1, 2, -2, 0},      {"Hz", 0, 0, -1, 0},
+};
+
+static const unit_def *find_unit(const char *name)
+{
+    for (size_t i = 0; i < sizeof kUnits / sizeof kUnits[0]; ++i)
+        if (strcmp(kUnits[i].name, name) == 0)
+            return &kUnits[i];
+    return NULL;
+}
+
+/* Shortest decimal form that reads back as the same double. */
+static const char *fmt_real(double x, char buf[32])
+{
+    for (int prec = 15; prec <= 17; ++prec) {
+        snprintf(buf, 32, "%.*g", prec, x);
+        if (strtod(buf, NULL) == x)
+            break;
+    }
+    return buf;
+}
+
+static void put_escaped(const char *s)
+{
+    for (; *s; ++s) {
+        switch (*s) {
+        case '&': fputs("&amp;", stdout); break;
+        case '<': fputs("&lt;", stdout); break;
+        case '>': fputs("&gt;", stdout); break;
+        case '"': fputs("&quot;", stdout); break;
+        default: putchar(*s);
+        }
+    }
+}
+
+static const char *causality_name(fmu_causality c)
+{
+    switch (c) {
+    case FMU_PARAMETER: return "parameter";
+    case FMU_INPUT: return "input";
+    case FMU_OUTPUT: return "output";
+    case FMU_LOCAL: return "local";
+    }
+    return "local";
+}
+
+static const char *variability_name(fmu_variability v)
+{
+    switch (v) {
+    case FMU_FIXED: return "fixed";
+    case FMU_TUNABLE: return "tunable";
+    case FMU_DISCRETE: return "discrete";
+    case FMU_CONTINUOUS: return "continuous";
+    }
+    return "continuous";
+}
+
+static int index_of(const fmu_model *m, const char *name, size_t len)
+{
+    for (int i = 0; i < m->nvars; ++i)
+        if (strlen(m->vars[i].name) == len && strncmp(m->vars[i].name, name, len) == 0)
+            return i;
+    return -1;
+}
+
+/* Writes the 1-based indices of the names in deps; returns -1 for an
+ * unknown name. */
+static int put_dependencies(const fmu_model *m, const char *deps)
+{
+    const char *p = deps;
+    int first = 1;
+    while (*p) {
+        while (*p == ' ')
+            ++p;
+        const char *e = p;
+        while (*e && *e != ' ')
+            ++e;
+        if (e > p) {
+            const int k = index_of(m, p, (size_t)(e - p));
+            if (k < 0 || m->vars[k].causality != FMU_INPUT)
+                return -1;
+            printf(first ? "%d" : " %d", k + 1);
+            first = 0;
+        }
+        p = e;
+    }
+    return 0;
+}
+
+int main(void)
+{
+    const fmu_model *m = &fmu_model_definition;
+    char guid[FMU_GUID_SIZE];
+    fmu_guid(m, guid);
+
+    printf("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    printf("<fmiModelDescription fmiVersion=\"2.0\" modelName=\"%s\" guid=\"%s\"\n",
+           m->identifier, guid);
+    printf("  description=\"");
+    put_escaped(m->description);
+    printf("\"\n  version=\"%s\" generationTool=\"fivebar-fmi md_gen\"\n", m->version);
+    printf("  variableNamingConvention=\"flat\" numberOfEventIndicators=\"0\">\n\n");
+    printf("  <CoSimulation modelIdentifier=\"%s\" needsExecutionTool=\"false\"\n",
+           m->identifier);
+    printf("    canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\"\n");
+    printf("    maxOutputDerivativeOrder=\"0\" canRunAsynchronuously=\"false\"\n");
+    printf("    canBeInstantiatedOnlyOncePerProcess=\"false\" "
+           "canNotUseMemoryManagementFunctions=\"false\"\n");
+    printf("    canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\"\n");
+    printf("    providesDirectionalDerivative=\"false\"/>\n\n");
+
+    /* Units: each one used, once, in the order of first use. */
+    printf("  <UnitDefinitions>\n");
+    for (size_t u = 0; u < sizeof kUnits / sizeof kUnits[0]; ++u) {
+        int used = 0;
+        for (int i = 0; i < m->nvars; ++i)
+            if (m->vars[i].unit && strcmp(m->vars[i].unit, kUnits[u].name) == 0)
+                used = 1;
+        if (!used)
+            continue;
+        const unit_def *d = &kUnits[u];
+        printf("    <Unit name=\"%s\"><BaseUnit", d->name);
+        if (d->kg) printf(" kg=\"%d\"", d->kg);
+        if (d->m) printf(" m=\"%d\"", d->m);
+        if (d->s) printf(" s=\"%d\"", d->s);
+        if (d->A) printf(" A=\"%d\"", d->A);
+        if (strncmp(d->name, "rad", 3) == 0) printf(" rad=\"1\"");
+        printf("/></Unit>\n");
+    }
+    printf("  </UnitDefinitions>\n\n");
+
+    printf("  <LogCategories>\n"
+           "    <Category name=\"logEvents\" description=\"instantiation and events\"/>\n"
+           "    <Category name=\"logStatusWarning\" description=\"warnings\"/>\n"
+           "    <Category name=\"logStatusError\" description=\"errors\"/>\n"
+           "    <Category name=\"logAll\" description=\"all messages\"/>\n"
+           "  </LogCategories>\n\n");
+
+    char n1[32], n2[32], n3[32];
+    printf("  <DefaultExperiment startTime=\"0\" stopTime=\"%s\" tolerance=\"%s\" "
+           "stepSize=\"%s\"/>\n\n", fmt_real(m->default_stop, n1),
+           fmt_real(m->default_tolerance, n2), fmt_real(m->default_step, n3));
+
+    printf("  <ModelVariables>\n");
+    for (int i = 0; i < m->nvars; ++i) {
+        const fmu_variable *v = &m->vars[i];
+        if (v->unit && !find_unit(v->unit)) {
+            fprintf(stderr, "md_gen: %s: unknown unit '%s'\n", v->name, v->unit);
+            return 1;
+        }
+        printf("    <!-- index %d --><ScalarVariable name=\"%s\" valueReference=\"%d\" "
+               "causality=\"%s\" variability=\"%s\"", i + 1, v->name, i,
+               causality_name(v->causality), variability_name(v->variability));
+        const int has_start = v->causality == FMU_PARAMETER || v->causality == FMU_INPUT;
+        if (v->causality == FMU_PARAMETER)
+            printf(" initial=\"exact\"");
+        printf("\n      description=\"");
+        put_escaped(v->description);
+        printf("\">\n      <%s", v->type == FMU_REAL ? "Real" : "Integer");
+        if (v->unit && v->type == FMU_REAL)
+            printf(" unit=\"%s\"", v->unit);
+        char num[32];
+        if (!isnan(v->min))
+            printf(" min=\"%s\"", fmt_real(v->min, num));
+        if (!isnan(v->max))
+            printf(" max=\"%s\"", fmt_real(v->max, num));
+        if (has_start)
+            printf(" start=\"%s\"", fmt_real(v->start, num));
+        printf("/>\n    </ScalarVariable>\n");
+    }
+    printf("  </ModelVariables>\n\n");
+
+    printf("  <ModelStructure>\n    <Outputs>\n");
+    for (int i = 0; i < m->nvars; ++i) {
+        const fmu_variable *v = &m->vars[i];
+        if (v->causality != FMU_OUTPUT)
+            continue;
+        printf("      <Unknown index=\"%d\" dependencies=\"", i + 1);
+        if (put_dependencies(m, v->depends_on ? v->depends_on : "") != 0) {
+            fprintf(stderr, "md_gen: %s depends on an unknown input in '%s'\n", v->name,
+                    v->depends_on);
+            return 1;
+        }
+        printf("\"%s/>\n", v->depends_on && v->depends_on[0]
+                               ? " dependenciesKind=\"dependent\"" : "");
+    }
+    printf("    </Outputs>\n    <InitialUnknowns>\n");
+    for (int i = 0; i < m->nvars; ++i)
+        if (m->vars[i].causality == FMU_OUTPUT)
+            printf("      <Unknown index=\"%d\"/>\n", i + 1);
+    printf("    </InitialUnknowns>\n  </ModelStructure>\n\n</fmiModelDescription>\n");
+    return 0;
+}

@@ -1,0 +1,601 @@
+/* mechanism.c - five-bar kinematics and dynamics; see mechanism.h. */
+#include "mechanism.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#define FB_PI 3.14159265358979323846
+
+/* Indices of the coordinates in q. */
+enum { QX = 0, QY = 1, Q11 = 2, Q12 = 3, Q21 = 4, Q22 = 5 };
+/* Columns of A that form A Qp (x, y, t12, t22) and A Qa (t11, t21). */
+static const int kPassive[4] = {QX, QY, Q12, Q22};
+static const int kActuated[2] = {Q11, Q21};
+
+/* Largest value accepted for any parameter: a guard against garbage such as
+ * 1e300 that is finite but makes no mechanism. */
+#define FB_PARAM_MAX 1.0e4
+
+void fb_params_nominal(fb_params *p)
+{
+    p->m1 = 0.0620;
+    p->m2 = 0.1105;
+    p->l0 = 0.0500;
+    p->l1 = 0.1200;
+    p->l2 = 0.1600;
+    p->lg1 = 0.0600;
+    p->lg2 = 0.0680;
+    p->Jz1 = 0.00027510;
+    p->Jz2 = 0.00045380;
+    p->g = 9.81;
+}
+
+const char *fb_status_string(fb_status s)
+{
+    switch (s) {
+    case FB_OK: return "ok";
+    case FB_BAD_PARAMETER: return "non-physical parameter";
+    case FB_UNREACHABLE: return "point not reachable";
+    case FB_SINGULAR: return "singular configuration";
+    case FB_NOT_FINITE: return "non-finite value";
+    }
+    return "unknown status";
+}
+
+static int positive_bounded(const char *name, double v, char *msg, size_t n)
+{
+    if (isfinite(v) && v > 0.0 && v <= FB_PARAM_MAX)
+        return 1;
+    if (msg)
+        snprintf(msg, n, "parameter %s = %g is not physical: allowed range (0, %g]", name, v,
+                 FB_PARAM_MAX);
+    return 0;
+}
+
+fb_status fb_params_check(const fb_params *p, char *msg, size_t n)
+{
+    const struct { const char *name; double v; } pos[] = {
+        {"m1", p->m1}, {"m2", p->m2}, {"l0", p->l0}, {"l1", p->l1}, {"l2", p->l2},
+        {"lg1", p->lg1}, {"lg2", p->lg2}, {"Jz1", p->Jz1}, {"Jz2", p->Jz2},
+    };
+    for (size_t i = 0; i < sizeof pos / sizeof pos[0]; ++i)
+        if (!positive_bounded(pos[i].name, pos[i].v, msg, n))
+            return FB_BAD_PARAMETER;
+    if (p->lg1 > p->l1) {
+        if (msg)
+            snprintf(msg, n, "parameter lg1 = %g lies outside link 1: allowed range (0, l1 = %g]",
+                     p->lg1, p->l1);
+        return FB_BAD_PARAMETER;
+    }
+    if (p->lg2 > p->l2) {
+        if (msg)
+            snprintf(msg, n, "parameter lg2 = %g lies outside link 2: allowed range (0, l2 = %g]",
+                     p->lg2, p->l2);
+        return FB_BAD_PARAMETER;
+    }
+    if (!(isfinite(p->g) && p->g >= 0.0 && p->g <= 100.0)) {
+        if (msg)
+            snprintf(msg, n, "parameter g = %g is not physical: allowed range [0, 100]", p->g);
+        return FB_BAD_PARAMETER;
+    }
+    if (msg && n)
+        msg[0] = '\0';
+    return FB_OK;
+}
+
+void fb_fk_right(const fb_params *p, double t11, double t12, double *x, double *y)
+{
+    *x = p->l0 + p->l1 * cos(t11) + p->l2 * cos(t11 + t12);
+    *y = p->l1 * sin(t11) + p->l2 * sin(t11 + t12);
+}
+
+void fb_fk_left(const fb_params *p, double t21, double t22, double *x, double *y)
+{
+    *x = -p->l0 - p->l1 * cos(t21) - p->l2 * cos(t21 + t22);
+    *y = p->l1 * sin(t21) + p->l2 * sin(t21 + t22);
+}
+
+void fb_phi(const fb_params *p, const double q[6], double phi[4])
+{
+    double xr, yr, xl, yl;
+    fb_fk_right(p, q[Q11], q[Q12], &xr, &yr);
+    fb_fk_left(p, q[Q21], q[Q22], &xl, &yl);
+    phi[0] = q[QX] - xr;
+    phi[1] = q[QY] - yr;
+    phi[2] = q[QX] - xl;
+    phi[3] = q[QY] - yl;
+}
+
+void fb_A(const fb_params *p, const double q[6], double A[24])
+{
+    const double s11 = sin(q[Q11]), c11 = cos(q[Q11]);
+    const double s112 = sin(q[Q11] + q[Q12]), c112 = cos(q[Q11] + q[Q12]);
+    const double s21 = sin(q[Q21]), c21 = cos(q[Q21]);
+    const double s212 = sin(q[Q21] + q[Q22]), c212 = cos(q[Q21] + q[Q22]);
+    const double l1 = p->l1, l2 = p->l2;
+    memset(A, 0, 24 * sizeof A[0]);
+    A[0 * 6 + QX] = 1.0;
+    A[0 * 6 + Q11] = l1 * s11 + l2 * s112;
+    A[0 * 6 + Q12] = l2 * s112;
+    A[1 * 6 + QY] = 1.0;
+    A[1 * 6 + Q11] = -l1 * c11 - l2 * c112;
+    A[1 * 6 + Q12] = -l2 * c112;
+    A[2 * 6 + QX] = 1.0;
+    A[2 * 6 + Q21] = -l1 * s21 - l2 * s212;
+    A[2 * 6 + Q22] = -l2 * s212;
+    A[3 * 6 + QY] = 1.0;
+    A[3 * 6 + Q21] = -l1 * c21 - l2 * c212;
+    A[3 * 6 + Q22] = -l2 * c212;
+}
+
+void fb_Adot(const fb_params *p, const double q[6], const double dq[6], double Ad[24])
+{
+    const double s11 = sin(q[Q11]), c11 = cos(q[Q11]);
+    const double s112 = sin(q[Q11] + q[Q12]), c112 = cos(q[Q11] + q[Q12]);
+    const double s21 = sin(q[Q21]), c21 = cos(q[Q21]);
+    const double s212 = sin(q[Q21] + q[Q22]), c212 = cos(q[Q21] + q[Q22]);
+    const double w1 = dq[Q11], w12 = dq[Q11] + dq[Q12];
+    const double w2 = dq[Q21], w22 = dq[Q21] + dq[Q22];
+    const double l1 = p->l1, l2 = p->l2;
+    memset(Ad, 0, 24 * sizeof Ad[0]);
+    Ad[0 * 6 + Q11] = l1 * c11 * w1 + l2 * c112 * w12;
+    Ad[0 * 6 + Q12] = l2 * c112 * w12;
+    Ad[1 * 6 + Q11] = l1 * s11 * w1 + l2 * s112 * w12;
+    Ad[1 * 6 + Q12] = l2 * s112 * w12;
+    Ad[2 * 6 + Q21] = -l1 * c21 * w2 - l2 * c212 * w22;
+    Ad[2 * 6 + Q22] = -l2 * c212 * w22;
+    Ad[3 * 6 + Q21] = l1 * s21 * w2 + l2 * s212 * w22;
+    Ad[3 * 6 + Q22] = l2 * s212 * w22;
+}
+
+fb_status fb_solve(int n, double *M, double *b, int nrhs, double tol)
+{
+    double scale = 0.0;
+    for (int i = 0; i < n * n; ++i) {
+        if (!isfinite(M[i]))
+            return FB_NOT_FINITE;
+        if (fabs(M[i]) > scale)
+            scale = fabs(M[i]);
+    }
+    if (scale == 0.0)
+        return FB_SINGULAR;
+    for (int k = 0; k < n; ++k) {
+        int piv = k;
+        for (int i = k + 1; i < n; ++i)
+            if (fabs(M[i * n + k]) > fabs(M[piv * n + k]))
+                piv = i;
+        if (!(fabs(M[piv * n + k]) > tol * scale))
+            return FB_SINGULAR;
+        if (piv != k) {
+            for (int j = 0; j < n; ++j) {
+                double t = M[k * n + j];
+                M[k * n + j] = M[piv * n + j];
+                M[piv * n + j] = t;
+            }
+            for (int j = 0; j < nrhs; ++j) {
+                double t = b[k * nrhs + j];
+                b[k * nrhs + j] = b[piv * nrhs + j];
+                b[piv * nrhs + j] = t;
+            }
+        }
+        for (int i = k + 1; i < n; ++i) {
+            const double f = M[i * n + k] / M[k * n + k];
+            if (f == 0.0)
+                continue;
+            for (int j = k; j < n; ++j)
+                M[i * n + j] -= f * M[k * n + j];
+            for (int j = 0; j < nrhs; ++j)
+                b[i * nrhs + j] -= f * b[k * nrhs + j];
+        }
+    }
+    for (int k = n - 1; k >= 0; --k)
+        for (int j = 0; j < nrhs; ++j) {
+            double s = b[k * nrhs + j];
+            for (int i = k + 1; i < n; ++i)
+                s -= M[k * n + i] * b[i * nrhs + j];
+            b[k * nrhs + j] = s / M[k * n + k];
+        }
+    for (int i = 0; i < n * nrhs; ++i)
+        if (!isfinite(b[i]))
+            return FB_NOT_FINITE;
+    return FB_OK;
+}
+
+/* Relative pivot tolerance of the small solves: below it a matrix is
+ * treated as singular. */
+#define FB_PIVOT_TOL 1.0e-13
+
+static void extract_AQp(const double A[24], double AQp[16])
+{
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c)
+            AQp[r * 4 + c] = A[r * 6 + kPassive[c]];
+}
+
+/* Solves (A Qp) Z = B for a 4x2 right-hand side B (overwritten by Z). */
+static fb_status solve_AQp(const double A[24], double B[8])
+{
+    double AQp[16];
+    extract_AQp(A, AQp);
+    return fb_solve(4, AQp, B, 2, FB_PIVOT_TOL);
+}
+
+fb_status fb_C(const fb_params *p, const double q[6], double C[12])
+{
+    double A[24], Z[8];
+    fb_A(p, q, A);
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 2; ++c)
+            Z[r * 2 + c] = A[r * 6 + kActuated[c]];
+    fb_status st = solve_AQp(A, Z);
+    if (st != FB_OK)
+        return st;
+    memset(C, 0, 12 * sizeof C[0]);
+    C[Q11 * 2 + 0] = 1.0;
+    C[Q21 * 2 + 1] = 1.0;
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 2; ++c)
+            C[kPassive[r] * 2 + c] = -Z[r * 2 + c];
+    return FB_OK;
+}
+
+fb_status fb_Cdot(const fb_params *p, const double q[6], const double dq[6], double Cd[12])
+{
+    double C[12], Ad[24], A[24], W[8];
+    fb_status st = fb_C(p, q, C);
+    if (st != FB_OK)
+        return st;
+    fb_A(p, q, A);
+    fb_Adot(p, q, dq, Ad);
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 2; ++c) {
+            double s = 0.0;
+            for (int k = 0; k < 6; ++k)
+                s += Ad[r * 6 + k] * C[k * 2 + c];
+            W[r * 2 + c] = s;
+        }
+    st = solve_AQp(A, W);
+    if (st != FB_OK)
+        return st;
+    memset(Cd, 0, 12 * sizeof Cd[0]);
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 2; ++c)
+            Cd[kPassive[r] * 2 + c] = -W[r * 2 + c];
+    return FB_OK;
+}
+
+double fb_type2_measure(const fb_params *p, const double q[6])
+{
+    (void)p;
+    return fabs(sin(q[Q11] + q[Q12] + q[Q21] + q[Q22]));
+}
+
+double fb_cond_AQp(const fb_params *p, const double q[6])
+{
+    double A[24], AQp[16], inv[16] = {0};
+    fb_A(p, q, A);
+    extract_AQp(A, AQp);
+    double norm = 0.0;
+    for (int c = 0; c < 4; ++c) {
+        double s = 0.0;
+        for (int r = 0; r < 4; ++r)
+            s += fabs(AQp[r * 4 + c]);
+        if (s > norm)
+            norm = s;
+    }
+    for (int i = 0; i < 4; ++i)
+        inv[i * 4 + i] = 1.0;
+    if (fb_solve(4, AQp, inv, 4, 1e-300) != FB_OK)
+        return INFINITY;
+    double norm_inv = 0.0;
+    for (int c = 0; c < 4; ++c) {
+        double s = 0.0;
+        for (int r = 0; r < 4; ++r)
+            s += fabs(inv[r * 4 + c]);
+        if (s > norm_inv)
+            norm_inv = s;
+    }
+    return norm * norm_inv;
+}
+
+static double wrap_angle(double a)
+{
+    a = fmod(a + FB_PI, 2.0 * FB_PI);
+    if (a < 0.0)
+        a += 2.0 * FB_PI;
+    return a - FB_PI;
+}
+
+/* Elbow-out inverse kinematics of one RR chain in its own frame: joint
+ * angles that put its tip at (dx, dy) relative to its motor. */
+static fb_status chain_ik(const fb_params *p, double dx, double dy, double *th1, double *th2)
+{
+    const double l1 = p->l1, l2 = p->l2;
+    const double c2 = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+    if (!isfinite(c2))
+        return FB_NOT_FINITE;
+    if (c2 > 1.0 || c2 < -1.0)
+        return FB_UNREACHABLE;
+    const double s2 = sqrt(1.0 - c2 * c2);
+    if (s2 < 1e-9)
+        return FB_SINGULAR;
+    *th2 = atan2(s2, c2);
+    *th1 = wrap_angle(atan2(dy, dx) - atan2(l2 * s2, l1 + l2 * c2));
+    return FB_OK;
+}
+
+fb_status fb_ik(const fb_params *p, double x, double y, double q[6])
+{
+    double t11, t12, t21, t22;
+    if (!isfinite(x) || !isfinite(y))
+        return FB_NOT_FINITE;
+    fb_status st = chain_ik(p, x - p->l0, y, &t11, &t12);
+    if (st != FB_OK)
+        return st;
+    st = chain_ik(p, -(x + p->l0), y, &t21, &t22);
+    if (st != FB_OK)
+        return st;
+    q[QX] = x;
+    q[QY] = y;
+    q[Q11] = t11;
+    q[Q12] = t12;
+    q[Q21] = t21;
+    q[Q22] = t22;
+    return FB_OK;
+}
+
+/* Solves the 2x2 system J w = v; FB_SINGULAR when |det| < tol. */
+static fb_status solve2(const double J[4], const double v[2], double w[2], double tol)
+{
+    const double det = J[0] * J[3] - J[1] * J[2];
+    if (!(fabs(det) > tol))
+        return FB_SINGULAR;
+    w[0] = (J[3] * v[0] - J[1] * v[1]) / det;
+    w[1] = (-J[2] * v[0] + J[0] * v[1]) / det;
+    return FB_OK;
+}
+
+fb_status fb_ik_velocity(const fb_params *p, const double q[6], double vx, double vy,
+                         double dq[6])
+{
+    const double l1 = p->l1, l2 = p->l2;
+    const double s11 = sin(q[Q11]), c11 = cos(q[Q11]);
+    const double s112 = sin(q[Q11] + q[Q12]), c112 = cos(q[Q11] + q[Q12]);
+    const double s21 = sin(q[Q21]), c21 = cos(q[Q21]);
+    const double s212 = sin(q[Q21] + q[Q22]), c212 = cos(q[Q21] + q[Q22]);
+    const double Jr[4] = {-l1 * s11 - l2 * s112, -l2 * s112, l1 * c11 + l2 * c112, l2 * c112};
+    const double Jl[4] = {l1 * s21 + l2 * s212, l2 * s212, l1 * c21 + l2 * c212, l2 * c212};
+    const double v[2] = {vx, vy};
+    double wr[2], wl[2];
+    if (!isfinite(vx) || !isfinite(vy))
+        return FB_NOT_FINITE;
+    const double tol = 1e-9 * l1 * l2;
+    if (solve2(Jr, v, wr, tol) != FB_OK || solve2(Jl, v, wl, tol) != FB_OK)
+        return FB_SINGULAR;
+    dq[QX] = vx;
+    dq[QY] = vy;
+    dq[Q11] = wr[0];
+    dq[Q12] = wr[1];
+    dq[Q21] = wl[0];
+    dq[Q22] = wl[1];
+    return FB_OK;
+}
+
+fb_status fb_fk_actuated(const fb_params *p, double t11, double t21, double q[6])
+{
+    if (!isfinite(t11) || !isfinite(t21))
+        return FB_NOT_FINITE;
+    const double e1x = p->l0 + p->l1 * cos(t11), e1y = p->l1 * sin(t11);
+    const double e2x = -p->l0 - p->l1 * cos(t21), e2y = p->l1 * sin(t21);
+    const double dx = e1x - e2x, dy = e1y - e2y;
+    const double d = hypot(dx, dy);
+    if (!(d > 1e-12 * p->l2) || d > 2.0 * p->l2)
+        return FB_UNREACHABLE;
+    const double h = sqrt(p->l2 * p->l2 - 0.25 * d * d);
+    /* Unit normal to the elbow-to-elbow line, on the upper side when the
+     * right elbow is to the right of the left one. */
+    const double nx = -dy / d, ny = dx / d;
+    const double x = 0.5 * (e1x + e2x) + h * nx;
+    const double y = 0.5 * (e1y + e2y) + h * ny;
+    q[QX] = x;
+    q[QY] = y;
+    q[Q11] = t11;
+    q[Q21] = t21;
+    q[Q12] = wrap_angle(atan2(y - e1y, x - e1x) - t11);
+    q[Q22] = wrap_angle(atan2(y - e2y, -(x - e2x)) - t21);
+    return FB_OK;
+}
+
+void fb_serial_dynamics(const fb_params *p, double th1, double th2, double dth1,
+                        double dth2, double M[4], double V[2], double G[2])
+{
+    const double c2 = cos(th2), s2 = sin(th2);
+    const double c1 = cos(th1), c12 = cos(th1 + th2);
+    const double k = p->m2 * p->l1 * p->lg2; /* coupling coefficient m2 l1 lg2 */
+    const double d22 = p->m2 * p->lg2 * p->lg2 + p->Jz2;
+    M[0] = p->m1 * p->lg1 * p->lg1 + p->Jz1 + p->m2 * (p->l1 * p->l1 + p->lg2 * p->lg2) +
+           p->Jz2 + 2.0 * k * c2;
+    M[1] = d22 + k * c2;
+    M[2] = M[1];
+    M[3] = d22;
+    /* D112 = D121 = D122 = -k s2, D211 = k s2, the others zero (eq. 2.31). */
+    V[0] = -k * s2 * (2.0 * dth1 * dth2 + dth2 * dth2);
+    V[1] = k * s2 * dth1 * dth1;
+    G[0] = p->g * (p->m1 * p->lg1 + p->m2 * p->l1) * c1 + p->g * p->m2 * p->lg2 * c12;
+    G[1] = p->g * p->m2 * p->lg2 * c12;
+}
+
+void fb_H_h(const fb_params *p, const double q[6], const double dq[6], double H[36],
+            double h[6])
+{
+    double M[4], V[2], G[2];
+    memset(H, 0, 36 * sizeof H[0]);
+    h[QX] = h[QY] = 0.0;
+    for (int chain = 0; chain < 2; ++chain) {
+        const int i = chain ? Q21 : Q11; /* index of the chain's first joint */
+        fb_serial_dynamics(p, q[i], q[i + 1], dq[i], dq[i + 1], M, V, G);
+        H[i * 6 + i] = M[0];
+        H[i * 6 + i + 1] = M[1];
+        H[(i + 1) * 6 + i] = M[2];
+        H[(i + 1) * 6 + i + 1] = M[3];
+        h[i] = V[0] + G[0];
+        h[i + 1] = V[1] + G[1];
+    }
+}
+
+/* Orthonormal basis N (6x2, row-major) of the null space of the 4x6 matrix
+ * A, from a Householder QR of A^T.  FB_SINGULAR when A is rank-deficient. */
+static fb_status null_space_basis(const double A[24], double N[12])
+{
+    double X[6][4], v[4][6], beta[4];
+    double scale = 0.0;
+    for (int i = 0; i < 6; ++i)
+        for (int k = 0; k < 4; ++k) {
+            X[i][k] = A[k * 6 + i];
+            if (fabs(X[i][k]) > scale)
+                scale = fabs(X[i][k]);
+        }
+    for (int k = 0; k < 4; ++k) {
+        double norm2 = 0.0;
+        for (int i = k; i < 6; ++i)
+            norm2 += X[i][k] * X[i][k];
+        const double norm = sqrt(norm2);
+        if (!(norm > FB_PIVOT_TOL * scale))
+            return FB_SINGULAR;
+        const double alpha = X[k][k] > 0.0 ? -norm : norm;
+        double vv = 0.0;
+        for (int i = 0; i < 6; ++i) {
+            v[k][i] = i < k ? 0.0 : X[i][k];
+            if (i == k)
+                v[k][i] -= alpha;
+            vv += v[k][i] * v[k][i];
+        }
+        beta[k] = 2.0 / vv;
+        for (int j = k; j < 4; ++j) {
+            double s = 0.0;
+            for (int i = k; i < 6; ++i)
+                s += v[k][i] * X[i][j];
+            s *= beta[k];
+            for (int i = k; i < 6; ++i)
+                X[i][j] -= s * v[k][i];
+        }
+    }
+    for (int col = 0; col < 2; ++col) {
+        double y[6] = {0};
+        y[4 + col] = 1.0;
+        for (int k = 3; k >= 0; --k) {
+            double s = 0.0;
+            for (int i = k; i < 6; ++i)
+                s += v[k][i] * y[i];
+            s *= beta[k];
+            for (int i = k; i < 6; ++i)
+                y[i] -= s * v[k][i];
+        }
+        for (int i = 0; i < 6; ++i)
+            N[i * 2 + col] = y[i];
+    }
+    return FB_OK;
+}
+
+static int all_finite(const double *v, int n)
+{
+    for (int i = 0; i < n; ++i)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+fb_status fb_forward_dynamics(const fb_params *p, double lambda_c, const double q[6],
+                              const double dq[6], double tau1, double tau2, double ddq[6])
+{
+    double A[24], Ad[24], phi[4], N[12], H[36], h[6], S[36];
+    if (!all_finite(q, 6) || !all_finite(dq, 6) || !isfinite(tau1) || !isfinite(tau2) ||
+        !isfinite(lambda_c))
+        return FB_NOT_FINITE;
+    fb_A(p, q, A);
+    fb_Adot(p, q, dq, Ad);
+    fb_phi(p, q, phi);
+    fb_H_h(p, q, dq, H, h);
+    fb_status st = null_space_basis(A, N);
+    if (st != FB_OK)
+        return st;
+    const double U[6] = {0.0, 0.0, tau1, 0.0, tau2, 0.0};
+    for (int r = 0; r < 2; ++r) {
+        double rhs = 0.0;
+        for (int c = 0; c < 6; ++c) {
+            double s = 0.0;
+            for (int k = 0; k < 6; ++k)
+                s += N[k * 2 + r] * H[k * 6 + c];
+            S[r * 6 + c] = s;
+            rhs += N[c * 2 + r] * (U[c] - h[c]);
+        }
+        ddq[r] = rhs;
+    }
+    for (int r = 0; r < 4; ++r) {
+        double adq = 0.0, addq = 0.0;
+        for (int c = 0; c < 6; ++c) {
+            S[(r + 2) * 6 + c] = A[r * 6 + c];
+            adq += A[r * 6 + c] * dq[c];
+            addq += Ad[r * 6 + c] * dq[c];
+        }
+        ddq[r + 2] = -addq - 2.0 * lambda_c * adq - lambda_c * lambda_c * phi[r];
+    }
+    return fb_solve(6, S, ddq, 1, FB_PIVOT_TOL);
+}
+
+fb_status fb_inverse_dynamics(const fb_params *p, const double q[6], const double dq[6],
+                              double Ha[4], double ha[2])
+{
+    double C[12], Cd[12], H[36], h[6];
+    if (!all_finite(q, 6) || !all_finite(dq, 6))
+        return FB_NOT_FINITE;
+    fb_status st = fb_Cdot(p, q, dq, Cd);
+    if (st != FB_OK)
+        return st;
+    fb_C(p, q, C);
+    fb_H_h(p, q, dq, H, h);
+    const double dqa[2] = {dq[Q11], dq[Q21]};
+    double HC[12], w[6];
+    for (int r = 0; r < 6; ++r) {
+        double cdq = 0.0;
+        for (int c = 0; c < 2; ++c) {
+            double s = 0.0;
+            for (int k = 0; k < 6; ++k)
+                s += H[r * 6 + k] * C[k * 2 + c];
+            HC[r * 2 + c] = s;
+        }
+        for (int k = 0; k < 6; ++k)
+            cdq += H[r * 6 + k] * (Cd[k * 2 + 0] * dqa[0] + Cd[k * 2 + 1] * dqa[1]);
+        w[r] = cdq + h[r];
+    }
+    for (int a = 0; a < 2; ++a) {
+        for (int b = 0; b < 2; ++b) {
+            double s = 0.0;
+            for (int k = 0; k < 6; ++k)
+                s += C[k * 2 + a] * HC[k * 2 + b];
+            Ha[a * 2 + b] = s;
+        }
+        double s = 0.0;
+        for (int k = 0; k < 6; ++k)
+            s += C[k * 2 + a] * w[k];
+        ha[a] = s;
+    }
+    return (all_finite(Ha, 4) && all_finite(ha, 2)) ? FB_OK : FB_NOT_FINITE;
+}
+
+void fb_energy(const fb_params *p, const double q[6], const double dq[6], double *kinetic,
+               double *potential)
+{
+    double M[4], V[2], G[2], T = 0.0, P = 0.0;
+    for (int chain = 0; chain < 2; ++chain) {
+        const int i = chain ? Q21 : Q11;
+        const double w1 = dq[i], w2 = dq[i + 1];
+        fb_serial_dynamics(p, q[i], q[i + 1], w1, w2, M, V, G);
+        T += 0.5 * (M[0] * w1 * w1 + 2.0 * M[1] * w1 * w2 + M[3] * w2 * w2);
+        P += p->g * (p->m1 * p->lg1 * sin(q[i]) +
+                     p->m2 * (p->l1 * sin(q[i]) + p->lg2 * sin(q[i] + q[i + 1])));
+    }
+    *kinetic = T;
+    *potential = P;
+}

@@ -1,0 +1,153 @@
+/* ode.c - Dormand-Prince 5(4) with step-size control; see ode.h. */
+#include "ode.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+/* Butcher tableau of Dormand and Prince (1980). */
+static const double C2 = 1.0 / 5.0, C3 = 3.0 / 10.0, C4 = 4.0 / 5.0, C5 = 8.0 / 9.0;
+static const double A21 = 1.0 / 5.0;
+static const double A31 = 3.0 / 40.0, A32 = 9.0 / 40.0;
+static const double A41 = 44.0 / 45.0, A42 = -56.0 / 15.0, A43 = 32.0 / 9.0;
+static const double A51 = 19372.0 / 6561.0, A52 = -25360.0 / 2187.0, A53 = 64448.0 / 6561.0,
+                    A54 = -212.0 / 729.0;
+static const double A61 = 9017.0 / 3168.0, A62 = -355.0 / 33.0, A63 = 46732.0 / 5247.0,
+                    A64 = 49.0 / 176.0, A65 = -5103.0 / 18656.0;
+/* 5th-order weights (also the 7th stage's row: first same as last). */
+static const double B1 = 35.0 / 384.0, B3 = 500.0 / 1113.0, B4 = 125.0 / 192.0,
+                    B5 = -2187.0 / 6784.0, B6 = 11.0 / 84.0;
+/* Difference between the 5th- and the embedded 4th-order weights. */
+static const double E1 = 71.0 / 57600.0, E3 = -71.0 / 16695.0, E4 = 71.0 / 1920.0,
+                    E5 = -17253.0 / 339200.0, E6 = 22.0 / 525.0, E7 = -1.0 / 40.0;
+
+/* Step-size controller: h_new = h * clamp(SAFETY * err^(-1/5)). */
+#define SAFETY 0.9
+#define FAC_MIN 0.2
+#define FAC_MAX 5.0
+
+void ode_init(ode_solver *s, int n, double rtol, double atol)
+{
+    memset(s, 0, sizeof *s);
+    s->n = n;
+    s->rtol = rtol;
+    s->atol = atol;
+    s->max_steps = 10000000L;
+}
+
+static int finite_vec(const double *v, int n)
+{
+    for (int i = 0; i < n; ++i)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void *ctx,
+                         double *t, double t_end, double *y, char *msg, size_t msg_size)
+{
+    const int n = s->n;
+    double ys[ODE_MAX_DIM], ynew[ODE_MAX_DIM];
+    double (*k)[ODE_MAX_DIM] = s->k;
+    long steps = 0;
+
+    msg[0] = '\0';
+    if (f(ctx, *t, y, k[0], msg, msg_size) != 0)
+        return ODE_RHS_FAILED;
+    s->n_rhs++;
+    if (s->h <= 0.0)
+        s->h = fmin(1e-4, t_end - *t);
+
+    while (*t < t_end) {
+        if (++steps > s->max_steps) {
+            snprintf(msg, msg_size, "integrator: more than %ld steps in one communication step "
+                     "at t = %.17g", s->max_steps, *t);
+            return ODE_TOO_MANY_STEPS;
+        }
+        double h_prop = s->h;
+        if (s->h_max > 0.0 && h_prop > s->h_max)
+            h_prop = s->h_max;
+        const double remaining = t_end - *t;
+        /* Land on t_end exactly; avoid a sliver of a step after this one. */
+        const int last = h_prop >= remaining * (1.0 - 1e-12);
+        const double h = last ? remaining : h_prop;
+        if (h <= 16.0 * DBL_EPSILON * fmax(fabs(*t), 1.0)) {
+            snprintf(msg, msg_size, "integrator: step size underflow (h = %.3g) at t = %.17g",
+                     h, *t);
+            return ODE_STEP_UNDERFLOW;
+        }
+        const double tt = *t;
+        int stage_failed = 0;
+#define STAGE(KI, CI, EXPR)                                                             \
+        do {                                                                            \
+            for (int i = 0; i < n; ++i)                                                 \
+                ys[i] = y[i] + h * (EXPR);                                              \
+            if (f(ctx, tt + (CI) * h, ys, k[KI], msg, msg_size) != 0)                   \
+                stage_failed = 1;                                                       \
+            s->n_rhs++;                                                                 \
+        } while (0)
+        STAGE(1, C2, A21 * k[0][i]);
+        if (!stage_failed)
+            STAGE(2, C3, A31 * k[0][i] + A32 * k[1][i]);
+        if (!stage_failed)
+            STAGE(3, C4, A41 * k[0][i] + A42 * k[1][i] + A43 * k[2][i]);
+        if (!stage_failed)
+            STAGE(4, C5, A51 * k[0][i] + A52 * k[1][i] + A53 * k[2][i] + A54 * k[3][i]);
+        if (!stage_failed)
+            STAGE(5, 1.0, A61 * k[0][i] + A62 * k[1][i] + A63 * k[2][i] + A64 * k[3][i] +
+                              A65 * k[4][i]);
+#undef STAGE
+        double err = INFINITY;
+        if (!stage_failed) {
+            for (int i = 0; i < n; ++i)
+                ynew[i] = y[i] + h * (B1 * k[0][i] + B3 * k[2][i] + B4 * k[3][i] +
+                                      B5 * k[4][i] + B6 * k[5][i]);
+            if (finite_vec(ynew, n) && f(ctx, tt + h, ynew, k[6], msg, msg_size) == 0) {
+                double sum = 0.0;
+                for (int i = 0; i < n; ++i) {
+                    const double e = h * (E1 * k[0][i] + E3 * k[2][i] + E4 * k[3][i] +
+                                          E5 * k[4][i] + E6 * k[5][i] + E7 * k[6][i]);
+                    const double sc = s->atol + s->rtol * fmax(fabs(y[i]), fabs(ynew[i]));
+                    sum += (e / sc) * (e / sc);
+                }
+                err = sqrt(sum / n);
+            }
+            s->n_rhs++;
+        }
+        if (!isfinite(err)) {
+            /* A stage left the region where the model is defined, or gave a
+             * non-finite value: retry with a much smaller step.  If the step
+             * underflows, the last message of the right-hand side is the
+             * cause that gets reported. */
+            s->n_rejected++;
+            s->h = h * FAC_MIN;
+            if (s->h <= 16.0 * DBL_EPSILON * fmax(fabs(tt), 1.0)) {
+                char cause[256];
+                snprintf(cause, sizeof cause, "%s", msg[0] ? msg : "non-finite state");
+                snprintf(msg, msg_size, "integrator failed at t = %.17g: %s", tt, cause);
+                return stage_failed ? ODE_RHS_FAILED : ODE_NOT_FINITE;
+            }
+            msg[0] = '\0';
+            continue;
+        }
+        double fac = err > 0.0 ? SAFETY * pow(err, -0.2) : FAC_MAX;
+        fac = fmin(FAC_MAX, fmax(FAC_MIN, fac));
+        if (err <= 1.0) {
+            memcpy(y, ynew, (size_t)n * sizeof y[0]);
+            memcpy(k[0], k[6], (size_t)n * sizeof y[0]);
+            *t = last ? t_end : tt + h;
+            s->n_steps++;
+            if (on_step)
+                on_step(ctx, *t, y);
+            /* A step shortened to land on t_end says nothing against the
+             * longer proposal: keep it unless the error asks for less. */
+            const double h_new = h * fac;
+            s->h = (last && fac >= 1.0) ? fmax(h_new, h_prop) : h_new;
+        } else {
+            s->n_rejected++;
+            s->h = h * fmin(1.0, fac);
+        }
+    }
+    return ODE_OK;
+}

@@ -1,0 +1,50 @@
+/*
+ * ode.h - embedded Runge-Kutta integrator with step-size control.
+ *
+ * Dormand-Prince 5(4) (the pair of MATLAB's ode45): 7 stages, the 5th-order
+ * solution is propagated, the embedded 4th-order one estimates the local
+ * error; first-same-as-last within one call.  The step size proposal is kept
+ * in the struct and carried from one call to the next, so a co-simulation
+ * step of 1 ms does not restart the step-size search.  Every call ends
+ * exactly at t_end.  The struct is plain data (no pointers): it can be copied
+ * byte for byte to save and restore the integrator together with the model.
+ */
+#ifndef FIVEBAR_ODE_H
+#define FIVEBAR_ODE_H
+
+#include <stddef.h>
+
+#define ODE_MAX_DIM 16
+
+/* Right-hand side dy/dt = f(t, y).  Returns 0 on success; on failure a
+ * non-zero code, and writes the reason to msg. */
+typedef int (*ode_rhs_fn)(void *ctx, double t, const double *y, double *dydt, char *msg,
+                          size_t msg_size);
+
+typedef struct {
+    int n;               /* dimension                                             */
+    double rtol, atol;   /* error tolerances (mixed, per component)               */
+    double h;            /* step size proposal carried across calls (0: choose)   */
+    double h_max;        /* largest step (0: unlimited)                           */
+    long max_steps;      /* steps allowed per call                                */
+    long n_rhs;          /* statistics since ode_init                             */
+    long n_steps;
+    long n_rejected;
+    double k[7][ODE_MAX_DIM]; /* stage derivatives (workspace)                  */
+} ode_solver;
+
+/* Called after every accepted step (may be NULL). */
+typedef void (*ode_step_fn)(void *ctx, double t, const double *y);
+
+/* Sets the dimension, tolerances and defaults; zeroes the statistics. */
+void ode_init(ode_solver *s, int n, double rtol, double atol);
+
+typedef enum { ODE_OK = 0, ODE_RHS_FAILED, ODE_STEP_UNDERFLOW, ODE_TOO_MANY_STEPS,
+               ODE_NOT_FINITE } ode_status;
+
+/* Integrates y from *t to t_end (> *t).  On success *t == t_end exactly.  On
+ * failure y and *t hold the last accepted point and msg says why and where. */
+ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void *ctx,
+                         double *t, double t_end, double *y, char *msg, size_t msg_size);
+
+#endif

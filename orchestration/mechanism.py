@@ -1,0 +1,200 @@
+"""Python access to the C mechanism model (``common_src/mechanism.c``).
+
+The formulas live in C only, in the library both FMUs are compiled from;
+this module is a thin ``ctypes`` binding for tests and analyses, so Python
+never carries a second copy of the model.
+
+Arrays follow the C conventions: ``q = [x, y, t11, t12, t21, t22]``, ``A`` is
+4x6, ``C`` is 6x2, ``M`` and ``Ha`` are 2x2.
+"""
+
+from __future__ import annotations
+
+import ctypes as ct
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .paths import MECHANISM_LIB, require
+
+_D = ct.c_double
+_PD = ct.POINTER(ct.c_double)
+
+STATUS = {0: "ok", 1: "non-physical parameter", 2: "point not reachable",
+          3: "singular configuration", 4: "non-finite value"}
+
+
+class MechanismError(ValueError):
+    """A call of the mechanism model failed (unreachable, singular, ...)."""
+
+    def __init__(self, func: str, status: int, detail: str = ""):
+        self.status = status
+        msg = f"{func}: {STATUS.get(status, status)}"
+        super().__init__(f"{msg}: {detail}" if detail else msg)
+
+
+class _Params(ct.Structure):
+    _fields_ = [(n, _D) for n in ("m1", "m2", "l0", "l1", "l2", "lg1", "lg2", "Jz1", "Jz2", "g")]
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of the five-bar (Table 3 defaults, SPEC section 1)."""
+
+    m1: float = 0.0620
+    m2: float = 0.1105
+    l0: float = 0.0500
+    l1: float = 0.1200
+    l2: float = 0.1600
+    lg1: float = 0.0600
+    lg2: float = 0.0680
+    Jz1: float = 0.00027510
+    Jz2: float = 0.00045380
+    g: float = 9.81
+
+    def _c(self) -> _Params:
+        return _Params(**asdict(self))
+
+
+@lru_cache(maxsize=1)
+def _lib() -> ct.CDLL:
+    lib = ct.CDLL(str(require(MECHANISM_LIB)))
+    sig = {
+        "fb_params_check": (ct.c_int, [ct.POINTER(_Params), ct.c_char_p, ct.c_size_t]),
+        "fb_phi": (None, [ct.POINTER(_Params), _PD, _PD]),
+        "fb_A": (None, [ct.POINTER(_Params), _PD, _PD]),
+        "fb_Adot": (None, [ct.POINTER(_Params), _PD, _PD, _PD]),
+        "fb_C": (ct.c_int, [ct.POINTER(_Params), _PD, _PD]),
+        "fb_Cdot": (ct.c_int, [ct.POINTER(_Params), _PD, _PD, _PD]),
+        "fb_type2_measure": (_D, [ct.POINTER(_Params), _PD]),
+        "fb_cond_AQp": (_D, [ct.POINTER(_Params), _PD]),
+        "fb_ik": (ct.c_int, [ct.POINTER(_Params), _D, _D, _PD]),
+        "fb_ik_velocity": (ct.c_int, [ct.POINTER(_Params), _PD, _D, _D, _PD]),
+        "fb_fk_actuated": (ct.c_int, [ct.POINTER(_Params), _D, _D, _PD]),
+        "fb_serial_dynamics": (None, [ct.POINTER(_Params), _D, _D, _D, _D, _PD, _PD, _PD]),
+        "fb_H_h": (None, [ct.POINTER(_Params), _PD, _PD, _PD, _PD]),
+        "fb_forward_dynamics": (ct.c_int, [ct.POINTER(_Params), _D, _PD, _PD, _D, _D, _PD]),
+        "fb_inverse_dynamics": (ct.c_int, [ct.POINTER(_Params), _PD, _PD, _PD, _PD]),
+        "fb_energy": (None, [ct.POINTER(_Params), _PD, _PD, _PD, _PD]),
+    }
+    for name, (res, args) in sig.items():
+        f = getattr(lib, name)
+        f.restype = res
+        f.argtypes = args
+    return lib
+
+
+def _vec(x, n: int) -> np.ndarray:
+    a = np.ascontiguousarray(x, dtype=float)
+    if a.shape != (n,):
+        raise ValueError(f"expected a vector of {n} values, got shape {a.shape}")
+    return a
+
+
+def _ptr(a: np.ndarray):
+    return a.ctypes.data_as(_PD)
+
+
+def _check(func: str, status: int, detail: str = "") -> None:
+    if status != 0:
+        raise MechanismError(func, status, detail)
+
+
+class Mechanism:
+    """The five-bar model for one parameter set."""
+
+    def __init__(self, params: Params | None = None):
+        self.params = params or Params()
+        self._p = self.params._c()
+        buf = ct.create_string_buffer(256)
+        status = _lib().fb_params_check(ct.byref(self._p), buf, 256)
+        _check("Params", status, buf.value.decode())
+
+    # kinematics ---------------------------------------------------------------
+    def phi(self, q) -> np.ndarray:
+        out = np.empty(4)
+        _lib().fb_phi(ct.byref(self._p), _ptr(_vec(q, 6)), _ptr(out))
+        return out
+
+    def A(self, q) -> np.ndarray:
+        out = np.empty(24)
+        _lib().fb_A(ct.byref(self._p), _ptr(_vec(q, 6)), _ptr(out))
+        return out.reshape(4, 6)
+
+    def Adot(self, q, dq) -> np.ndarray:
+        out = np.empty(24)
+        _lib().fb_Adot(ct.byref(self._p), _ptr(_vec(q, 6)), _ptr(_vec(dq, 6)), _ptr(out))
+        return out.reshape(4, 6)
+
+    def C(self, q) -> np.ndarray:
+        out = np.empty(12)
+        _check("C", _lib().fb_C(ct.byref(self._p), _ptr(_vec(q, 6)), _ptr(out)))
+        return out.reshape(6, 2)
+
+    def Cdot(self, q, dq) -> np.ndarray:
+        out = np.empty(12)
+        _check("Cdot", _lib().fb_Cdot(ct.byref(self._p), _ptr(_vec(q, 6)),
+                                      _ptr(_vec(dq, 6)), _ptr(out)))
+        return out.reshape(6, 2)
+
+    def type2_measure(self, q) -> float:
+        return float(_lib().fb_type2_measure(ct.byref(self._p), _ptr(_vec(q, 6))))
+
+    def cond_AQp(self, q) -> float:
+        return float(_lib().fb_cond_AQp(ct.byref(self._p), _ptr(_vec(q, 6))))
+
+    def ik(self, x: float, y: float) -> np.ndarray:
+        """Joint coordinates of the end-effector position (elbows out)."""
+        out = np.empty(6)
+        _check("ik", _lib().fb_ik(ct.byref(self._p), x, y, _ptr(out)), f"(x, y) = ({x}, {y})")
+        return out
+
+    def ik_velocity(self, q, vx: float, vy: float) -> np.ndarray:
+        out = np.empty(6)
+        _check("ik_velocity",
+               _lib().fb_ik_velocity(ct.byref(self._p), _ptr(_vec(q, 6)), vx, vy, _ptr(out)))
+        return out
+
+    def fk_actuated(self, t11: float, t21: float) -> np.ndarray:
+        """Generalised coordinates from the actuated joints (end effector above elbows)."""
+        out = np.empty(6)
+        _check("fk_actuated", _lib().fb_fk_actuated(ct.byref(self._p), t11, t21, _ptr(out)),
+               f"(t11, t21) = ({t11}, {t21})")
+        return out
+
+    # dynamics -----------------------------------------------------------------
+    def serial_dynamics(self, th1, th2, dth1, dth2):
+        """``(M, V, G)`` of one RR chain (eq. 2.28-2.32)."""
+        M, V, G = np.empty(4), np.empty(2), np.empty(2)
+        _lib().fb_serial_dynamics(ct.byref(self._p), th1, th2, dth1, dth2,
+                                  _ptr(M), _ptr(V), _ptr(G))
+        return M.reshape(2, 2), V, G
+
+    def H_h(self, q, dq):
+        H, h = np.empty(36), np.empty(6)
+        _lib().fb_H_h(ct.byref(self._p), _ptr(_vec(q, 6)), _ptr(_vec(dq, 6)), _ptr(H), _ptr(h))
+        return H.reshape(6, 6), h
+
+    def forward_dynamics(self, q, dq, tau1: float, tau2: float,
+                         lambda_c: float = 100.0) -> np.ndarray:
+        out = np.empty(6)
+        _check("forward_dynamics",
+               _lib().fb_forward_dynamics(ct.byref(self._p), lambda_c, _ptr(_vec(q, 6)),
+                                          _ptr(_vec(dq, 6)), tau1, tau2, _ptr(out)))
+        return out
+
+    def inverse_dynamics(self, q, dq):
+        """``(Ha, ha)`` with ``Ha ddqa + ha = tau`` (eq. 2.54-2.57)."""
+        Ha, ha = np.empty(4), np.empty(2)
+        _check("inverse_dynamics",
+               _lib().fb_inverse_dynamics(ct.byref(self._p), _ptr(_vec(q, 6)),
+                                          _ptr(_vec(dq, 6)), _ptr(Ha), _ptr(ha)))
+        return Ha.reshape(2, 2), ha
+
+    def energy(self, q, dq) -> tuple[float, float]:
+        """``(kinetic, potential)`` energy [J]."""
+        k, p = _D(), _D()
+        _lib().fb_energy(ct.byref(self._p), _ptr(_vec(q, 6)), _ptr(_vec(dq, 6)),
+                         ct.byref(k), ct.byref(p))
+        return k.value, p.value

@@ -1,0 +1,281 @@
+/*
+ * model.c - FiveBarPlant: the five-bar mechanism driven by two DC motors.
+ *
+ * State y = [q, dq] with q = [x, y, t11, t12, t21, t22]; the constrained
+ * dynamics of eq. 2.42 (Baumgarte stabilised) are integrated over each
+ * communication step by Dormand-Prince 5(4) with error control, the motor
+ * currents held constant over the step, tau_i = Kt * i_i (limited to
+ * +/- Kt * i_max when i_max > 0).
+ */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "fmu.h"
+#include "mechanism.h"
+#include "ode.h"
+
+/* Value references: the order of the variable table below. */
+enum {
+    VR_m1, VR_m2, VR_l0, VR_l1, VR_l2, VR_lg1, VR_lg2, VR_Jz1, VR_Jz2, VR_Kt, VR_g,
+    VR_x_start, VR_y_start, VR_vx_start, VR_vy_start, VR_lambda_c, VR_i_max, VR_rtol, VR_atol,
+    VR_i1, VR_i2,
+    VR_theta11, VR_theta12, VR_theta21, VR_theta22,
+    VR_omega11, VR_omega12, VR_omega21, VR_omega22,
+    VR_x, VR_y, VR_vx, VR_vy, VR_tau1, VR_tau2, VR_phi_norm,
+    VR_E_kin, VR_E_pot, VR_type2_measure, VR_n_rhs, VR_n_steps, VR_n_rejected,
+    N_VARS
+};
+
+#define PAR(name, start, min, max, unit, desc) \
+    [VR_##name] = {#name, FMU_REAL, FMU_PARAMETER, FMU_FIXED, start, min, max, unit, desc, NULL}
+#define IN(name, unit, desc) \
+    [VR_##name] = {#name, FMU_REAL, FMU_INPUT, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, NULL}
+#define OUT(name, unit, deps, desc) \
+    [VR_##name] = {#name, FMU_REAL, FMU_OUTPUT, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, deps}
+#define LOCAL(name, unit, desc) \
+    [VR_##name] = {#name, FMU_REAL, FMU_LOCAL, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, NULL}
+
+#define PI 3.14159265358979323846
+
+static const fmu_variable kVars[N_VARS] = {
+    PAR(m1, 0.0620, 0.0, 1e4, "kg", "mass of the proximal links (both chains)"),
+    PAR(m2, 0.1105, 0.0, 1e4, "kg", "mass of the distal links (both chains)"),
+    PAR(l0, 0.0500, 0.0, 1e4, "m", "half the distance between the two motor axes"),
+    PAR(l1, 0.1200, 0.0, 1e4, "m", "length of the proximal links"),
+    PAR(l2, 0.1600, 0.0, 1e4, "m", "length of the distal links"),
+    PAR(lg1, 0.0600, 0.0, 1e4, "m", "centre of mass of a proximal link from its motor axis"),
+    PAR(lg2, 0.0680, 0.0, 1e4, "m", "centre of mass of a distal link from its elbow"),
+    PAR(Jz1, 0.00027510, 0.0, 1e4, "kg.m2", "inertia of a proximal link about its centre of mass"),
+    PAR(Jz2, 0.00045380, 0.0, 1e4, "kg.m2", "inertia of a distal link about its centre of mass"),
+    PAR(Kt, 0.05632, 0.0, 1e4, "N.m/A", "motor torque constant: tau = Kt * i"),
+    PAR(g, 9.81, 0.0, 100.0, "m/s2", "gravitational acceleration, along -y"),
+    PAR(x_start, 0.0, -1e4, 1e4, "m", "end-effector x at the start (working mode elbows out)"),
+    PAR(y_start, 0.108, -1e4, 1e4, "m", "end-effector y at the start"),
+    PAR(vx_start, -PI / 10.0, -1e4, 1e4, "m/s", "end-effector x velocity at the start"),
+    PAR(vy_start, 0.0, -1e4, 1e4, "m/s", "end-effector y velocity at the start"),
+    PAR(lambda_c, 100.0, 0.0, 1e4, "1/s", "Baumgarte constant of the loop-closure constraints"),
+    PAR(i_max, 0.0, 0.0, 1e6, "A", "motor current limit, |i| <= i_max (0: no limit)"),
+    PAR(rtol, 1e-9, 1e-14, 1e-2, NULL, "relative error tolerance of the integrator"),
+    PAR(atol, 1e-12, 1e-16, 1.0, NULL, "absolute error tolerance of the integrator"),
+    IN(i1, "A", "current of the right motor (drives theta11)"),
+    IN(i2, "A", "current of the left motor (drives theta21)"),
+    OUT(theta11, "rad", "", "right proximal joint angle (actuated)"),
+    OUT(theta12, "rad", "", "right distal joint angle, relative to the proximal link"),
+    OUT(theta21, "rad", "", "left proximal joint angle (actuated, mirrored frame)"),
+    OUT(theta22, "rad", "", "left distal joint angle, relative to the proximal link"),
+    OUT(omega11, "rad/s", "", "rate of theta11"),
+    OUT(omega12, "rad/s", "", "rate of theta12"),
+    OUT(omega21, "rad/s", "", "rate of theta21"),
+    OUT(omega22, "rad/s", "", "rate of theta22"),
+    OUT(x, "m", "", "end-effector x"),
+    OUT(y, "m", "", "end-effector y"),
+    OUT(vx, "m/s", "", "end-effector x velocity"),
+    OUT(vy, "m/s", "", "end-effector y velocity"),
+    OUT(tau1, "N.m", "i1", "torque of the right motor, Kt * i1 (after the current limit)"),
+    OUT(tau2, "N.m", "i2", "torque of the left motor, Kt * i2 (after the current limit)"),
+    OUT(phi_norm, "m", "", "2-norm of the loop-closure residual phi(q)"),
+    LOCAL(E_kin, "J", "kinetic energy of the mechanism"),
+    LOCAL(E_pot, "J", "potential energy of the mechanism (zero at y = 0)"),
+    LOCAL(type2_measure, NULL,
+          "|sin| of the angle between the distal links: 0 at a Type-2 singularity"),
+    LOCAL(n_rhs, NULL, "number of right-hand-side evaluations since initialization"),
+    LOCAL(n_steps, NULL, "number of accepted integrator steps since initialization"),
+    LOCAL(n_rejected, NULL, "number of rejected integrator steps since initialization"),
+};
+
+/* Below TYPE2_NEAR a warning is logged (once per approach); the approach ends
+ * when the measure rises above TYPE2_CLEAR. */
+#define TYPE2_NEAR 0.02
+#define TYPE2_CLEAR 0.05
+
+typedef struct {
+    fb_params p;
+    double Kt, lambda_c;
+    double y[12];        /* q, dq */
+    double tau[2];       /* torques held over the current step */
+    ode_solver ode;
+    int near_type2;      /* inside an approach to a Type-2 singularity */
+    int type2_warnings;  /* warnings logged during the current step */
+    double type2_t, type2_measure, type2_cond;
+} plant;
+
+static void read_params(const double *v, plant *pl)
+{
+    pl->p.m1 = v[VR_m1];
+    pl->p.m2 = v[VR_m2];
+    pl->p.l0 = v[VR_l0];
+    pl->p.l1 = v[VR_l1];
+    pl->p.l2 = v[VR_l2];
+    pl->p.lg1 = v[VR_lg1];
+    pl->p.lg2 = v[VR_lg2];
+    pl->p.Jz1 = v[VR_Jz1];
+    pl->p.Jz2 = v[VR_Jz2];
+    pl->p.g = v[VR_g];
+    pl->Kt = v[VR_Kt];
+    pl->lambda_c = v[VR_lambda_c];
+}
+
+static fmi2Status plant_start(fmu_instance *inst)
+{
+    double *v = fmu_values(inst);
+    plant *pl = fmu_data(inst);
+    char msg[256];
+    memset(pl, 0, sizeof *pl);
+    read_params(v, pl);
+    if (fb_params_check(&pl->p, msg, sizeof msg) != FB_OK) {
+        fmu_log(inst, fmi2Error, "logStatusError", "%s", msg);
+        return fmi2Error;
+    }
+    if (!(pl->Kt > 0.0)) {
+        fmu_log(inst, fmi2Error, "logStatusError",
+                "parameter Kt = %g is not physical: allowed range (0, 1e4]", pl->Kt);
+        return fmi2Error;
+    }
+    const double xs = v[VR_x_start], ys = v[VR_y_start];
+    fb_status st = fb_ik(&pl->p, xs, ys, pl->y);
+    if (st == FB_UNREACHABLE) {
+        fmu_log(inst, fmi2Error, "logStatusError",
+                "start pose (x_start, y_start) = (%g, %g) m is outside the workspace: a chain "
+                "of lengths l1 = %g, l2 = %g from its motor at x = +/-l0 = +/-%g cannot reach it",
+                xs, ys, pl->p.l1, pl->p.l2, pl->p.l0);
+        return fmi2Error;
+    }
+    if (st != FB_OK) {
+        fmu_log(inst, fmi2Error, "logStatusError",
+                "start pose (x_start, y_start) = (%g, %g) m: %s (a chain fully stretched or "
+                "folded)", xs, ys, fb_status_string(st));
+        return fmi2Error;
+    }
+    if (fb_type2_measure(&pl->p, pl->y) < 1e-6) {
+        fmu_log(inst, fmi2Error, "logStatusError",
+                "start pose (x_start, y_start) = (%g, %g) m is a Type-2 singularity (distal "
+                "links collinear)", xs, ys);
+        return fmi2Error;
+    }
+    st = fb_ik_velocity(&pl->p, pl->y, v[VR_vx_start], v[VR_vy_start], pl->y + 6);
+    if (st != FB_OK) {
+        fmu_log(inst, fmi2Error, "logStatusError",
+                "start velocity (vx_start, vy_start) = (%g, %g) m/s at (%g, %g) m: %s",
+                v[VR_vx_start], v[VR_vy_start], xs, ys, fb_status_string(st));
+        return fmi2Error;
+    }
+    ode_init(&pl->ode, 12, v[VR_rtol], v[VR_atol]);
+    pl->near_type2 = fb_type2_measure(&pl->p, pl->y) < TYPE2_NEAR;
+    return fmi2OK;
+}
+
+static double limited_current(double i, double i_max)
+{
+    if (i_max > 0.0)
+        return fmin(i_max, fmax(-i_max, i));
+    return i;
+}
+
+static int plant_rhs(void *ctx, double t, const double *y, double *dydt, char *msg,
+                     size_t msg_size)
+{
+    plant *pl = ctx;
+    memcpy(dydt, y + 6, 6 * sizeof y[0]);
+    fb_status st = fb_forward_dynamics(&pl->p, pl->lambda_c, y, y + 6, pl->tau[0], pl->tau[1],
+                                       dydt + 6);
+    if (st != FB_OK) {
+        snprintf(msg, msg_size, "forward dynamics at t = %.17g: %s (%s)", t,
+                 fb_status_string(st),
+                 st == FB_SINGULAR ? "constraint Jacobian A(q) rank-deficient"
+                                   : "state or accelerations not finite");
+        return 1;
+    }
+    return 0;
+}
+
+/* After each accepted integrator step: watch for Type-2 singularities. */
+static void plant_on_step(void *ctx, double t, const double *y)
+{
+    plant *pl = ctx;
+    const double m = fb_type2_measure(&pl->p, y);
+    if (!pl->near_type2 && m < TYPE2_NEAR) {
+        pl->near_type2 = 1;
+        pl->type2_warnings++;
+        pl->type2_t = t;
+        pl->type2_measure = m;
+        pl->type2_cond = fb_cond_AQp(&pl->p, y);
+    } else if (pl->near_type2 && m > TYPE2_CLEAR) {
+        pl->near_type2 = 0;
+    }
+}
+
+static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
+{
+    double *v = fmu_values(inst);
+    plant *pl = fmu_data(inst);
+    char msg[384];
+    pl->tau[0] = pl->Kt * limited_current(v[VR_i1], v[VR_i_max]);
+    pl->tau[1] = pl->Kt * limited_current(v[VR_i2], v[VR_i_max]);
+    pl->type2_warnings = 0;
+    double tt = t;
+    ode_status st = ode_integrate(&pl->ode, plant_rhs, plant_on_step, pl, &tt, t + h, pl->y,
+                                  msg, sizeof msg);
+    fmi2Status status = fmi2OK;
+    if (pl->type2_warnings) {
+        fmu_log(inst, fmi2Warning, "logStatusWarning",
+                "passing close to a Type-2 singularity at t = %.6f s: |sin| of the angle "
+                "between the distal links = %.3g, cond(A Qp) = %.3g; integrating on under "
+                "error control", pl->type2_t, pl->type2_measure, pl->type2_cond);
+        status = fmi2Warning;
+    }
+    if (st != ODE_OK) {
+        fmu_log(inst, fmi2Error, "logStatusError",
+                "integration of [%.17g, %.17g] s failed at t = %.17g s: %s", t, t + h, tt, msg);
+        return fmi2Error;
+    }
+    return status;
+}
+
+static void plant_outputs(fmu_instance *inst)
+{
+    double *v = fmu_values(inst);
+    const plant *pl = fmu_data(inst);
+    const double *q = pl->y, *dq = pl->y + 6;
+    double phi[4], ek, ep;
+    v[VR_x] = q[0];
+    v[VR_y] = q[1];
+    v[VR_theta11] = q[2];
+    v[VR_theta12] = q[3];
+    v[VR_theta21] = q[4];
+    v[VR_theta22] = q[5];
+    v[VR_vx] = dq[0];
+    v[VR_vy] = dq[1];
+    v[VR_omega11] = dq[2];
+    v[VR_omega12] = dq[3];
+    v[VR_omega21] = dq[4];
+    v[VR_omega22] = dq[5];
+    /* tau follows the inputs directly (feedthrough). */
+    v[VR_tau1] = pl->Kt * limited_current(v[VR_i1], v[VR_i_max]);
+    v[VR_tau2] = pl->Kt * limited_current(v[VR_i2], v[VR_i_max]);
+    fb_phi(&pl->p, q, phi);
+    v[VR_phi_norm] = sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2] + phi[3] * phi[3]);
+    fb_energy(&pl->p, q, dq, &ek, &ep);
+    v[VR_E_kin] = ek;
+    v[VR_E_pot] = ep;
+    v[VR_type2_measure] = fb_type2_measure(&pl->p, q);
+    v[VR_n_rhs] = (double)pl->ode.n_rhs;
+    v[VR_n_steps] = (double)pl->ode.n_steps;
+    v[VR_n_rejected] = (double)pl->ode.n_rejected;
+}
+
+const fmu_model fmu_model_definition = {
+    .identifier = "FiveBarPlant",
+    .version = "0.1.0",
+    .description = "2-DOF five-bar parallel mechanism (two RR chains coupled by loop-closure "
+                   "constraints, Baumgarte stabilised) driven by two DC motors",
+    .vars = kVars,
+    .nvars = N_VARS,
+    .data_size = sizeof(plant),
+    .default_stop = 1.0,
+    .default_step = 1e-3,
+    .default_tolerance = 1e-9,
+    .start = plant_start,
+    .do_step = plant_do_step,
+    .outputs = plant_outputs,
+};
