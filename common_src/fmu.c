@@ -822,12 +822,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     if (!isfinite(t) || fabs(t - inst->time) > 1e-9 * fmax(1.0, fabs(inst->time)))
         return log_error(inst, "fmi2DoStep: communication point %.17g does not match the "
                          "FMU's time %.17g", t, inst->time);
-    const double t_end = inst->time + h;
+    /* The master's communication point is the time base (it may differ from
+     * the FMU's by rounding): the step ends exactly at t + h. */
+    const double t_end = t + h;
     if (inst->stop_defined &&
         t_end > inst->stop_time + 1e-9 * fmax(1.0, fabs(inst->stop_time)))
         return log_error(inst, "fmi2DoStep: step to t = %.17g goes past the stop time %.17g",
                          t_end, inst->stop_time);
-    fmi2Status s = inst->model->do_step(inst, inst->time, h);
+    fmi2Status s = inst->model->do_step(inst, t, h);
     if (s > fmi2Warning)
         return model_status(inst, s);
     inst->time = t_end;

@@ -17,6 +17,10 @@ static const int kActuated[2] = {Q11, Q21};
  * 1e300 that is finite but makes no mechanism. */
 #define FB_PARAM_MAX 1.0e4
 
+/* Inverse kinematics refuses poses with |sin t_i2| below this: a chain
+ * (nearly) fully stretched or folded, where joint rates blow up. */
+#define FB_IK_SINGULAR_SIN 1.0e-6
+
 void fb_params_nominal(fb_params *p)
 {
     p->m1 = 0.0620;
@@ -315,10 +319,12 @@ static fb_status chain_ik(const fb_params *p, double dx, double dy, double *th1,
     const double c2 = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
     if (!isfinite(c2))
         return FB_NOT_FINITE;
-    if (c2 > 1.0 || c2 < -1.0)
+    /* Within rounding of |c2| = 1 the chain is fully stretched or folded:
+     * singular rather than unreachable. */
+    if (fabs(c2) > 1.0 + 1e-12)
         return FB_UNREACHABLE;
-    const double s2 = sqrt(1.0 - c2 * c2);
-    if (s2 < 1e-9)
+    const double s2 = sqrt(fmax(0.0, 1.0 - c2 * c2));
+    if (s2 < FB_IK_SINGULAR_SIN)
         return FB_SINGULAR;
     *th2 = atan2(s2, c2);
     *th1 = wrap_angle(atan2(dy, dx) - atan2(l2 * s2, l1 + l2 * c2));

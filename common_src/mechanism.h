@@ -80,7 +80,7 @@ double fb_cond_AQp(const fb_params *p, const double q[6]);
 /* Inverse kinematics in the working mode "elbows out" (t12, t22 in (0, pi)):
  * q from the end-effector position.  FB_UNREACHABLE (q untouched) when a
  * chain cannot reach (x, y); FB_SINGULAR when a chain would be fully
- * stretched or folded (|sin t_i2| < 1e-9). */
+ * stretched or folded (|sin t_i2| < 1e-6). */
 fb_status fb_ik(const fb_params *p, double x, double y, double q[6]);
 
 /* Joint velocities dq from the end-effector velocity (vx, vy) at q by the

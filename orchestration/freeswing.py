@@ -1,0 +1,87 @@
+"""Free swing of the plant FMU: zero motor current, released at the start pose.
+
+With gravity and no torque the linkage falls, passes Type-2 singularities and
+flips its elbows; total mechanical energy stays constant, which makes the run
+a check of the plant's integration as much as a demonstration.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import fmpy
+import numpy as np
+
+from .paths import PLANT_FMU, require
+
+RECORDED = ["theta11", "theta12", "theta21", "theta22", "x", "y", "vx", "vy", "phi_norm",
+            "E_kin", "E_pot", "type2_measure", "n_rhs"]
+
+
+def simulate(stop_time: float = 1.0, step: float = 1e-3, start_values: dict | None = None,
+             fmu: Path = PLANT_FMU) -> np.ndarray:
+    """Run the plant with zero currents and return fmpy's structured result array."""
+    values = {"vx_start": 0.0, "vy_start": 0.0}
+    values.update(start_values or {})
+    return fmpy.simulate_fmu(str(require(fmu)), stop_time=stop_time, step_size=step,
+                             output_interval=step, start_values=values, output=RECORDED)
+
+
+def summarize(result: np.ndarray) -> dict:
+    """Energy drift, constraint residual and solver cost of a free-swing result."""
+    energy = result["E_kin"] + result["E_pot"]
+    signed = np.sin(result["theta11"] + result["theta12"] + result["theta21"] + result["theta22"])
+    crossings = result["time"][1:][np.diff(np.sign(signed)) != 0]
+    return {
+        "stop_time": float(result["time"][-1]),
+        "energy_J": float(energy[0]),
+        "energy_drift_J": float(np.max(np.abs(energy - energy[0]))),
+        "phi_norm_max_m": float(np.max(result["phi_norm"])),
+        "rhs_evaluations": int(result["n_rhs"][-1]),
+        "type2_crossings_s": [round(float(t), 4) for t in crossings],
+    }
+
+
+def plot(result: np.ndarray, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = result["time"]
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    for name in ("theta11", "theta12", "theta21", "theta22"):
+        ax[0, 0].plot(t, result[name], label=name)
+    ax[0, 0].set(xlabel="t [s]", ylabel="joint angle [rad]", title="joint angles")
+    ax[0, 0].legend()
+    ax[0, 1].plot(result["x"], result["y"])
+    ax[0, 1].plot(result["x"][0], result["y"][0], "o", label="start")
+    ax[0, 1].set(xlabel="x [m]", ylabel="y [m]", title="end-effector path", aspect="equal")
+    ax[0, 1].legend()
+    energy = result["E_kin"] + result["E_pot"]
+    ax[1, 0].plot(t, energy - energy[0])
+    ax[1, 0].set(xlabel="t [s]", ylabel="E(t) - E(0) [J]", title="energy drift")
+    ax[1, 1].semilogy(t, np.maximum(result["phi_norm"], 1e-18), label="|phi(q)| [m]")
+    ax[1, 1].semilogy(t, np.maximum(result["type2_measure"], 1e-18),
+                      label="Type-2 measure |sin(distal angle)|")
+    ax[1, 1].set(xlabel="t [s]", title="constraint residual and singularity")
+    ax[1, 1].legend()
+    fig.suptitle("FiveBarPlant free swing (zero current, from rest)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run(out: Path, stop_time: float = 1.0, step: float = 1e-3,
+        start_values: dict | None = None) -> dict:
+    """Simulate, write ``freeswing.csv``, ``freeswing.png`` and ``summary.json`` to ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    result = simulate(stop_time, step, start_values)
+    fmpy.util.write_csv(str(out / "freeswing.csv"), result)
+    plot(result, out / "freeswing.png")
+    summary = summarize(result)
+    summary.update({"step_s": step, "start_values": start_values or {},
+                    "fmu": str(PLANT_FMU), "fmpy": fmpy.__version__})
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary

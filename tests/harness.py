@@ -1,0 +1,123 @@
+"""A small FMI 2.0 co-simulation driver for the tests, on fmpy's low-level API.
+
+It keeps every log message, returns FMI status codes instead of hiding them,
+and reads and writes variables by name.
+"""
+
+from __future__ import annotations
+
+import atexit
+import ctypes as ct
+import shutil
+import tempfile
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Error,
+    fmi2LastSuccessfulTime,
+    fmi2OK,
+    fmi2Warning,
+)
+
+__all__ = ["FmuUnderTest", "FMICallException", "fmi2OK", "fmi2Warning", "fmi2Error", "unpacked"]
+
+_libc = ct.CDLL(None)
+_libc.calloc.restype = ct.c_void_p
+_libc.calloc.argtypes = [ct.c_size_t, ct.c_size_t]
+_libc.free.argtypes = [ct.c_void_p]
+
+
+@cache
+def unpacked(fmu_path: str):
+    """Extract an FMU once per test session; returns (directory, model description)."""
+    directory = tempfile.mkdtemp(prefix="fivebar-test-")
+    atexit.register(shutil.rmtree, directory, True)
+    extract(fmu_path, directory)
+    return directory, read_model_description(fmu_path)
+
+
+class FmuUnderTest:
+    """One instance of an FMU, driven call by call."""
+
+    def __init__(self, fmu_path: Path, name: str = "instance", logging_on: bool = False):
+        directory, md = unpacked(str(fmu_path))
+        self.md = md
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.messages: list[tuple[int, str, str]] = []  # (status, category, message)
+        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=directory,
+                               modelIdentifier=md.coSimulation.modelIdentifier,
+                               instanceName=name)
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._log)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        self._callbacks = cb  # keep the C callbacks alive with the instance
+        self.slave.instantiate(callbacks=cb, loggingOn=logging_on)
+        self.time = 0.0
+
+    def _log(self, env, instance, status, category, message):
+        self.messages.append((status, (category or b"").decode(), (message or b"").decode()))
+
+    # variables ------------------------------------------------------------------
+    def vr(self, name: str) -> int:
+        return self.variables[name].valueReference
+
+    def set(self, **values: float) -> None:
+        reals = {k: v for k, v in values.items() if self.variables[k].type == "Real"}
+        ints = {k: v for k, v in values.items() if self.variables[k].type == "Integer"}
+        if reals:
+            self.slave.setReal([self.vr(k) for k in reals], [float(v) for v in reals.values()])
+        if ints:
+            self.slave.setInteger([self.vr(k) for k in ints], [int(v) for v in ints.values()])
+
+    def get(self, *names: str) -> np.ndarray:
+        return np.array(self.slave.getReal([self.vr(n) for n in names]))
+
+    def get1(self, name: str) -> float:
+        return float(self.get(name)[0])
+
+    # lifecycle ------------------------------------------------------------------
+    def initialize(self, start_time: float = 0.0, **values: float) -> None:
+        self.slave.setupExperiment(startTime=start_time)
+        self.set(**values)
+        self.slave.enterInitializationMode()
+        self.slave.exitInitializationMode()
+        self.time = start_time
+
+    def step(self, h: float) -> int:
+        """One fmi2DoStep from the current time; returns the status (raises on error)."""
+        status = self.slave.fmi2DoStep(self.slave.component, self.time, h, 1)
+        self.time = self.time + h
+        return status
+
+    def last_successful_time(self) -> float:
+        return self.slave.getRealStatus(fmi2LastSuccessfulTime)
+
+    def run(self, t_end: float, h: float, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
+        """Step by ``h`` (inputs held) until ``t_end``; returns (times, values[n, len(names)])."""
+        n = int(round((t_end - self.time) / h))
+        times, rows = [self.time], [self.get(*names)]
+        for _ in range(n):
+            self.step(h)
+            times.append(self.time)
+            rows.append(self.get(*names))
+        return np.array(times), np.array(rows)
+
+    def errors(self) -> list[str]:
+        return [m for s, _, m in self.messages if s >= fmi2Error]
+
+    def warnings(self) -> list[str]:
+        return [m for s, _, m in self.messages if s == fmi2Warning]
+
+    def free(self) -> None:
+        """Free the instance (fmpy's freeInstance also unloads the library)."""
+        self.slave.freeInstance()

@@ -1,0 +1,343 @@
+"""FiveBarPlant.fmu through its FMI interface: physics, numerics, FMU behaviour."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+from harness import FMICallException, FmuUnderTest, fmi2Error, fmi2OK, fmi2Warning
+from scipy.integrate import solve_ivp
+
+from orchestration.mechanism import Mechanism, Params
+
+STATE = ["x", "y", "theta11", "theta12", "theta21", "theta22",
+         "vx", "vy", "omega11", "omega12", "omega21", "omega22"]
+KT = 0.05632
+# Sample 11 of Table 4 (the all-plus bound), a parameter set different from the nominal.
+SAMPLE11 = dict(m1=0.068200, m2=0.12155, l0=0.052500, l1=0.12600, l2=0.16800, lg1=0.066000,
+                lg2=0.074800, Jz1=0.00030261, Jz2=0.00049918)
+
+
+def make(plant_fmu, name="plant", **values) -> FmuUnderTest:
+    inst = FmuUnderTest(plant_fmu, name)
+    inst.initialize(**values)
+    return inst
+
+
+def test_fmpy_validate_reports_no_problem(plant_fmu):
+    assert validate_fmu(str(plant_fmu)) == []
+
+
+def test_interface_is_the_spec(plant_fmu):
+    """Names, causalities and units of SPEC section 4 (public API)."""
+    md = FmuUnderTest(plant_fmu).md
+    v = {x.name: x for x in md.modelVariables}
+    expected = {"i1": ("input", "A"), "i2": ("input", "A")}
+    for n in ("theta11", "theta12", "theta21", "theta22"):
+        expected[n] = ("output", "rad")
+    for n in ("omega11", "omega12", "omega21", "omega22"):
+        expected[n] = ("output", "rad/s")
+    expected.update({"x": ("output", "m"), "y": ("output", "m"), "vx": ("output", "m/s"),
+                     "vy": ("output", "m/s"), "tau1": ("output", "N.m"),
+                     "tau2": ("output", "N.m"), "phi_norm": ("output", "m")})
+    for n in ("m1", "m2", "l0", "l1", "l2", "lg1", "lg2", "Jz1", "Jz2", "Kt", "g", "x_start",
+              "y_start", "vx_start", "vy_start", "lambda_c", "i_max"):
+        expected[n] = ("parameter", v[n].unit)
+    for name, (causality, unit) in expected.items():
+        assert name in v, name
+        assert v[name].causality == causality, name
+        assert v[name].unit == unit, name
+        assert v[name].description, name
+    defaults = {k: float(v[k].start) for k in ("m1", "m2", "l0", "l1", "l2", "lg1", "lg2",
+                                                "Jz1", "Jz2", "Kt", "g", "x_start", "y_start",
+                                                "vx_start", "vy_start", "i_max")}
+    assert defaults == {"m1": 0.062, "m2": 0.1105, "l0": 0.05, "l1": 0.12, "l2": 0.16,
+                        "lg1": 0.06, "lg2": 0.068, "Jz1": 0.0002751, "Jz2": 0.0004538,
+                        "Kt": KT, "g": 9.81, "x_start": 0.0, "y_start": 0.108,
+                        "vx_start": -math.pi / 10, "vy_start": 0.0, "i_max": 0.0}
+    outputs = {md.modelVariables[u.variable.valueReference].name: u
+               for u in md.outputs}
+    assert [d.name for d in outputs["tau1"].dependencies] == ["i1"]
+    assert outputs["theta11"].dependencies == []
+
+
+def test_start_state_from_inverse_kinematics(plant_fmu):
+    """The published start pose and the velocity of eq. 4.13."""
+    p = make(plant_fmu)
+    t11, t12, t21, t22 = p.get("theta11", "theta12", "theta21", "theta22")
+    assert abs(t11 - 0.5375391526) < 1e-9 and abs(t21 - 0.5375391526) < 1e-9
+    assert abs(t12 - 2.3088002103) < 1e-9 and abs(t22 - 2.3088002103) < 1e-9
+    vx, vy = p.get("vx", "vy")
+    assert vx == pytest.approx(-math.pi / 10, abs=1e-15) and vy == 0.0
+    assert p.get1("phi_norm") < 1e-15
+
+
+def test_kinetic_energy_conserved_without_gravity(plant_fmu):
+    """g = 0, zero current, moving start: kinetic energy constant to 1e-9 relative over 1 s."""
+    p = make(plant_fmu, g=0.0)
+    _, rows = p.run(1.0, 1e-3, ["E_kin", "phi_norm", "E_pot"])
+    ek = rows[:, 0]
+    assert ek[0] > 1e-4
+    drift = np.max(np.abs(ek - ek[0])) / ek[0]
+    assert drift < 1e-9, f"relative kinetic energy drift {drift:.3g}"
+    assert np.all(rows[:, 2] == 0.0)
+    assert rows[:, 1].max() < 1e-10
+
+
+def test_free_swing_conserves_energy_through_type2_singularities(plant_fmu):
+    """Gravity, zero current, from rest: energy constant to 1e-8 J over 1 s, |phi| < 1e-10 m.
+
+    The swing passes Type-2 singularities (first at t = 0.091 s, SPEC section 1) and flips
+    the elbows; each approach is reported once by a warning naming the time.
+    """
+    p = make(plant_fmu, vx_start=0.0)
+    names = ["E_kin", "E_pot", "phi_norm", "theta11", "theta12", "theta21", "theta22"]
+    t, rows = p.run(1.0, 1e-3, names)
+    energy = rows[:, 0] + rows[:, 1]
+    drift = np.max(np.abs(energy - energy[0]))
+    assert drift < 1e-8, f"energy drift {drift:.3g} J"
+    assert rows[:, 2].max() < 1e-10, f"max |phi| {rows[:, 2].max():.3g} m"
+    signed = np.sin(rows[:, 3:7].sum(axis=1))  # det(A Qp) / l2^2
+    crossings = t[1:][np.diff(np.sign(signed)) != 0]
+    assert len(crossings) >= 3
+    assert abs(crossings[0] - 0.091) <= 1.5e-3, crossings
+    assert rows[:, 4].min() < 0.0, "the elbows flip (theta12 leaves (0, pi))"
+    warnings = [m for m in p.warnings() if "Type-2" in m]
+    assert len(warnings) == len(crossings), warnings
+    assert "t = 0.08" in warnings[0] and "cond(A Qp)" in warnings[0]
+
+
+def test_communication_step_sizes_land_exactly_and_agree(plant_fmu):
+    """1e-5 s to 1 s steps end exactly on the communication point and give the same motion."""
+    finals = {}
+    for h, t_end in ((1e-5, 0.02), (1e-3, 0.02), (0.02, 0.02)):
+        p = make(plant_fmu, vx_start=0.0)
+        n = int(round(t_end / h))
+        for k in range(n):
+            p.slave.fmi2DoStep(p.slave.component, k * h, h, 1)
+            assert p.last_successful_time() == (k * h) + h
+        finals[h] = p.get(*STATE)
+    for h in (1e-5, 1e-3):
+        assert np.max(np.abs(finals[h] - finals[0.02])) < 1e-8, h
+    p = make(plant_fmu, vx_start=0.0)
+    for k in range(3):
+        p.slave.fmi2DoStep(p.slave.component, float(k), 1.0, 1)
+    assert p.last_successful_time() == 3.0
+    assert p.get1("phi_norm") < 1e-9
+
+
+def test_motor_law_and_current_limit(plant_fmu):
+    """tau = Kt i, limited to Kt i_max; the limit acts in the dynamics, not only the output."""
+    p = make(plant_fmu)
+    p.set(i1=2.0, i2=-1.0)
+    assert list(p.get("tau1", "tau2")) == [KT * 2.0, KT * -1.0]
+    limited = make(plant_fmu, "limited", i_max=1.5)
+    limited.set(i1=2.0, i2=-1.0)
+    assert list(limited.get("tau1", "tau2")) == [KT * 1.5, KT * -1.0]
+    direct = make(plant_fmu, "direct")
+    direct.set(i1=1.5, i2=-1.0)
+    _, a = limited.run(0.1, 1e-3, STATE)
+    _, b = direct.run(0.1, 1e-3, STATE)
+    assert np.array_equal(a, b)
+
+
+def test_fmu_matches_the_c_model_under_constant_current(plant_fmu):
+    """FMU motion under constant currents equals an independent integration of eq. 2.42."""
+    i1, i2 = 0.8, -0.5
+    p = make(plant_fmu)
+    p.set(i1=i1, i2=i2)
+    t, rows = p.run(0.2, 1e-3, STATE)
+    mech = Mechanism(Params())
+
+    def rhs(_t, y):
+        return np.concatenate([y[6:], mech.forward_dynamics(y[:6], y[6:], KT * i1, KT * i2)])
+
+    ref = solve_ivp(rhs, (0, t[-1]), rows[0], method="DOP853", rtol=1e-12, atol=1e-14,
+                    t_eval=t)
+    err = np.max(np.abs(ref.y.T[:, :6] - rows[:, :6]))
+    assert err < 1e-7, f"max position difference {err:.3g}"
+
+
+def test_fmu_state_round_trips_are_bit_identical(plant_fmu):
+    """Get/SetFMUstate and Serialize/DeSerialize continue bit for bit."""
+    p = make(plant_fmu)
+    p.set(i1=0.3, i2=0.1)
+    p.run(0.2, 1e-3, ["x"])
+    state = p.slave.getFMUstate()
+    t_saved = p.time
+    serialized = p.slave.serializeFMUstate(state)
+    _, first = p.run(0.4, 1e-3, STATE)
+    p.slave.setFMUstate(state)
+    p.time = t_saved
+    _, again = p.run(0.4, 1e-3, STATE)
+    assert np.array_equal(first, again)
+    # Into another instance, via bytes.
+    other = make(plant_fmu, "other", g=0.0)
+    restored = other.slave.deSerializeFMUstate(serialized)
+    other.slave.setFMUstate(restored)
+    other.time = t_saved
+    _, third = other.run(0.4, 1e-3, STATE)
+    assert np.array_equal(first, third)
+    p.slave.freeFMUstate(state)
+    other.slave.freeFMUstate(restored)
+    with pytest.raises(FMICallException):
+        other.slave.deSerializeFMUstate(serialized[:-8])
+    assert "not a serialized state" in other.errors()[-1]
+
+
+def test_reset_gives_the_same_results_as_a_fresh_instance(plant_fmu):
+    fresh = make(plant_fmu, "fresh", **SAMPLE11)
+    _, a = fresh.run(0.3, 1e-3, STATE)
+    reused = make(plant_fmu, "reused", g=1.0)
+    reused.run(0.1, 1e-3, STATE)
+    reused.slave.reset()
+    reused.initialize(**SAMPLE11)
+    _, b = reused.run(0.3, 1e-3, STATE)
+    assert np.array_equal(a, b)
+
+
+def test_two_instances_with_different_parameters_do_not_interfere(plant_fmu):
+    alone_a = make(plant_fmu, "alone_a")
+    _, ref_a = alone_a.run(0.2, 1e-3, STATE)
+    alone_b = make(plant_fmu, "alone_b", **SAMPLE11)
+    _, ref_b = alone_b.run(0.2, 1e-3, STATE)
+    a = make(plant_fmu, "a")
+    b = make(plant_fmu, "b", **SAMPLE11)
+    rows_a, rows_b = [a.get(*STATE)], [b.get(*STATE)]
+    for _ in range(200):
+        a.step(1e-3)
+        b.step(1e-3)
+        rows_a.append(a.get(*STATE))
+        rows_b.append(b.get(*STATE))
+    assert np.array_equal(np.array(rows_a), ref_a)
+    assert np.array_equal(np.array(rows_b), ref_b)
+    assert not np.array_equal(ref_a, ref_b)
+
+
+# ---------------------------------------------------------------- bad input
+# (variable, value, stage at which fmi2Error is expected, words the message must contain)
+BAD_PARAMETERS = [
+    ("m1", 0.0, "exit", ["m1", "0"]),
+    ("m2", -1.0, "set", ["m2", "-1", "range"]),
+    ("Jz1", float("nan"), "set", ["Jz1", "nan"]),
+    ("l1", float("inf"), "set", ["l1", "inf"]),
+    ("l2", 1e300, "set", ["l2", "1e+300", "range"]),
+    ("lg1", 0.2, "exit", ["lg1", "0.2", "outside link 1"]),
+    ("lg2", 0.0, "exit", ["lg2", "0"]),
+    ("Kt", 0.0, "exit", ["Kt", "0"]),
+    ("g", -9.81, "set", ["g", "-9.81"]),
+    ("x_start", 1.0, "exit", ["start pose", "outside the workspace"]),
+    ("y_start", math.sqrt(0.28**2 - 0.05**2), "exit", ["start pose", "singular"]),
+    ("l0", 0.5, "exit", ["start pose", "outside the workspace"]),
+    ("i_max", -1.0, "set", ["i_max", "-1"]),
+]
+
+
+@pytest.mark.parametrize("name,value,stage,words", BAD_PARAMETERS,
+                         ids=[f"{n}={v}" for n, v, _, _ in BAD_PARAMETERS])
+def test_non_physical_parameters_give_an_error_that_names_them(plant_fmu, name, value, stage,
+                                                               words):
+    p = FmuUnderTest(plant_fmu)
+    p.slave.setupExperiment(startTime=0.0)
+    if stage == "set":
+        with pytest.raises(FMICallException) as e:
+            p.set(**{name: value})
+    else:
+        p.set(**{name: value})
+        p.slave.enterInitializationMode()
+        with pytest.raises(FMICallException) as e:
+            p.slave.exitInitializationMode()
+    assert e.value.status == fmi2Error
+    assert any(all(w in m for w in words) for m in p.errors()), p.errors()
+    # The process survives and a reset instance works.
+    p.slave.reset()
+    p.initialize()
+    assert p.step(1e-3) == fmi2OK
+
+
+def test_type2_start_pose_is_rejected(plant_fmu):
+    """At x = 0 the distal links are collinear when l0 + l1 cos(t11) = l2."""
+    c = (0.16 - 0.05) / 0.12
+    y = 0.12 * math.sqrt(1 - c * c)
+    p = FmuUnderTest(plant_fmu)
+    p.slave.setupExperiment(startTime=0.0)
+    p.set(y_start=y)
+    p.slave.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        p.slave.exitInitializationMode()
+    assert "Type-2 singularity" in p.errors()[-1]
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
+def test_non_finite_inputs_are_rejected_with_the_time(plant_fmu, value):
+    p = make(plant_fmu)
+    p.run(0.01, 1e-3, ["x"])
+    before = p.get(*STATE)
+    with pytest.raises(FMICallException) as e:
+        p.set(i1=value)
+    assert e.value.status == fmi2Error
+    assert "i1" in p.errors()[-1] and "t = 0.01" in p.errors()[-1]
+    assert np.array_equal(p.get(*STATE), before)
+    assert p.step(1e-3) == fmi2OK  # the rejected value was not taken
+    assert np.all(np.isfinite(p.get(*STATE)))
+
+
+def test_illegal_call_sequences_are_refused_and_logged(plant_fmu):
+    p = FmuUnderTest(plant_fmu)
+    doStep = p.slave.fmi2DoStep  # noqa: N806 (FMI name)
+    with pytest.raises(FMICallException):
+        doStep(p.slave.component, 0.0, 1e-3, 1)
+    assert "fmi2DoStep may not be called in state Instantiated" in p.errors()[-1]
+    with pytest.raises(FMICallException):
+        p.slave.exitInitializationMode()
+    with pytest.raises(FMICallException):
+        p.get("x")
+    p.initialize()
+    with pytest.raises(FMICallException):
+        p.slave.setReal([p.vr("x")], [1.0])
+    assert "x is an output" in p.errors()[-1]
+    with pytest.raises(FMICallException):
+        p.slave.setReal([p.vr("m1")], [0.07])
+    assert "fixed parameter m1 cannot be set" in p.errors()[-1]
+    with pytest.raises(FMICallException):
+        p.slave.getReal([10_000])
+    assert "unknown value reference 10000" in p.errors()[-1]
+    with pytest.raises(FMICallException):
+        doStep(p.slave.component, 0.5, 1e-3, 1)
+    assert "does not match" in p.errors()[-1]
+    for h in (0.0, -1e-3, float("nan")):
+        with pytest.raises(FMICallException):
+            doStep(p.slave.component, 0.0, h, 1)
+    with pytest.raises(FMICallException):
+        p.slave.setInteger([p.vr("m1")], [1])
+    with pytest.raises(FMICallException):
+        p.slave.enterInitializationMode()
+    # None of these changed the instance: it steps on normally.
+    assert p.step(1e-3) == fmi2OK
+    assert p.get1("phi_norm") < 1e-12
+    p.slave.terminate()
+    with pytest.raises(FMICallException):
+        doStep(p.slave.component, p.time, 1e-3, 1)
+
+
+def test_outputs_are_valid_in_initialization_mode(plant_fmu):
+    p = FmuUnderTest(plant_fmu)
+    p.slave.setupExperiment(startTime=0.0)
+    p.slave.enterInitializationMode()
+    assert p.get1("y") == pytest.approx(0.108, abs=1e-15)
+    p.set(y_start=0.15)
+    assert p.get1("y") == pytest.approx(0.15, abs=1e-15)
+    p.set(x_start=2.0)
+    with pytest.raises(FMICallException):
+        p.get("x")
+    assert "outside the workspace" in p.errors()[-1]
+    assert p.get1("x_start") == 2.0  # parameters stay readable
+
+
+def test_warning_status_on_type2_approach(plant_fmu):
+    p = make(plant_fmu, vx_start=0.0)
+    statuses = [p.step(1e-3) for _ in range(100)]
+    assert statuses.count(fmi2Warning) == 1
+    assert 85 <= statuses.index(fmi2Warning) <= 91
