@@ -26,7 +26,7 @@ COMMON_HDR := $(wildcard common_src/*.h)
 PLANT_SRC  := plant_src/model.c
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing test lint clean distclean venv
+.PHONY: all fmus freeswing test lint bench clean distclean venv
 
 all: freeswing
 
@@ -78,6 +78,14 @@ fmus: fmus/FiveBarPlant.fmu $(MECH_LIB)
 # --- scenarios ---------------------------------------------------------------
 freeswing: fmus
 	$(PY) -m orchestration freeswing --out results/freeswing
+
+# --- benchmarks --------------------------------------------------------------
+$(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c $(COMMON_SRC) $(PLANT_SRC) $(HEADERS)
+	$(CC) $(ALL_CFLAGS) -O3 bench/plant_freeswing.c $(COMMON_SRC) $(PLANT_SRC) $(LDLIBS) -o $@
+
+bench: fmus $(BUILD)/bench_plant_freeswing
+	$(BUILD)/bench_plant_freeswing 20
+	$(PY) -m orchestration.bench
 
 # --- tests -------------------------------------------------------------------
 test: fmus
