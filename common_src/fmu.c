@@ -319,8 +319,27 @@ static fmi2Status ensure_started(fmu_instance *inst)
     fmi2Status s = inst->model->start(inst);
     if (s <= fmi2Warning) {
         inst->started = 1;
-        inst->model->outputs(inst);
+        inst->outputs_dirty = 1;
+    }
+    return s;
+}
+
+/* Brings the outputs up to date with the state and the inputs. */
+static fmi2Status refresh_outputs(fmu_instance *inst)
+{
+    fmi2Status s = fmi2OK;
+    if (inst->state == ST_INIT)
+        s = ensure_started(inst);
+    if (s > fmi2Warning || !inst->started)
+        return s;
+    if (inst->outputs_dirty && (inst->state & (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED |
+                                               ST_TERMINATED))) {
+        const fmi2Status so = inst->model->outputs(inst);
+        if (so > fmi2Warning)
+            return so;
         inst->outputs_dirty = 0;
+        if (so > s)
+            s = so;
     }
     return s;
 }
@@ -344,7 +363,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
         return fmi2Error;
     if (!allowed(inst, "fmi2ExitInitializationMode", ST_INIT))
         return fmi2Error;
-    fmi2Status s = ensure_started(inst);
+    fmi2Status s = refresh_outputs(inst);
     if (s > fmi2Warning)
         return model_status(inst, s);
     inst->state = ST_STEP_COMPLETE;
@@ -397,19 +416,6 @@ static int check_vrs(fmu_instance *inst, const char *func, const fmi2ValueRefere
         }
     }
     return 1;
-}
-
-/* Brings the outputs up to date before they are read. */
-static fmi2Status refresh_outputs(fmu_instance *inst)
-{
-    if (inst->state == ST_INIT)
-        return ensure_started(inst);
-    if (inst->outputs_dirty && (inst->state & (ST_STEP_COMPLETE | ST_STEP_FAILED |
-                                               ST_TERMINATED))) {
-        inst->model->outputs(inst);
-        inst->outputs_dirty = 0;
-    }
-    return fmi2OK;
 }
 
 static fmi2Status get_values(fmu_instance *inst, const char *func, const fmi2ValueReference vr[],
@@ -506,8 +512,13 @@ static fmi2Status set_values(fmu_instance *inst, const char *func, const fmi2Val
         else
             inst->outputs_dirty = 1;
     }
-    if (nvr && inst->state == ST_STEP_COMPLETE)
-        refresh_outputs(inst);
+    /* Outputs with direct feedthrough follow the inputs at once. */
+    if (nvr && inst->state == ST_STEP_COMPLETE) {
+        const fmi2Status s = refresh_outputs(inst);
+        if (s > fmi2Warning)
+            return model_status(inst, s);
+        return s;
+    }
     return fmi2OK;
 }
 
@@ -833,9 +844,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     if (s > fmi2Warning)
         return model_status(inst, s);
     inst->time = t_end;
-    inst->model->outputs(inst);
-    inst->outputs_dirty = 0;
-    return s;
+    inst->outputs_dirty = 1;
+    const fmi2Status so = refresh_outputs(inst);
+    if (so > fmi2Warning)
+        return model_status(inst, so);
+    return so > s ? so : s;
 }
 
 /* Asynchronous stepping is not supported: every status query answers for

@@ -16,6 +16,8 @@
 
 #include <stddef.h>
 
+#include <math.h>
+
 #include "fmi2Functions.h"
 
 #define FMU_GUID_SIZE 39 /* "{8-4-4-4-12}" and the terminating NUL */
@@ -37,6 +39,21 @@ typedef struct {
                                 space-separated list of names; "" for none       */
 } fmu_variable;
 
+/* Table entries, for a model's designated-initializer table indexed by its
+ * value-reference enum: FMU_PAR(VR_m1, "m1", 0.062, 0, 1e4, "kg", "mass"). */
+#define FMU_PAR(vr, name, start, min, max, unit, desc) \
+    [vr] = {name, FMU_REAL, FMU_PARAMETER, FMU_FIXED, start, min, max, unit, desc, NULL}
+#define FMU_PAR_INT(vr, name, start, min, max, desc) \
+    [vr] = {name, FMU_INTEGER, FMU_PARAMETER, FMU_FIXED, start, min, max, NULL, desc, NULL}
+#define FMU_IN(vr, name, unit, desc) \
+    [vr] = {name, FMU_REAL, FMU_INPUT, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, NULL}
+#define FMU_OUT(vr, name, unit, deps, desc) \
+    [vr] = {name, FMU_REAL, FMU_OUTPUT, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, deps}
+#define FMU_OUT_INT(vr, name, deps, desc) \
+    [vr] = {name, FMU_INTEGER, FMU_OUTPUT, FMU_DISCRETE, 0.0, NAN, NAN, NULL, desc, deps}
+#define FMU_LOCAL(vr, name, unit, desc) \
+    [vr] = {name, FMU_REAL, FMU_LOCAL, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, NULL}
+
 typedef struct fmu_instance fmu_instance;
 
 typedef struct {
@@ -52,8 +69,9 @@ typedef struct {
     fmi2Status (*start)(fmu_instance *inst);
     /* Advances the model state over [t, t + h] with the current inputs. */
     fmi2Status (*do_step)(fmu_instance *inst, double t, double h);
-    /* Updates the outputs from the state and the current inputs. */
-    void (*outputs)(fmu_instance *inst);
+    /* Updates the outputs from the state and the current inputs (also in
+     * Initialization Mode, after start()). */
+    fmi2Status (*outputs)(fmu_instance *inst);
 } fmu_model;
 
 /* Each FMU defines this (read-only) table. */

@@ -290,7 +290,7 @@ double fb_cond_AQp(const fb_params *p, const double q[6])
     }
     for (int i = 0; i < 4; ++i)
         inv[i * 4 + i] = 1.0;
-    if (fb_solve(4, AQp, inv, 4, 1e-300) != FB_OK)
+    if (fb_solve(4, AQp, inv, 4, 1e-15) != FB_OK)
         return INFINITY;
     double norm_inv = 0.0;
     for (int c = 0; c < 4; ++c) {
@@ -301,6 +301,14 @@ double fb_cond_AQp(const fb_params *p, const double q[6])
             norm_inv = s;
     }
     return norm * norm_inv;
+}
+
+static int all_finite(const double *v, int n)
+{
+    for (int i = 0; i < n; ++i)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
 }
 
 static double wrap_angle(double a)
@@ -374,7 +382,7 @@ fb_status fb_ik_velocity(const fb_params *p, const double q[6], double vx, doubl
     const double Jl[4] = {l1 * s21 + l2 * s212, l2 * s212, l1 * c21 + l2 * c212, l2 * c212};
     const double v[2] = {vx, vy};
     double wr[2], wl[2];
-    if (!isfinite(vx) || !isfinite(vy))
+    if (!isfinite(vx) || !isfinite(vy) || !all_finite(q, 6))
         return FB_NOT_FINITE;
     const double tol = 1e-9 * l1 * l2;
     if (solve2(Jr, v, wr, tol) != FB_OK || solve2(Jl, v, wl, tol) != FB_OK)
@@ -385,6 +393,39 @@ fb_status fb_ik_velocity(const fb_params *p, const double q[6], double vx, doubl
     dq[Q12] = wr[1];
     dq[Q21] = wl[0];
     dq[Q22] = wl[1];
+    return FB_OK;
+}
+
+fb_status fb_ik_acceleration(const fb_params *p, const double q[6], const double dq[6],
+                             double ax, double ay, double ddq[6])
+{
+    const double l1 = p->l1, l2 = p->l2;
+    const double s11 = sin(q[Q11]), c11 = cos(q[Q11]);
+    const double s112 = sin(q[Q11] + q[Q12]), c112 = cos(q[Q11] + q[Q12]);
+    const double s21 = sin(q[Q21]), c21 = cos(q[Q21]);
+    const double s212 = sin(q[Q21] + q[Q22]), c212 = cos(q[Q21] + q[Q22]);
+    const double w1 = dq[Q11], w12 = dq[Q11] + dq[Q12];
+    const double w2 = dq[Q21], w22 = dq[Q21] + dq[Q22];
+    const double Jr[4] = {-l1 * s11 - l2 * s112, -l2 * s112, l1 * c11 + l2 * c112, l2 * c112};
+    const double Jl[4] = {l1 * s21 + l2 * s212, l2 * s212, l1 * c21 + l2 * c212, l2 * c212};
+    /* Centripetal parts of the tip acceleration, Jdot dtheta. */
+    const double cr[2] = {-l1 * c11 * w1 * w1 - l2 * c112 * w12 * w12,
+                          -l1 * s11 * w1 * w1 - l2 * s112 * w12 * w12};
+    const double cl[2] = {l1 * c21 * w2 * w2 + l2 * c212 * w22 * w22,
+                          -l1 * s21 * w2 * w2 - l2 * s212 * w22 * w22};
+    const double ar[2] = {ax - cr[0], ay - cr[1]}, al[2] = {ax - cl[0], ay - cl[1]};
+    double wr[2], wl[2];
+    if (!isfinite(ax) || !isfinite(ay) || !all_finite(q, 6) || !all_finite(dq, 6))
+        return FB_NOT_FINITE;
+    const double tol = 1e-9 * l1 * l2;
+    if (solve2(Jr, ar, wr, tol) != FB_OK || solve2(Jl, al, wl, tol) != FB_OK)
+        return FB_SINGULAR;
+    ddq[QX] = ax;
+    ddq[QY] = ay;
+    ddq[Q11] = wr[0];
+    ddq[Q12] = wr[1];
+    ddq[Q21] = wl[0];
+    ddq[Q22] = wl[1];
     return FB_OK;
 }
 
@@ -502,14 +543,6 @@ static fb_status null_space_basis(const double A[24], double N[12])
             N[i * 2 + col] = y[i];
     }
     return FB_OK;
-}
-
-static int all_finite(const double *v, int n)
-{
-    for (int i = 0; i < n; ++i)
-        if (!isfinite(v[i]))
-            return 0;
-    return 1;
 }
 
 fb_status fb_forward_dynamics(const fb_params *p, double lambda_c, const double q[6],

@@ -46,8 +46,9 @@ typedef enum {
 /* Nominal parameters of Table 3 with g = 9.81. */
 void fb_params_nominal(fb_params *p);
 
-/* Check that the parameters are physical (masses, lengths, inertias > 0 and
- * finite, 0 < lg_j < l_j, g finite and >= 0).  On failure writes a message
+/* Check that the parameters are physical: masses, lengths and inertias in
+ * (0, 1e4] (finite; the upper bound rejects garbage such as 1e300), the
+ * centres of mass on their links (0 < lg_j <= l_j), g in [0, 100].  On failure writes a message
  * that names the parameter, its value and the allowed range into msg. */
 fb_status fb_params_check(const fb_params *p, char *msg, size_t msg_size);
 
@@ -74,7 +75,8 @@ fb_status fb_Cdot(const fb_params *p, const double q[6], const double dq[6], dou
  * perpendicular.  det(A Qp) = l2^2 * (this value, signed). */
 double fb_type2_measure(const fb_params *p, const double q[6]);
 
-/* 1-norm condition number of A Qp (inf when singular). */
+/* 1-norm condition number of A Qp (inf when singular to rounding: a pivot
+ * below 1e-15 of the largest entry). */
 double fb_cond_AQp(const fb_params *p, const double q[6]);
 
 /* Inverse kinematics in the working mode "elbows out" (t12, t22 in (0, pi)):
@@ -88,6 +90,11 @@ fb_status fb_ik(const fb_params *p, double x, double y, double q[6]);
  * singularity. */
 fb_status fb_ik_velocity(const fb_params *p, const double q[6], double vx, double vy,
                          double dq[6]);
+
+/* Joint accelerations ddq from the end-effector acceleration (ax, ay) at a
+ * consistent (q, dq): J ddtheta = a - Jdot dtheta for each chain. */
+fb_status fb_ik_acceleration(const fb_params *p, const double q[6], const double dq[6],
+                             double ax, double ay, double ddq[6]);
 
 /* Forward kinematics from the actuated joints: q from (t11, t21) in the
  * assembly mode "end effector above the elbows".  FB_UNREACHABLE when the

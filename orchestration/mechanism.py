@@ -71,6 +71,7 @@ def _lib() -> ct.CDLL:
         "fb_cond_AQp": (_D, [ct.POINTER(_Params), _PD]),
         "fb_ik": (ct.c_int, [ct.POINTER(_Params), _D, _D, _PD]),
         "fb_ik_velocity": (ct.c_int, [ct.POINTER(_Params), _PD, _D, _D, _PD]),
+        "fb_ik_acceleration": (ct.c_int, [ct.POINTER(_Params), _PD, _PD, _D, _D, _PD]),
         "fb_fk_actuated": (ct.c_int, [ct.POINTER(_Params), _D, _D, _PD]),
         "fb_serial_dynamics": (None, [ct.POINTER(_Params), _D, _D, _D, _D, _PD, _PD, _PD]),
         "fb_H_h": (None, [ct.POINTER(_Params), _PD, _PD, _PD, _PD]),
@@ -154,6 +155,13 @@ class Mechanism:
         out = np.empty(6)
         _check("ik_velocity",
                _lib().fb_ik_velocity(ct.byref(self._p), _ptr(_vec(q, 6)), vx, vy, _ptr(out)))
+        return out
+
+    def ik_acceleration(self, q, dq, ax: float, ay: float) -> np.ndarray:
+        out = np.empty(6)
+        _check("ik_acceleration",
+               _lib().fb_ik_acceleration(ct.byref(self._p), _ptr(_vec(q, 6)), _ptr(_vec(dq, 6)),
+                                         ax, ay, _ptr(out)))
         return out
 
     def fk_actuated(self, t11: float, t21: float) -> np.ndarray:

@@ -28,13 +28,10 @@ enum {
 };
 
 #define PAR(name, start, min, max, unit, desc) \
-    [VR_##name] = {#name, FMU_REAL, FMU_PARAMETER, FMU_FIXED, start, min, max, unit, desc, NULL}
-#define IN(name, unit, desc) \
-    [VR_##name] = {#name, FMU_REAL, FMU_INPUT, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, NULL}
-#define OUT(name, unit, deps, desc) \
-    [VR_##name] = {#name, FMU_REAL, FMU_OUTPUT, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, deps}
-#define LOCAL(name, unit, desc) \
-    [VR_##name] = {#name, FMU_REAL, FMU_LOCAL, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, NULL}
+    FMU_PAR(VR_##name, #name, start, min, max, unit, desc)
+#define IN(name, unit, desc) FMU_IN(VR_##name, #name, unit, desc)
+#define OUT(name, unit, deps, desc) FMU_OUT(VR_##name, #name, unit, deps, desc)
+#define LOCAL(name, unit, desc) FMU_LOCAL(VR_##name, #name, unit, desc)
 
 #define PI 3.14159265358979323846
 
@@ -232,7 +229,7 @@ static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
     return status;
 }
 
-static void plant_outputs(fmu_instance *inst)
+static fmi2Status plant_outputs(fmu_instance *inst)
 {
     double *v = fmu_values(inst);
     const plant *pl = fmu_data(inst);
@@ -262,6 +259,7 @@ static void plant_outputs(fmu_instance *inst)
     v[VR_n_rhs] = (double)pl->ode.n_rhs;
     v[VR_n_steps] = (double)pl->ode.n_steps;
     v[VR_n_rejected] = (double)pl->ode.n_rejected;
+    return fmi2OK;
 }
 
 const fmu_model fmu_model_definition = {
