@@ -23,7 +23,6 @@ LDLIBS  := -lm
 
 COMMON_SRC := common_src/fmu.c common_src/mechanism.c common_src/ode.c
 COMMON_HDR := $(wildcard common_src/*.h)
-PLANT_SRC  := plant_src/model.c
 VENV_STAMP := $(VENV)/.installed
 
 .PHONY: all fmus freeswing test lint bench clean distclean venv
@@ -46,25 +45,32 @@ $(BUILD)/fmi-headers/.stamp: $(VENV_STAMP)
 
 HEADERS := $(BUILD)/fmi-headers/.stamp $(COMMON_HDR)
 
-# --- FiveBarPlant ----------------------------------------------------------
-PLANT_DIR := $(BUILD)/FiveBarPlant
-PLANT_BIN := $(PLANT_DIR)/binaries/$(FMI_PLATFORM)/FiveBarPlant.$(SHLIB)
+# --- the FMUs: one rule set per model ------------------------------------------
+# $(call fmu_rules,MODEL_IDENTIFIER,SOURCE_DIR)
+define fmu_rules
+$(1)_DIR := $(BUILD)/$(1)
+$(1)_BIN := $$($(1)_DIR)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB)
+$(1)_SRC := $(wildcard $(2)/*.c)
 
-$(PLANT_BIN): $(COMMON_SRC) $(PLANT_SRC) $(HEADERS)
-	mkdir -p $(dir $@)
-	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared $(COMMON_SRC) $(PLANT_SRC) $(LDLIBS) -o $@
+$$($(1)_BIN): $(COMMON_SRC) $$($(1)_SRC) $(HEADERS)
+	mkdir -p $$(dir $$@)
+	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared $(COMMON_SRC) $$($(1)_SRC) $(LDLIBS) -o $$@
 
-$(BUILD)/md_gen_plant: common_src/md_gen.c $(COMMON_SRC) $(PLANT_SRC) $(HEADERS)
-	$(CC) $(ALL_CFLAGS) common_src/md_gen.c $(COMMON_SRC) $(PLANT_SRC) $(LDLIBS) -o $@
+$(BUILD)/md_gen_$(1): common_src/md_gen.c $(COMMON_SRC) $$($(1)_SRC) $(HEADERS)
+	$(CC) $(ALL_CFLAGS) common_src/md_gen.c $(COMMON_SRC) $$($(1)_SRC) $(LDLIBS) -o $$@
 
-$(PLANT_DIR)/modelDescription.xml: $(BUILD)/md_gen_plant
-	mkdir -p $(dir $@)
-	$(BUILD)/md_gen_plant > $@
+$$($(1)_DIR)/modelDescription.xml: $(BUILD)/md_gen_$(1)
+	mkdir -p $$(dir $$@)
+	$(BUILD)/md_gen_$(1) > $$@
 
-fmus/FiveBarPlant.fmu: $(PLANT_BIN) $(PLANT_DIR)/modelDescription.xml
+fmus/$(1).fmu: $$($(1)_BIN) $$($(1)_DIR)/modelDescription.xml
 	mkdir -p fmus
-	rm -f $@
-	cd $(PLANT_DIR) && $(abspath $(PY)) -m zipfile -c $(abspath $@) modelDescription.xml binaries
+	rm -f $$@
+	cd $$($(1)_DIR) && $(abspath $(PY)) -m zipfile -c $$(abspath $$@) modelDescription.xml binaries
+endef
+
+$(eval $(call fmu_rules,FiveBarPlant,plant_src))
+$(eval $(call fmu_rules,FiveBarController,controller_src))
 
 # --- the mechanism model as a plain library, for tests and analyses ---------
 MECH_LIB := $(BUILD)/libfivebar_mechanism.$(SHLIB)
@@ -73,18 +79,22 @@ $(MECH_LIB): common_src/mechanism.c common_src/mechanism.h
 	mkdir -p $(BUILD)
 	$(CC) $(ALL_CFLAGS) -fPIC -shared common_src/mechanism.c $(LDLIBS) -o $@
 
-fmus: fmus/FiveBarPlant.fmu $(MECH_LIB)
+fmus: fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu $(MECH_LIB)
 
 # --- scenarios ---------------------------------------------------------------
 freeswing: fmus
 	$(PY) -m orchestration freeswing --out results/freeswing
 
 # --- benchmarks --------------------------------------------------------------
-$(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c $(COMMON_SRC) $(PLANT_SRC) $(HEADERS)
-	$(CC) $(ALL_CFLAGS) -O3 bench/plant_freeswing.c $(COMMON_SRC) $(PLANT_SRC) $(LDLIBS) -o $@
+$(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h $(COMMON_SRC) $(FiveBarPlant_SRC) $(HEADERS)
+	$(CC) $(ALL_CFLAGS) -O3 bench/plant_freeswing.c $(COMMON_SRC) $(FiveBarPlant_SRC) $(LDLIBS) -o $@
 
-bench: fmus $(BUILD)/bench_plant_freeswing
+$(BUILD)/bench_controller_step: bench/controller_step.c bench/bench_util.h $(COMMON_SRC) $(FiveBarController_SRC) $(HEADERS)
+	$(CC) $(ALL_CFLAGS) -O3 bench/controller_step.c $(COMMON_SRC) $(FiveBarController_SRC) $(LDLIBS) -o $@
+
+bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_controller_step
 	$(BUILD)/bench_plant_freeswing 20
+	$(BUILD)/bench_controller_step 20
 	$(PY) -m orchestration.bench
 
 # --- tests -------------------------------------------------------------------

@@ -6,66 +6,27 @@
  * 1 ms communication step, repeated; prints the wall time per simulated second, per
  * communication step and per right-hand-side evaluation.
  */
-#define _POSIX_C_SOURCE 199309L
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <time.h>
-
-#include "fmi2Functions.h"
-#include "fmu.h"
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...)
-{
-    (void)env;
-    (void)name;
-    (void)category;
-    if (status > fmi2Warning)
-        fprintf(stderr, "FMU error: %s\n", message);
-}
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int find_vr(const char *name)
-{
-    for (int i = 0; i < fmu_model_definition.nvars; ++i)
-        if (strcmp(fmu_model_definition.vars[i].name, name) == 0)
-            return i;
-    fprintf(stderr, "no variable %s\n", name);
-    exit(1);
-}
+#include "bench_util.h"
 
 int main(int argc, char **argv)
 {
     const int repeats = argc > 1 ? atoi(argv[1]) : 20;
     const double h = 1e-3;
     const int steps = 1000;
-    char guid[FMU_GUID_SIZE];
-    fmu_guid(&fmu_model_definition, guid);
-    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    const fmi2ValueReference vr_vx = (fmi2ValueReference)find_vr("vx_start");
-    const fmi2ValueReference vr_out[2] = {(fmi2ValueReference)find_vr("n_rhs"),
-                                          (fmi2ValueReference)find_vr("theta11")};
+    const fmi2ValueReference vr_vx = bench_vr("vx_start");
+    const fmi2ValueReference vr_out[2] = {bench_vr("n_rhs"), bench_vr("theta11")};
     double best = 1e300, n_rhs = 0.0, theta = 0.0;
     for (int r = 0; r < repeats; ++r) {
-        fmi2Component c = fmi2Instantiate("bench", fmi2CoSimulation, guid, "", &cb, fmi2False,
-                                          fmi2False);
+        fmi2Component c = bench_instantiate();
         const fmi2Real zero = 0.0;
-        if (!c || fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK ||
-            fmi2SetReal(c, &vr_vx, 1, &zero) != fmi2OK ||
+        if (fmi2SetReal(c, &vr_vx, 1, &zero) != fmi2OK ||
             fmi2EnterInitializationMode(c) != fmi2OK || fmi2ExitInitializationMode(c) > fmi2Warning)
             return 1;
-        const double t0 = now();
+        const double t0 = bench_now();
         for (int k = 0; k < steps; ++k)
             if (fmi2DoStep(c, k * h, h, fmi2True) > fmi2Warning)
                 return 1;
-        const double dt = now() - t0;
+        const double dt = bench_now() - t0;
         if (dt < best)
             best = dt;
         fmi2Real out[2];

@@ -45,8 +45,8 @@ typedef struct {
     [vr] = {name, FMU_REAL, FMU_PARAMETER, FMU_FIXED, start, min, max, unit, desc, NULL}
 #define FMU_PAR_INT(vr, name, start, min, max, desc) \
     [vr] = {name, FMU_INTEGER, FMU_PARAMETER, FMU_FIXED, start, min, max, NULL, desc, NULL}
-#define FMU_IN(vr, name, unit, desc) \
-    [vr] = {name, FMU_REAL, FMU_INPUT, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, NULL}
+#define FMU_IN(vr, name, start, unit, desc) \
+    [vr] = {name, FMU_REAL, FMU_INPUT, FMU_CONTINUOUS, start, NAN, NAN, unit, desc, NULL}
 #define FMU_OUT(vr, name, unit, deps, desc) \
     [vr] = {name, FMU_REAL, FMU_OUTPUT, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, deps}
 #define FMU_OUT_INT(vr, name, deps, desc) \

@@ -91,9 +91,9 @@ static int index_of(const fmu_model *m, const char *name, size_t len)
     return -1;
 }
 
-/* Writes the 1-based indices of the names in deps; returns -1 for an
- * unknown name. */
-static int put_dependencies(const fmu_model *m, const char *deps)
+/* Writes the 1-based indices of the names in deps (or, with kinds, one
+ * "dependent" per name); returns -1 for an unknown name. */
+static int put_dependencies(const fmu_model *m, const char *deps, int kinds)
 {
     const char *p = deps;
     int first = 1;
@@ -107,7 +107,10 @@ static int put_dependencies(const fmu_model *m, const char *deps)
             const int k = index_of(m, p, (size_t)(e - p));
             if (k < 0 || m->vars[k].causality != FMU_INPUT)
                 return -1;
-            printf(first ? "%d" : " %d", k + 1);
+            if (kinds)
+                printf(first ? "dependent" : " dependent");
+            else
+                printf(first ? "%d" : " %d", k + 1);
             first = 0;
         }
         p = e;
@@ -127,7 +130,7 @@ int main(void)
     printf("  description=\"");
     put_escaped(m->description);
     printf("\"\n  version=\"%s\" generationTool=\"fivebar-fmi md_gen\"\n", m->version);
-    printf("  variableNamingConvention=\"flat\" numberOfEventIndicators=\"0\">\n\n");
+    printf("  variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">\n\n");
     printf("  <CoSimulation modelIdentifier=\"%s\" needsExecutionTool=\"false\"\n",
            m->identifier);
     printf("    canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\"\n");
@@ -203,14 +206,19 @@ int main(void)
         const fmu_variable *v = &m->vars[i];
         if (v->causality != FMU_OUTPUT)
             continue;
+        const char *deps = v->depends_on ? v->depends_on : "";
         printf("      <Unknown index=\"%d\" dependencies=\"", i + 1);
-        if (put_dependencies(m, v->depends_on ? v->depends_on : "") != 0) {
-            fprintf(stderr, "md_gen: %s depends on an unknown input in '%s'\n", v->name,
-                    v->depends_on);
+        if (put_dependencies(m, deps, 0) != 0) {
+            fprintf(stderr, "md_gen: %s depends on an unknown input in '%s'\n", v->name, deps);
             return 1;
         }
-        printf("\"%s/>\n", v->depends_on && v->depends_on[0]
-                               ? " dependenciesKind=\"dependent\"" : "");
+        printf("\"");
+        if (deps[0]) {
+            printf(" dependenciesKind=\"");
+            put_dependencies(m, deps, 1);
+            printf("\"");
+        }
+        printf("/>\n");
     }
     printf("    </Outputs>\n    <InitialUnknowns>\n");
     for (int i = 0; i < m->nvars; ++i)

@@ -33,7 +33,7 @@ void ode_init(ode_solver *s, int n, double rtol, double atol)
     s->n = n;
     s->rtol = rtol;
     s->atol = atol;
-    s->max_steps = 10000000L;
+    s->max_steps = 100000L;
 }
 
 static int finite_vec(const double *v, int n)

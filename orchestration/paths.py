@@ -11,6 +11,7 @@ BUILD_DIR = ROOT / "build"
 RESULTS_DIR = ROOT / "results"
 
 PLANT_FMU = FMU_DIR / "FiveBarPlant.fmu"
+CONTROLLER_FMU = FMU_DIR / "FiveBarController.fmu"
 
 _SHLIB = "dylib" if sys.platform == "darwin" else "so"
 MECHANISM_LIB = BUILD_DIR / f"libfivebar_mechanism.{_SHLIB}"

@@ -29,7 +29,7 @@ enum {
 
 #define PAR(name, start, min, max, unit, desc) \
     FMU_PAR(VR_##name, #name, start, min, max, unit, desc)
-#define IN(name, unit, desc) FMU_IN(VR_##name, #name, unit, desc)
+#define IN(name, unit, desc) FMU_IN(VR_##name, #name, 0.0, unit, desc)
 #define OUT(name, unit, deps, desc) FMU_OUT(VR_##name, #name, unit, deps, desc)
 #define LOCAL(name, unit, desc) FMU_LOCAL(VR_##name, #name, unit, desc)
 

@@ -121,3 +121,53 @@ class FmuUnderTest:
     def free(self) -> None:
         """Free the instance (fmpy's freeInstance also unloads the library)."""
         self.slave.freeInstance()
+
+
+MEASURED = ["theta11", "theta21", "omega11", "omega21"]
+
+
+def initialize_closed_loop(plant: FmuUnderTest, ctrl: FmuUnderTest,
+                           plant_values: dict | None = None,
+                           ctrl_values: dict | None = None) -> None:
+    """Initialize both FMUs, exchanging the measured state and the currents in
+    Initialization Mode (plant outputs do not depend on its inputs)."""
+    for fmu, values in ((plant, plant_values or {}), (ctrl, ctrl_values or {})):
+        fmu.slave.setupExperiment(startTime=0.0)
+        fmu.set(**values)
+        fmu.slave.enterInitializationMode()
+    ctrl.slave.setReal([ctrl.vr(n) for n in MEASURED], plant.slave.getReal(
+        [plant.vr(n) for n in MEASURED]))
+    plant.slave.setReal([plant.vr("i1"), plant.vr("i2")],
+                        ctrl.slave.getReal([ctrl.vr("i1"), ctrl.vr("i2")]))
+    plant.slave.exitInitializationMode()
+    ctrl.slave.exitInitializationMode()
+    plant.time = ctrl.time = 0.0
+
+
+def closed_loop(plant: FmuUnderTest, ctrl: FmuUnderTest, t_end: float, h: float,
+                record: list[str]) -> dict[str, np.ndarray]:
+    """Step plant and controller together without a one-step delay.
+
+    At each communication point: plant outputs -> controller inputs, controller
+    outputs (same instant) -> plant inputs, then both step over [t, t + h].
+    ``record`` names plant or controller variables (controller first if in both).
+    """
+    meas_p = [plant.vr(n) for n in MEASURED]
+    meas_c = [ctrl.vr(n) for n in MEASURED]
+    cur_c, cur_p = [ctrl.vr("i1"), ctrl.vr("i2")], [plant.vr("i1"), plant.vr("i2")]
+    sources = [(ctrl, ctrl.vr(n)) if n in ctrl.variables else (plant, plant.vr(n))
+               for n in record]
+    n = int(round(t_end / h))
+    out = np.empty((n + 1, len(record)))
+    times = np.empty(n + 1)
+    for k in range(n + 1):
+        ctrl.slave.setReal(meas_c, plant.slave.getReal(meas_p))
+        plant.slave.setReal(cur_p, ctrl.slave.getReal(cur_c))
+        times[k] = plant.time
+        out[k] = [fmu.slave.getReal([vr])[0] for fmu, vr in sources]
+        if k < n:
+            plant.step(h)
+            ctrl.step(h)
+    result = {name: out[:, i] for i, name in enumerate(record)}
+    result["time"] = times
+    return result

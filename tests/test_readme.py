@@ -1,4 +1,4 @@
-"""The README stays true: its variable table and its fmpy example."""
+"""The README stays true: its variable tables and its Python examples."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import re
 import subprocess
 import sys
 
+import pytest
 from fmpy import read_model_description
 
 from orchestration.paths import ROOT
@@ -15,20 +16,38 @@ def _readme() -> str:
     return (ROOT / "README.md").read_text()
 
 
-def test_plant_variable_table_matches_the_model_description(plant_fmu):
-    rows = re.findall(r"^\| `(\w+)` \| ([^|]+) \| (\w+) \| ([^|]*) \|", _readme(), re.M)
-    table = {name: (unit.strip(), causality, default.strip())
-             for name, unit, causality, default in rows}
-    md = read_model_description(str(plant_fmu))
+def _table(section: str) -> dict:
+    rows = re.findall(r"^\| `([^`]+)` \| ([^|]+) \| (\w+) \| ([^|]*) \|", section, re.M)
+    return {name: (unit.strip(), causality, default.strip())
+            for name, unit, causality, default in rows}
+
+
+@pytest.mark.parametrize("heading,fmu", [("## The plant FMU", "plant_fmu"),
+                                         ("## The controller FMU", "controller_fmu")])
+def test_variable_tables_match_the_model_descriptions(heading, fmu, request):
+    text = _readme()
+    section = text[text.index(heading):]
+    section = section[:section.index("\n## ", 1)]
+    md = read_model_description(str(request.getfixturevalue(fmu)))
     expected = {v.name: (v.unit or "1", v.causality,
                          v.start if v.causality in ("parameter", "input") else "")
                 for v in md.modelVariables}
-    assert table == expected
+    assert _table(section) == expected
+
+
+def _run_example(index: int) -> list[str]:
+    code = re.findall(r"```python\n(.*?)```", _readme(), re.S)[index]
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300, check=True).stdout.split()
 
 
 def test_fmpy_example_runs(plant_fmu):
-    code = re.search(r"```python\n(.*?)```", _readme(), re.S).group(1)
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                         text=True, timeout=120, check=True).stdout.split()
+    out = _run_example(0)
     y_end, phi_max = float(out[-2]), float(out[-1])
     assert -0.3 < y_end < 0.3 and phi_max < 1e-10
+
+
+def test_closed_loop_example_tracks(plant_fmu, controller_fmu):
+    """The README's closed loop: nominal plant, robust loop, 1 Hz (RMSE about 0.049 rad)."""
+    rmse = float(_run_example(1)[-2])
+    assert 0.03 < rmse < 0.06

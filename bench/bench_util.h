@@ -1,0 +1,55 @@
+/* bench_util.h - helpers shared by the native C benchmark loops. */
+#ifndef FIVEBAR_BENCH_UTIL_H
+#define FIVEBAR_BENCH_UTIL_H
+
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "fmi2Functions.h"
+#include "fmu.h"
+
+static void bench_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                         fmi2String category, fmi2String message, ...)
+{
+    (void)env;
+    (void)name;
+    (void)category;
+    if (status > fmi2Warning)
+        fprintf(stderr, "FMU error: %s\n", message);
+}
+
+static double bench_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static fmi2ValueReference bench_vr(const char *name)
+{
+    for (int i = 0; i < fmu_model_definition.nvars; ++i)
+        if (strcmp(fmu_model_definition.vars[i].name, name) == 0)
+            return (fmi2ValueReference)i;
+    fprintf(stderr, "no variable %s\n", name);
+    exit(1);
+}
+
+/* Instantiates the linked model with plain calloc/free callbacks. */
+static fmi2Component bench_instantiate(void)
+{
+    static const fmi2CallbackFunctions cb = {bench_logger, calloc, free, NULL, NULL};
+    char guid[FMU_GUID_SIZE];
+    fmu_guid(&fmu_model_definition, guid);
+    fmi2Component c = fmi2Instantiate("bench", fmi2CoSimulation, guid, "", &cb, fmi2False,
+                                      fmi2False);
+    if (!c || fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK) {
+        fprintf(stderr, "instantiation failed\n");
+        exit(1);
+    }
+    return c;
+}
+
+#endif

@@ -1,0 +1,380 @@
+"""FiveBarController.fmu: reference, feedback linearization, outer loop K(s), bad input.
+
+Closed loops run with the plant FMU through ``harness.closed_loop`` (plant outputs at t_k
+to the controller, its currents at t_k to the plant, then both step: no one-step delay).
+"""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+from harness import (
+    FMICallException,
+    FmuUnderTest,
+    closed_loop,
+    fmi2Error,
+    fmi2OK,
+    initialize_closed_loop,
+)
+from scipy.integrate import solve_ivp
+
+from orchestration.mechanism import Mechanism
+
+LAM = 40.0
+KT = 0.05632
+K_DEFAULT = control.tf([1.7, 40.8], [1.0, 0.025])  # eq. 4.22
+MECH = Mechanism()
+
+
+def reference(t: float, f: float, r=0.05, xc=0.0, yc=0.158):
+    """Desired state of eq. 4.12 by the C model's inverse kinematics: (q, dq)."""
+    w = 2 * math.pi * f
+    q = MECH.ik(xc - r * math.sin(w * t), yc - r * math.cos(w * t))
+    return q, MECH.ik_velocity(q, -r * w * math.cos(w * t), r * w * math.sin(w * t))
+
+
+def make(fmu, name="ctrl", **values) -> FmuUnderTest:
+    inst = FmuUnderTest(fmu, name)
+    inst.initialize(**values)
+    return inst
+
+
+def k_coefficients(num, den) -> dict:
+    """K.b / K.a parameter values, right-aligned in 9 slots (SPEC section 4)."""
+    values = {f"K.b[{i}]": 0.0 for i in range(9)} | {f"K.a[{i}]": 0.0 for i in range(9)}
+    for i, c in enumerate(num):
+        values[f"K.b[{9 - len(num) + i}]"] = c
+    for i, c in enumerate(den):
+        values[f"K.a[{9 - len(den) + i}]"] = c
+    return values
+
+
+def test_fmpy_validate_reports_no_problem(controller_fmu):
+    assert validate_fmu(str(controller_fmu)) == []
+
+
+def test_interface_is_the_spec(controller_fmu):
+    v = FmuUnderTest(controller_fmu).variables
+    for name in ("theta11", "theta21", "omega11", "omega21"):
+        assert v[name].causality == "input"
+    for name, unit in (("i1", "A"), ("i2", "A"), ("theta11_ref", "rad"), ("theta21_ref", "rad"),
+                       ("x_ref", "m"), ("y_ref", "m"), ("uR1", "rad"), ("uR2", "rad"),
+                       ("e1", "rad"), ("e2", "rad")):
+        assert (v[name].causality, v[name].unit) == ("output", unit), name
+    for name in ("m1", "m2", "l0", "l1", "l2", "lg1", "lg2", "Jz1", "Jz2", "Kt", "g", "lambda",
+                 "model_source", "outer_loop", "f_ref", "r_ref", "xc_ref", "yc_ref", "i_max"):
+        assert v[name].causality == "parameter", name
+    assert all(v[n].description for n in v)
+    starts = {n: float(v[n].start) for n in v if v[n].causality == "parameter"}
+    assert starts["lambda"] == 40.0 and starts["f_ref"] == 2.0 and starts["Kt"] == KT
+    assert starts["model_source"] == 2 and starts["outer_loop"] == 2
+    assert {k: starts[k] for k in k_coefficients([1.7, 40.8], [1, 0.025])} == \
+        k_coefficients([1.7, 40.8], [1, 0.025])
+
+
+def test_reference_is_the_circle_through_inverse_kinematics(controller_fmu):
+    f, r, xc, yc = 1.5, 0.03, 0.01, 0.15
+    c = make(controller_fmu, f_ref=f, r_ref=r, xc_ref=xc, yc_ref=yc)
+    for _ in range(7):
+        t = c.time
+        x, y, t11, t21 = c.get("x_ref", "y_ref", "theta11_ref", "theta21_ref")
+        w = 2 * math.pi * f
+        assert x == pytest.approx(xc - r * math.sin(w * t), abs=1e-15)
+        assert y == pytest.approx(yc - r * math.cos(w * t), abs=1e-15)
+        q, _ = reference(t, f, r, xc, yc)
+        assert abs(t11 - q[2]) < 1e-13 and abs(t21 - q[4]) < 1e-13
+        c.step(0.0917)
+
+
+def _identify_model(c: FmuUnderTest) -> tuple[np.ndarray, np.ndarray]:
+    """Ha, ha as the controller applies them now, from its current outputs.
+
+    With outer_loop = 0 and dqa = 0, i = (Ha v + ha)/Kt with v = -lambda^2 (qa - qref):
+    one evaluation at qa = qref gives ha, one per joint offset gives a column of Ha.
+    """
+    qref = c.get("theta11_ref", "theta21_ref")
+    c.set(theta11=qref[0], theta21=qref[1], omega11=0.0, omega21=0.0)
+    i0 = c.get("i1", "i2")
+    cols = []
+    for j, name in enumerate(("theta11", "theta21")):
+        c.set(**{name: qref[j] - 1.0})
+        cols.append((c.get("i1", "i2") - i0) * KT / LAM**2)
+        c.set(**{name: qref[j]})
+    return np.column_stack(cols), i0 * KT
+
+
+@pytest.mark.parametrize("nodes", [256, 1024])
+def test_feedforward_table_equals_direct_evaluation(controller_fmu, nodes):
+    """model_source = 2: exact (1e-12 relative) at the table's nodes; between nodes the
+    cubic Hermite interpolation error is bounded (documented: 1e-7 at 256 nodes, 1e-9 at
+    1024 nodes per period, relative to the largest entry)."""
+    f = 2.0
+    c = make(controller_fmu, model_source=2, outer_loop=0, f_ref=f, ff_nodes=nodes)
+    half = 1.0 / (nodes * f) / 2
+    worst = {True: 0.0, False: 0.0}
+    for k in range(2 * 150):
+        Ha, ha = _identify_model(c)
+        Ha_ref, ha_ref = MECH.inverse_dynamics(*reference(c.time, f))
+        err = max(np.max(np.abs(Ha - Ha_ref)) / np.max(np.abs(Ha_ref)),
+                  np.max(np.abs(ha - ha_ref)) / np.max(np.abs(ha_ref)))
+        at_node = k % 2 == 0
+        worst[at_node] = max(worst[at_node], err)
+        c.step(half)
+    assert worst[True] < 1e-12, worst
+    assert worst[False] < {256: 1e-7, 1024: 1e-9}[nodes], worst
+
+
+def test_model_sources_agree_when_the_plant_tracks_perfectly(controller_fmu):
+    """Measured state = desired state: both model sources command the same currents."""
+    f = 2.0
+    a = make(controller_fmu, "measured", model_source=1, f_ref=f)
+    b = make(controller_fmu, "table", model_source=2, f_ref=f)
+    for _ in range(40):
+        q, dq = reference(a.time, f)
+        for c in (a, b):
+            c.set(theta11=q[2], theta21=q[4], omega11=dq[2], omega21=dq[4])
+        ia, ib = a.get("i1", "i2"), b.get("i1", "i2")
+        assert np.max(np.abs(ia - ib)) <= 1e-8 * np.max(np.abs(ia)), (ia, ib)
+        a.step(0.0123)
+        b.step(0.0123)
+
+
+def _k_response(controller_fmu, h: float, e: np.ndarray) -> np.ndarray:
+    """uR1 of the FMU's K for the error sequence e, from zero state (by superposition:
+    the run with e minus the run with e = 0 removes the bumpless initial state, which
+    absorbs e[0]: e[0] must be 0)."""
+    assert e[0] == 0.0
+    out = []
+    for signal in (e, np.zeros_like(e)):
+        c = make(controller_fmu, model_source=2, outer_loop=2)
+        u = []
+        for ek in signal:
+            c.set(theta11=c.get1("theta11_ref") - ek)
+            u.append(c.get1("uR1"))
+            c.step(h)
+        out.append(np.array(u))
+    return out[0] - out[1]
+
+
+def test_discrete_k_is_tustin_and_matches_the_continuous_k(controller_fmu):
+    """The realization is exactly Tustin's c2d (1e-9 relative); Tustin's frequency response
+    is within (w h)^2 / 12 of K(jw) over 0.2-16 Hz; the step response follows the
+    continuous one within h/2 times its slope (a half-sample lead of the trapezoidal rule)."""
+    h = 1e-3
+    t = np.arange(600) * h
+    rng = np.random.default_rng(1)
+    e = 0.01 * np.sin(2 * math.pi * 3 * t) + 0.002 * rng.standard_normal(t.size)
+    e[0] = 0.0
+    got = _k_response(controller_fmu, h, e)
+    expected = control.forced_response(control.c2d(K_DEFAULT, h, "tustin"), t, e).outputs
+    assert np.max(np.abs(got - expected)) < 1e-9 * np.max(np.abs(expected))
+
+    w = 2 * math.pi * np.linspace(0.2, 16, 50)
+    kd = control.c2d(K_DEFAULT, h, "tustin")
+    rel = np.abs(kd(np.exp(1j * w * h)) - K_DEFAULT(1j * w)) / np.abs(K_DEFAULT(1j * w))
+    assert np.all(rel <= (w * h) ** 2 / 12 * 1.01 + 1e-12), rel.max()
+
+    # A unit step of e at t = h.
+    step = _k_response(controller_fmu, h, (t >= h).astype(float))[1:]
+    _, cont = control.step_response(K_DEFAULT, t[:-1])
+    slope = 40.8 - 1.7 * 0.025  # d/dt of K's step response at 0+
+    assert np.max(np.abs(step - cont)) <= 0.5 * h * slope * 1.01
+
+
+def _linear_fl_prediction(r: dict, f: float, h: float, with_k: bool) -> np.ndarray:
+    """Continuous-time prediction of the linearized loop (eq. 3.3) from the run's
+    initial state: qa'' = -2 lambda dqa - lambda^2 (qa - uR), uR = qref or K(s) e."""
+    q0 = np.array([r["theta11"][0], r["theta21"][0]])
+    dq0 = np.array([r["omega11"][0], r["omega21"][0]])
+    # Bumpless K state (first order): uR(0) = qref(0).
+    e0 = np.array([r["e1"][0], r["e2"][0]])
+    qref0 = q0 + e0
+    xk0 = (qref0 - 1.7 * e0) / (40.8 - 1.7 * 0.025)
+
+    def rhs(t, y):
+        qa, dqa, xk = y[:2], y[2:4], y[4:]
+        q, _ = reference(t, f)
+        e = q[[2, 4]] - qa
+        uR = (40.8 - 1.7 * 0.025) * xk + 1.7 * e if with_k else q[[2, 4]]
+        return np.concatenate([dqa, -2 * LAM * dqa - LAM**2 * (qa - uR), -0.025 * xk + e])
+
+    sol = solve_ivp(rhs, (0, r["time"][-1]), np.concatenate([q0, dq0, xk0]), t_eval=r["time"],
+                    method="DOP853", rtol=1e-10, atol=1e-12)
+    return sol.y[:2].T
+
+
+def _run_nominal(plant_fmu, controller_fmu, f, h, t_end, **ctrl):
+    p = FmuUnderTest(plant_fmu, "plant")
+    c = FmuUnderTest(controller_fmu, "ctrl")
+    initialize_closed_loop(p, c, {}, dict(f_ref=f, **ctrl))
+    return closed_loop(p, c, t_end, h, ["theta11", "theta21", "omega11", "omega21", "e1",
+                                         "e2", "i1", "i2"])
+
+
+def test_feedback_linearization_gives_the_linear_response(plant_fmu, controller_fmu):
+    """Nominal plant, model_source 1, outer_loop 0: qa follows lambda^2/(s+lambda)^2 to
+    1e-3 rad at a 0.1 ms step (achieved 1.3e-4)."""
+    r = _run_nominal(plant_fmu, controller_fmu, 1.0, 1e-4, 1.0, model_source=1, outer_loop=0)
+    pred = _linear_fl_prediction(r, 1.0, 1e-4, with_k=False)
+    err = np.max(np.abs(pred - np.c_[r["theta11"], r["theta21"]]))
+    assert err < 1e-3, err
+
+
+def test_zero_order_hold_lag_at_1ms_is_the_sampled_data_prediction(plant_fmu, controller_fmu):
+    """At 1 ms the held currents add a lag: the run departs from the continuous response by
+    about 1.3e-3 rad (at 1 Hz) and follows the sampled-data model (double integrator with
+    the FL acceleration held over each step) to 1e-4 rad."""
+    h = 1e-3
+    r = _run_nominal(plant_fmu, controller_fmu, 1.0, h, 1.0, model_source=1, outer_loop=0)
+    measured = np.c_[r["theta11"], r["theta21"]]
+    lag = np.max(np.abs(_linear_fl_prediction(r, 1.0, h, with_k=False) - measured))
+    qa = measured[0].copy()
+    dqa = np.array([r["omega11"][0], r["omega21"][0]])
+    pred = [qa.copy()]
+    for t in r["time"][:-1]:
+        a = -2 * LAM * dqa - LAM**2 * (qa - reference(t, 1.0)[0][[2, 4]])
+        qa, dqa = qa + h * dqa + 0.5 * h * h * a, dqa + h * a
+        pred.append(qa.copy())
+    sampled = np.max(np.abs(np.array(pred) - measured))
+    assert 1e-3 < lag < 2e-3, lag
+    assert sampled < 1e-4, sampled
+
+
+@pytest.mark.parametrize("f", [1.0, 4.0])
+def test_robust_loop_tracking_error_matches_the_linear_prediction(plant_fmu, controller_fmu, f):
+    """outer_loop 2, nominal plant, 0.1 ms: e = qref - qa matches the linear loop
+    e = S qref, S = 1/(1 + G0 K), simulated from the same initial state, to 0.5 % of its
+    peak (achieved 0.10 % at 1 Hz, 0.07 % at 4 Hz)."""
+    r = _run_nominal(plant_fmu, controller_fmu, f, 1e-4, 1.0, model_source=1, outer_loop=2)
+    pred_q = _linear_fl_prediction(r, f, 1e-4, with_k=True)
+    qref = np.c_[r["theta11"], r["theta21"]] + np.c_[r["e1"], r["e2"]]
+    pred_e = qref - pred_q
+    e = np.c_[r["e1"], r["e2"]]
+    assert np.max(np.abs(e - pred_e)) < 0.005 * np.max(np.abs(pred_e))
+
+
+def test_bumpless_start_and_outputs_in_initialization_mode(controller_fmu):
+    c = FmuUnderTest(controller_fmu)
+    c.slave.setupExperiment(startTime=0.0)
+    c.slave.enterInitializationMode()
+    c.set(theta11=0.6, theta21=0.5)
+    uR = c.get("uR1", "uR2")
+    qref = c.get("theta11_ref", "theta21_ref")
+    assert np.max(np.abs(uR - qref)) < 1e-15
+    assert np.all(np.isfinite(c.get("i1", "i2")))
+    c.slave.exitInitializationMode()
+    assert np.max(np.abs(c.get("uR1", "uR2") - qref)) < 1e-15
+
+
+def test_current_limit_is_applied_and_flagged(controller_fmu):
+    c = make(controller_fmu, "limited", i_max=1.0, model_source=1, outer_loop=0)
+    free = make(controller_fmu, "free", model_source=1, outer_loop=0)
+    for inst in (c, free):
+        inst.set(theta11=0.6, theta21=0.5, omega11=0.0, omega21=0.0)
+    i_free = free.get("i1", "i2")
+    assert np.max(np.abs(i_free)) > 1.0
+    assert list(c.get("i1", "i2")) == list(np.clip(i_free, -1.0, 1.0))
+    assert c.slave.getInteger([c.vr("saturated")])[0] == 1
+    assert free.slave.getInteger([free.vr("saturated")])[0] == 0
+
+
+def test_fmu_state_round_trip_is_bit_identical(controller_fmu):
+    c = make(controller_fmu)
+    for _ in range(10):
+        c.set(theta11=c.get1("theta11_ref") - 0.01)
+        c.step(1e-3)
+    state = c.slave.getFMUstate()
+    t0 = c.time
+    out = []
+    for _ in range(2):
+        c.slave.setFMUstate(state)
+        c.time = t0
+        rows = []
+        for _ in range(20):
+            c.set(theta11=0.55)
+            rows.append(c.get("i1", "i2", "uR1", "uR2"))
+            c.step(1e-3)
+        out.append(np.array(rows))
+    assert np.array_equal(out[0], out[1])
+
+
+BAD_K = [
+    ("all-zero denominator", [1.0], [0.0], "all zero"),
+    ("improper", [1.0, 0.0, 1.0], [1.0, 1.0], "improper"),
+    ("right half-plane pole", [1.0], [1.0, -2.0], "right half-plane"),
+    ("two right half-plane poles", [1.0], [1.0, -1.0, 3.0], "2 root(s)"),
+    ("double integrator", [1.0], [1.0, 0.0, 0.0], "2 poles at s = 0"),
+    ("imaginary poles", [1.0], [1.0, 0.0, 4.0], "imaginary axis"),
+]
+
+
+@pytest.mark.parametrize("label,num,den,words", BAD_K, ids=[b[0] for b in BAD_K])
+def test_bad_k_is_rejected_at_initialization(controller_fmu, label, num, den, words):
+    c = FmuUnderTest(controller_fmu)
+    c.slave.setupExperiment(startTime=0.0)
+    c.set(**k_coefficients(num, den))
+    c.slave.enterInitializationMode()
+    with pytest.raises(FMICallException) as e:
+        c.slave.exitInitializationMode()
+    assert e.value.status == fmi2Error
+    assert words in c.errors()[-1], c.errors()
+    c.slave.reset()
+    c.initialize()
+    assert c.step(1e-3) == fmi2OK
+
+
+def test_integrator_in_k_is_accepted(controller_fmu):
+    c = make(controller_fmu, **k_coefficients([2.0, 10.0], [1.0, 0.0]))
+    assert c.step(1e-3) == fmi2OK
+
+
+BAD_VALUES = [
+    ("K.b[3]", float("nan"), "set", "K.b[3]"),
+    ("K.a[8]", float("inf"), "set", "K.a[8]"),
+    ("model_source", 3, "set", "model_source"),
+    ("outer_loop", -1, "set", "outer_loop"),
+    ("f_ref", -1.0, "set", "f_ref"),
+    ("lambda", 0.0, "exit", "lambda"),
+    ("m1", 0.0, "exit", "m1"),
+    ("lg2", 0.5, "exit", "lg2"),
+    ("r_ref", 0.3, "exit", "outside the workspace"),
+    ("yc_ref", 0.3, "exit", "outside the workspace"),
+    ("ff_nodes", 8, "set", "ff_nodes"),
+]
+
+
+@pytest.mark.parametrize("name,value,stage,words", BAD_VALUES,
+                         ids=[f"{n}={v}" for n, v, _, _ in BAD_VALUES])
+def test_bad_parameters_give_an_error_that_names_them(controller_fmu, name, value, stage,
+                                                      words):
+    c = FmuUnderTest(controller_fmu)
+    c.slave.setupExperiment(startTime=0.0)
+    if stage == "set":
+        with pytest.raises(FMICallException):
+            c.set(**{name: value})
+    else:
+        c.set(**{name: value})
+        c.slave.enterInitializationMode()
+        with pytest.raises(FMICallException):
+            c.slave.exitInitializationMode()
+    assert words in c.errors()[-1], c.errors()
+    c.slave.reset()
+    c.initialize()
+    assert c.step(1e-3) == fmi2OK
+
+
+def test_unassemblable_measurement_is_an_error_naming_the_time(controller_fmu):
+    c = make(controller_fmu, model_source=1)
+    c.step(1e-3)
+    with pytest.raises(FMICallException):
+        c.set(theta11=0.0, theta21=0.0)  # elbows 0.34 m apart > 2 l2
+    assert "cannot be assembled" in c.errors()[-1] and "t = 0.001" in c.errors()[-1]
+    with pytest.raises(FMICallException):
+        c.step(1e-3)  # the instance is in the error state until reset
+    c.slave.reset()
+    c.initialize()
+    assert c.step(1e-3) == fmi2OK
