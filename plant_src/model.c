@@ -86,6 +86,11 @@ static const fmu_variable kVars[N_VARS] = {
 #define TYPE2_NEAR 0.02
 #define TYPE2_CLEAR 0.05
 
+/* A loop-closure residual above PHI_WARN means the integration no longer keeps the
+ * linkage together (extreme inputs): warned once until it falls below PHI_CLEAR. */
+#define PHI_WARN 1e-6
+#define PHI_CLEAR 1e-7
+
 typedef struct {
     fb_params p;
     double Kt, lambda_c;
@@ -95,6 +100,7 @@ typedef struct {
     int near_type2;      /* inside an approach to a Type-2 singularity */
     int type2_warnings;  /* warnings logged during the current step */
     double type2_t, type2_measure, type2_cond;
+    int phi_warned;
 } plant;
 
 static void read_params(const double *v, plant *pl)
@@ -225,6 +231,20 @@ static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
         fmu_log(inst, fmi2Error, "logStatusError",
                 "integration of [%.17g, %.17g] s failed at t = %.17g s: %s", t, t + h, tt, msg);
         return fmi2Error;
+    }
+    double phi[4];
+    fb_phi(&pl->p, pl->y, phi);
+    const double phi_norm = sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2] +
+                                 phi[3] * phi[3]);
+    if (!pl->phi_warned && phi_norm > PHI_WARN) {
+        pl->phi_warned = 1;
+        fmu_log(inst, fmi2Warning, "logStatusWarning",
+                "loop-closure residual |phi| = %.3g m at t = %.6f s exceeds %g m: the motion "
+                "is too violent for the tolerances (rtol = %g, atol = %g); results are "
+                "inaccurate", phi_norm, t + h, PHI_WARN, pl->ode.rtol, pl->ode.atol);
+        status = fmi2Warning;
+    } else if (pl->phi_warned && phi_norm < PHI_CLEAR) {
+        pl->phi_warned = 0;
     }
     return status;
 }

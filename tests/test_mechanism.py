@@ -561,3 +561,23 @@ def test_type2_singularity(mech):
     ddq_near = mech.forward_dynamics(q_near, np.zeros(6), 0.0, 0.0)
     rel = np.max(np.abs(ddq_near - ddq_s)) / np.max(np.abs(ddq_s))
     assert rel < 1e-5, f"forward dynamics jumps by {rel:.3e} rel next to Type 2"
+
+
+def test_ik_acceleration_is_the_time_derivative_of_ik_velocity(mech):
+    """Joint accelerations along the reference circle (eq. 4.12 at 2 Hz) equal the
+    numerical derivative of the joint rates, and satisfy A ddq + Adot dq = 0."""
+    w, r = 2 * math.pi * 2.0, 0.05
+
+    def state(t):
+        q = mech.ik(-r * math.sin(w * t), 0.158 - r * math.cos(w * t))
+        return q, mech.ik_velocity(q, -r * w * math.cos(w * t), r * w * math.sin(w * t))
+
+    for t in np.linspace(0.0, 0.5, 11):
+        q, dq = state(t)
+        ddq = mech.ik_acceleration(q, dq, r * w * w * math.sin(w * t), r * w * w * math.cos(w * t))
+        eps = 1e-5
+        num = (-state(t + 2 * eps)[1] + 8 * state(t + eps)[1] - 8 * state(t - eps)[1]
+               + state(t - 2 * eps)[1]) / (12 * eps)
+        assert np.max(np.abs(ddq - num)) < 1e-7 * np.max(np.abs(ddq))
+        residual = mech.A(q) @ ddq + mech.Adot(q, dq) @ dq
+        assert np.max(np.abs(residual)) < 1e-12 * np.max(np.abs(ddq))

@@ -341,3 +341,49 @@ def test_warning_status_on_type2_approach(plant_fmu):
     statuses = [p.step(1e-3) for _ in range(100)]
     assert statuses.count(fmi2Warning) == 1
     assert 85 <= statuses.index(fmi2Warning) <= 91
+
+
+def test_integration_failure_is_an_error_naming_the_time_and_cause(plant_fmu):
+    """A current of 1e300 A overflows the accelerations: fmi2Error, nothing silent."""
+    p = make(plant_fmu)
+    p.run(0.002, 1e-3, ["x"])
+    p.set(i1=1e300)
+    with pytest.raises(FMICallException) as e:
+        p.step(1e-3)
+    assert e.value.status == fmi2Error
+    msg = p.errors()[-1]
+    assert "integration of [0.002" in msg and "failed at t = 0.002" in msg
+    assert "non-finite" in msg
+    assert np.all(np.isfinite(p.get(*STATE)))  # the last accepted state is kept
+
+
+def test_constraint_drift_under_violent_input_is_warned(plant_fmu):
+    """1e8 A spins the links at 1e5 rad/s: the residual grows past 1e-6 m and is reported."""
+    p = make(plant_fmu)
+    p.set(i1=1e8, i2=-1e8)
+    statuses = [p.step(1e-3) for _ in range(10)]
+    assert fmi2Warning in statuses
+    assert any("loop-closure residual" in m for m in p.warnings())
+    quiet = make(plant_fmu, "quiet", vx_start=0.0)
+    quiet.run(0.05, 1e-3, ["x"])
+    assert not any("loop-closure" in m for m in quiet.warnings())
+
+
+def test_only_fmi2_functions_are_exported(plant_fmu, controller_fmu, tmp_path):
+    import shutil
+    import subprocess
+    import zipfile
+
+    nm = shutil.which("nm")
+    assert nm, "binutils nm is needed"
+    for fmu in (plant_fmu, controller_fmu):
+        with zipfile.ZipFile(fmu) as z:
+            name = next(n for n in z.namelist() if n.endswith(".so"))
+            data = z.read(name)
+        path = tmp_path / f"{fmu.stem}.so"
+        path.write_bytes(data)
+        out = subprocess.run([nm, "-D", "--defined-only", str(path)], capture_output=True,
+                             text=True, check=True).stdout
+        symbols = [line.split()[-1] for line in out.splitlines() if line.strip()]
+        assert symbols and all(s.startswith("fmi2") for s in symbols), symbols
+        assert "fmi2DoStep" in symbols and "fmi2Instantiate" in symbols
