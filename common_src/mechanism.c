@@ -370,8 +370,10 @@ static fb_status solve2(const double J[4], const double v[2], double w[2], doubl
     return FB_OK;
 }
 
-fb_status fb_ik_velocity(const fb_params *p, const double q[6], double vx, double vy,
-                         double dq[6])
+/* Solves each chain's velocity-Jacobian system J_i w_i = b_i at q and packs the
+ * result as a full-coordinate vector with the end-effector entries (ex, ey). */
+static fb_status solve_chains(const fb_params *p, const double q[6], const double br[2],
+                              const double bl[2], double ex, double ey, double out[6])
 {
     const double l1 = p->l1, l2 = p->l2;
     const double s11 = sin(q[Q11]), c11 = cos(q[Q11]);
@@ -380,53 +382,43 @@ fb_status fb_ik_velocity(const fb_params *p, const double q[6], double vx, doubl
     const double s212 = sin(q[Q21] + q[Q22]), c212 = cos(q[Q21] + q[Q22]);
     const double Jr[4] = {-l1 * s11 - l2 * s112, -l2 * s112, l1 * c11 + l2 * c112, l2 * c112};
     const double Jl[4] = {l1 * s21 + l2 * s212, l2 * s212, l1 * c21 + l2 * c212, l2 * c212};
-    const double v[2] = {vx, vy};
     double wr[2], wl[2];
+    const double tol = 1e-9 * l1 * l2;
+    if (solve2(Jr, br, wr, tol) != FB_OK || solve2(Jl, bl, wl, tol) != FB_OK)
+        return FB_SINGULAR;
+    out[QX] = ex;
+    out[QY] = ey;
+    out[Q11] = wr[0];
+    out[Q12] = wr[1];
+    out[Q21] = wl[0];
+    out[Q22] = wl[1];
+    return FB_OK;
+}
+
+fb_status fb_ik_velocity(const fb_params *p, const double q[6], double vx, double vy,
+                         double dq[6])
+{
     if (!isfinite(vx) || !isfinite(vy) || !all_finite(q, 6))
         return FB_NOT_FINITE;
-    const double tol = 1e-9 * l1 * l2;
-    if (solve2(Jr, v, wr, tol) != FB_OK || solve2(Jl, v, wl, tol) != FB_OK)
-        return FB_SINGULAR;
-    dq[QX] = vx;
-    dq[QY] = vy;
-    dq[Q11] = wr[0];
-    dq[Q12] = wr[1];
-    dq[Q21] = wl[0];
-    dq[Q22] = wl[1];
-    return FB_OK;
+    const double v[2] = {vx, vy};
+    return solve_chains(p, q, v, v, vx, vy, dq);
 }
 
 fb_status fb_ik_acceleration(const fb_params *p, const double q[6], const double dq[6],
                              double ax, double ay, double ddq[6])
 {
-    const double l1 = p->l1, l2 = p->l2;
-    const double s11 = sin(q[Q11]), c11 = cos(q[Q11]);
-    const double s112 = sin(q[Q11] + q[Q12]), c112 = cos(q[Q11] + q[Q12]);
-    const double s21 = sin(q[Q21]), c21 = cos(q[Q21]);
-    const double s212 = sin(q[Q21] + q[Q22]), c212 = cos(q[Q21] + q[Q22]);
-    const double w1 = dq[Q11], w12 = dq[Q11] + dq[Q12];
-    const double w2 = dq[Q21], w22 = dq[Q21] + dq[Q22];
-    const double Jr[4] = {-l1 * s11 - l2 * s112, -l2 * s112, l1 * c11 + l2 * c112, l2 * c112};
-    const double Jl[4] = {l1 * s21 + l2 * s212, l2 * s212, l1 * c21 + l2 * c212, l2 * c212};
-    /* Centripetal parts of the tip acceleration, Jdot dtheta. */
-    const double cr[2] = {-l1 * c11 * w1 * w1 - l2 * c112 * w12 * w12,
-                          -l1 * s11 * w1 * w1 - l2 * s112 * w12 * w12};
-    const double cl[2] = {l1 * c21 * w2 * w2 + l2 * c212 * w22 * w22,
-                          -l1 * s21 * w2 * w2 - l2 * s212 * w22 * w22};
-    const double ar[2] = {ax - cr[0], ay - cr[1]}, al[2] = {ax - cl[0], ay - cl[1]};
-    double wr[2], wl[2];
     if (!isfinite(ax) || !isfinite(ay) || !all_finite(q, 6) || !all_finite(dq, 6))
         return FB_NOT_FINITE;
-    const double tol = 1e-9 * l1 * l2;
-    if (solve2(Jr, ar, wr, tol) != FB_OK || solve2(Jl, al, wl, tol) != FB_OK)
-        return FB_SINGULAR;
-    ddq[QX] = ax;
-    ddq[QY] = ay;
-    ddq[Q11] = wr[0];
-    ddq[Q12] = wr[1];
-    ddq[Q21] = wl[0];
-    ddq[Q22] = wl[1];
-    return FB_OK;
+    const double l1 = p->l1, l2 = p->l2;
+    const double a1 = q[Q11], a12 = q[Q11] + q[Q12], a2 = q[Q21], a22 = q[Q21] + q[Q22];
+    const double w1 = dq[Q11], w12 = dq[Q11] + dq[Q12];
+    const double w2 = dq[Q21], w22 = dq[Q21] + dq[Q22];
+    /* The tip acceleration less its centripetal part Jdot dtheta, per chain. */
+    const double br[2] = {ax + l1 * cos(a1) * w1 * w1 + l2 * cos(a12) * w12 * w12,
+                          ay + l1 * sin(a1) * w1 * w1 + l2 * sin(a12) * w12 * w12};
+    const double bl[2] = {ax - l1 * cos(a2) * w2 * w2 - l2 * cos(a22) * w22 * w22,
+                          ay + l1 * sin(a2) * w2 * w2 + l2 * sin(a22) * w22 * w22};
+    return solve_chains(p, q, br, bl, ax, ay, ddq);
 }
 
 fb_status fb_fk_actuated(const fb_params *p, double t11, double t21, double q[6])

@@ -123,6 +123,25 @@ class FmuUnderTest:
         self.slave.freeInstance()
 
 
+def rejected(fmu_path: Path, name: str, value: float, stage: str) -> FmuUnderTest:
+    """Set ``name = value`` on a new instance and expect fmi2Error, either from the set
+    itself (``stage = "set"``) or from fmi2ExitInitializationMode (``"exit"``).
+    Returns the instance (its messages say why)."""
+    inst = FmuUnderTest(fmu_path)
+    inst.slave.setupExperiment(startTime=0.0)
+    try:
+        if stage == "set":
+            inst.set(**{name: value})
+        else:
+            inst.set(**{name: value})
+            inst.slave.enterInitializationMode()
+            inst.slave.exitInitializationMode()
+    except FMICallException as e:
+        assert e.status == fmi2Error, e
+        return inst
+    raise AssertionError(f"{name} = {value}: no fmi2Error at {stage}")
+
+
 MEASURED = ["theta11", "theta21", "omega11", "omega21"]
 
 

@@ -19,6 +19,7 @@ from harness import (
     fmi2Error,
     fmi2OK,
     initialize_closed_loop,
+    rejected,
 )
 from scipy.integrate import solve_ivp
 
@@ -351,16 +352,7 @@ BAD_VALUES = [
                          ids=[f"{n}={v}" for n, v, _, _ in BAD_VALUES])
 def test_bad_parameters_give_an_error_that_names_them(controller_fmu, name, value, stage,
                                                       words):
-    c = FmuUnderTest(controller_fmu)
-    c.slave.setupExperiment(startTime=0.0)
-    if stage == "set":
-        with pytest.raises(FMICallException):
-            c.set(**{name: value})
-    else:
-        c.set(**{name: value})
-        c.slave.enterInitializationMode()
-        with pytest.raises(FMICallException):
-            c.slave.exitInitializationMode()
+    c = rejected(controller_fmu, name, value, stage)
     assert words in c.errors()[-1], c.errors()
     c.slave.reset()
     c.initialize()

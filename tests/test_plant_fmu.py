@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
-from harness import FMICallException, FmuUnderTest, fmi2Error, fmi2OK, fmi2Warning
+from harness import FMICallException, FmuUnderTest, fmi2Error, fmi2OK, fmi2Warning, rejected
 from scipy.integrate import solve_ivp
 
 from orchestration.mechanism import Mechanism, Params
@@ -239,17 +239,7 @@ BAD_PARAMETERS = [
                          ids=[f"{n}={v}" for n, v, _, _ in BAD_PARAMETERS])
 def test_non_physical_parameters_give_an_error_that_names_them(plant_fmu, name, value, stage,
                                                                words):
-    p = FmuUnderTest(plant_fmu)
-    p.slave.setupExperiment(startTime=0.0)
-    if stage == "set":
-        with pytest.raises(FMICallException) as e:
-            p.set(**{name: value})
-    else:
-        p.set(**{name: value})
-        p.slave.enterInitializationMode()
-        with pytest.raises(FMICallException) as e:
-            p.slave.exitInitializationMode()
-    assert e.value.status == fmi2Error
+    p = rejected(plant_fmu, name, value, stage)
     assert any(all(w in m for w in words) for m in p.errors()), p.errors()
     # The process survives and a reset instance works.
     p.slave.reset()
