@@ -25,7 +25,7 @@ COMMON_SRC := common_src/fmu.c common_src/mechanism.c common_src/ode.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing test lint bench clean distclean venv
+.PHONY: all fmus freeswing timedomain sweep test lint bench clean distclean venv
 
 all: freeswing
 
@@ -84,6 +84,18 @@ fmus: fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu $(MECH_LIB)
 # --- scenarios ---------------------------------------------------------------
 freeswing: fmus
 	$(PY) -m orchestration freeswing --out results/freeswing
+
+# Options: make timedomain SAMPLE=11 FREQS=1,2,4 ; make sweep CONFIG=closed_loop JOBS=2
+SAMPLE ?= 11
+FREQS  ?=
+CONFIG ?= fl_feedforward
+JOBS   ?=
+
+timedomain: fmus
+	$(PY) -m orchestration timedomain --sample $(SAMPLE) $(if $(FREQS),--freqs $(FREQS))
+
+sweep: fmus
+	$(PY) -m orchestration sweep --config $(CONFIG) $(if $(FREQS),--freqs $(FREQS)) $(if $(JOBS),--jobs $(JOBS))
 
 # --- benchmarks --------------------------------------------------------------
 $(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h $(COMMON_SRC) $(FiveBarPlant_SRC) $(HEADERS)

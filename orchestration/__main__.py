@@ -10,7 +10,7 @@ from pathlib import Path
 from .paths import RESULTS_DIR
 
 
-def _start_values(pairs: list[str]) -> dict:
+def _values(pairs: list[str]) -> dict:
     values = {}
     for pair in pairs:
         name, sep, value = pair.partition("=")
@@ -20,26 +20,98 @@ def _start_values(pairs: list[str]) -> dict:
     return values
 
 
+def _floats(text: str) -> list[float]:
+    return [float(x) for x in text.split(",") if x.strip()]
+
+
+def _ints(text: str) -> list[int]:
+    return [int(x) for x in text.split(",") if x.strip()]
+
+
+def _samples(path: Path | None):
+    from . import samples
+
+    return samples.read_csv(path) if path else samples.table4()
+
+
 def main(argv: list[str] | None = None) -> int:
+    from .sweep import CONFIGS, DEFAULT_FREQS
+
     parser = argparse.ArgumentParser(prog="python -m orchestration",
-                                     description="Scenarios of the fivebar-fmi study.")
+                                     description="Scenarios of the fivebar-fmi study. Results "
+                                     "go to results/<scenario>/ (CSV, PNG, summary.json).")
     sub = parser.add_subparsers(dest="scenario", required=True)
 
     fs = sub.add_parser("freeswing", help="plant alone, zero current, released from rest")
-    fs.add_argument("--out", type=Path, default=RESULTS_DIR / "freeswing",
-                    help="output folder (default: results/freeswing)")
+    fs.add_argument("--out", type=Path, default=RESULTS_DIR / "freeswing")
     fs.add_argument("--stop-time", type=float, default=1.0, help="simulated time [s]")
     fs.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
     fs.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="plant parameter or start value, e.g. --set g=0 --set vx_start=-0.3")
 
+    td = sub.add_parser("timedomain", help="closed loop on one sample: Table 7, Figs 30-32")
+    td.add_argument("--out", type=Path, default=RESULTS_DIR / "timedomain")
+    td.add_argument("--sample", type=int, default=11, help="sample of the set (default 11)")
+    td.add_argument("--samples-csv", type=Path, help="parameter set (default: Table 4)")
+    td.add_argument("--freqs", type=_floats, default=[1.0, 2.0, 4.0], help="e.g. 1,2,4")
+    td.add_argument("--loops", type=_ints, default=[0, 1, 2],
+                    help="outer-loop modes: 0 FL only, 1 unity feedback, 2 robust K")
+    td.add_argument("--model-source", type=int, default=2, choices=(1, 2))
+    td.add_argument("--t-end", type=float, default=2.0, help="simulated time per run [s]")
+    td.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
+
+    sw = sub.add_parser("sweep", help="frequency sweep over samples: Figs 17-19, 27, Tables 5-6")
+    sw.add_argument("--config", choices=sorted(CONFIGS), default="fl_feedforward",
+                    help="; ".join(f"{k}: {v['title']}" for k, v in CONFIGS.items()))
+    sw.add_argument("--out", type=Path, help="default: results/sweep/<config>")
+    sw.add_argument("--freqs", type=_floats, default=list(DEFAULT_FREQS),
+                    help="comma-separated [Hz], default 0.2,0.5,1,2,...,16")
+    sw.add_argument("--samples", type=_ints, help="sample numbers, e.g. 0,1,11 (default: "
+                    "the configuration's)")
+    sw.add_argument("--samples-csv", type=Path, help="parameter set (default: Table 4)")
+    sw.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
+    sw.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    lhs = sub.add_parser("samples", help="generate a Latin-hypercube parameter set (CSV)")
+    lhs.add_argument("--out", type=Path, default=RESULTS_DIR / "samples.csv")
+    lhs.add_argument("--n", type=int, default=10, help="Latin-hypercube samples")
+    lhs.add_argument("--seed", type=int, default=0)
+    lhs.add_argument("--inertial-tol", type=float, default=0.10, help="masses and inertias")
+    lhs.add_argument("--length-tol", type=float, default=0.05, help="lengths")
+    lhs.add_argument("--candidates", type=int, default=5, help="best of N by maximin")
+
     args = parser.parse_args(argv)
     if args.scenario == "freeswing":
         from . import freeswing
 
-        summary = freeswing.run(args.out, args.stop_time, args.step, _start_values(args.set))
+        summary = freeswing.run(args.out, args.stop_time, args.step, _values(args.set))
         print(json.dumps(summary, indent=2))
         print(f"wrote {args.out}/freeswing.csv, freeswing.png, summary.json")
+    elif args.scenario == "timedomain":
+        from . import timedomain
+
+        timedomain.run(args.out, args.sample, args.freqs, args.loops, args.model_source,
+                       args.t_end, args.step, _samples(args.samples_csv))
+        print(f"wrote {args.out}/table7.md, table7.csv, one CSV and PNG per run, summary.json")
+    elif args.scenario == "sweep":
+        from . import sweep
+
+        out = args.out or RESULTS_DIR / "sweep" / args.config
+        points = sweep.run(out, args.config, args.freqs, _samples(args.samples_csv),
+                           args.samples, args.step, args.jobs, not args.no_progress)
+        failed = sum(1 for p in points if p.error)
+        print(f"{len(points) // 2} runs, {failed // 2} failed; wrote {out}/responses.csv, "
+              "envelope.csv, bode.png, thd_theta11.md, thd_theta21.md, summary.json")
+    elif args.scenario == "samples":
+        from . import samples
+
+        sets = samples.generate(args.n, args.seed, args.inertial_tol, args.length_tol,
+                                args.candidates)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        samples.write_csv(sets, args.out)
+        print(f"wrote {len(sets)} samples (0 nominal, 1..{args.n} Latin hypercube, "
+              f"{args.n + 1}-{args.n + 2} bounds) to {args.out}")
     return 0
 
 

@@ -1,0 +1,266 @@
+"""Co-simulation master: steps FiveBarPlant and FiveBarController together.
+
+Ordering at each communication point t_k (no one-step delay): read the plant's measured
+outputs at t_k, set them as the controller's inputs, read the controller's currents for
+t_k (direct feedthrough), set them as the plant's inputs, record, then ``fmi2DoStep`` both
+over [t_k, t_k + h].  The same exchange is made in Initialization Mode, so the FMUs start
+consistent.
+
+Each FMU is extracted and loaded once per process and its instance is reused across runs
+with ``fmi2Reset`` (measured faster than freeing and instantiating again, see ``make
+bench``).  The step loop calls fmpy's low-level ``fmi2GetReal``/``fmi2SetReal``/
+``fmi2DoStep`` with preallocated ctypes arrays.
+
+A warning status is counted and the run goes on.  An error or fatal status, an exception or
+a non-finite exchanged value stops the run with :class:`SimulationError`, which names the
+FMU, the time, the status and the FMU's last log messages, and carries the samples recorded
+up to then (``partial``).
+"""
+
+from __future__ import annotations
+
+import atexit
+import ctypes as ct
+import hashlib
+import math
+import shutil
+import tempfile
+from collections import deque
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2True,
+    fmi2Warning,
+)
+from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
+
+from .paths import CONTROLLER_FMU, PLANT_FMU, require
+
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+MEASURED = ("theta11", "theta21", "omega11", "omega21")
+CURRENTS = ("i1", "i2")
+
+DEFAULT_RECORD = (
+    "plant.theta11", "plant.theta21", "controller.theta11_ref", "controller.theta21_ref",
+    "controller.uR1", "controller.uR2", "controller.i1", "controller.i2", "plant.x",
+    "plant.y", "controller.x_ref", "controller.y_ref",
+)
+
+
+class SimulationError(RuntimeError):
+    """A run stopped early; ``partial`` holds what was recorded before."""
+
+    def __init__(self, fmu: str, time: float, status: str, cause: str,
+                 messages: list[str], partial: Result):
+        self.fmu, self.time, self.status, self.cause = fmu, time, status, cause
+        self.messages, self.partial = messages, partial
+        log = "; ".join(messages[-5:]) if messages else "no log message"
+        super().__init__(f"{fmu} at t = {time:.6g} s: {status}: {cause} (last log: {log})")
+
+
+@dataclass
+class Result:
+    """Recorded signals of one run: ``time`` and one array per recorded name."""
+
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+    warnings: dict[str, int] = field(default_factory=dict)
+    completed: bool = True
+    error: str | None = None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.time if name == "time" else self.signals[name]
+
+    def write_csv(self, path: Path) -> None:
+        names = list(self.signals)
+        data = np.column_stack([self.time] + [self.signals[n] for n in names])
+        header = ",".join(["time"] + names)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.17g")
+
+
+@cache
+def _unpacked(path: str) -> tuple[str, object, str]:
+    """Extract an FMU once per process: (directory, model description, sha256)."""
+    directory = tempfile.mkdtemp(prefix="fivebar-")
+    atexit.register(shutil.rmtree, directory, True)
+    extract(path, directory)
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return directory, read_model_description(path), digest
+
+
+def fmu_checksum(path: Path) -> str:
+    """SHA-256 of an FMU file (as loaded by this process)."""
+    return _unpacked(str(require(path)))[2]
+
+
+class LoadedFMU:
+    """One FMU instance owned by the master, reused across runs."""
+
+    def __init__(self, path: Path, name: str):
+        directory, md, digest = _unpacked(str(require(path)))
+        self.name, self.path, self.md, self.sha256 = name, Path(path), md, digest
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.messages: deque[str] = deque(maxlen=20)
+        self.warnings = 0
+        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=directory, instanceName=name,
+                               modelIdentifier=md.coSimulation.modelIdentifier)
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        callbacks.allocateMemory = _fmpy_callbacks.allocateMemory
+        callbacks.freeMemory = _fmpy_callbacks.freeMemory
+        self._callbacks = callbacks  # the C side keeps pointers into it
+        self.slave.instantiate(callbacks=callbacks)
+        self._used = False
+
+    def _log(self, _env, _instance, status, _category, message) -> None:
+        text = (message or b"").decode(errors="replace")
+        self.messages.append(f"[{STATUS_NAMES[status] if 0 <= status < 6 else status}] {text}")
+
+    def vrs(self, names: Iterable[str]) -> ct.Array:
+        try:
+            refs = [self.variables[n].valueReference for n in names]
+        except KeyError as e:
+            raise KeyError(f"{self.name} has no variable {e.args[0]!r}") from None
+        return (ct.c_uint * len(refs))(*refs)
+
+    def start(self, parameters: Mapping[str, float]) -> None:
+        """Reset if used, set up at t = 0, set the parameters, enter Initialization Mode."""
+        if self._used:
+            self.slave.reset()
+        self._used = True
+        self.messages.clear()
+        self.warnings = 0
+        self.slave.setupExperiment(startTime=0.0)
+        reals, ints = {}, {}
+        for name, value in parameters.items():
+            if name not in self.variables:
+                raise KeyError(f"{self.name} has no parameter {name!r}")
+            (ints if self.variables[name].type == "Integer" else reals)[name] = value
+        if reals:
+            self.slave.setReal(list(self.vrs(reals)), [float(v) for v in reals.values()])
+        if ints:
+            self.slave.setInteger(list(self.vrs(ints)), [int(v) for v in ints.values()])
+        self.slave.enterInitializationMode()
+
+    def close(self) -> None:
+        """Free the instance (the shared library stays loaded for other instances)."""
+        self.slave.fmi2FreeInstance(self.slave.component)
+
+
+def _split(record: Iterable[str]) -> list[tuple[str, str]]:
+    out = []
+    for name in record:
+        fmu, sep, var = name.partition(".")
+        if not sep or fmu not in ("plant", "controller"):
+            raise ValueError(f"recorded names are 'plant.NAME' or 'controller.NAME': {name!r}")
+        out.append((fmu, var))
+    return out
+
+
+class Master:
+    """Steps one plant and one controller instance; call :meth:`run` any number of times."""
+
+    def __init__(self, plant_fmu: Path = PLANT_FMU, controller_fmu: Path = CONTROLLER_FMU):
+        self.plant = LoadedFMU(plant_fmu, "plant")
+        self.controller = LoadedFMU(controller_fmu, "controller")
+
+    def close(self) -> None:
+        self.plant.close()
+        self.controller.close()
+
+    def run(self, t_end: float, h: float = 1e-3, plant_params: Mapping | None = None,
+            controller_params: Mapping | None = None, record: Iterable[str] = DEFAULT_RECORD,
+            output_interval: float | None = None) -> Result:
+        """Simulate [0, t_end] at the communication step h; record every
+        ``output_interval`` (a multiple of h; default every step)."""
+        if not (h > 0 and math.isfinite(h)) or not (t_end >= 0 and math.isfinite(t_end)):
+            raise ValueError(f"need h > 0 and t_end >= 0, got h = {h}, t_end = {t_end}")
+        n = int(round(t_end / h))
+        every = 1 if output_interval is None else int(round(output_interval / h))
+        if every < 1 or abs(every * h - (output_interval or h)) > 1e-9 * h:
+            raise ValueError(f"output_interval {output_interval} is not a multiple of h = {h}")
+        spec = _split(record)
+        names = [f"{f}.{v}" for f, v in spec]
+        p, c = self.plant, self.controller
+        rec_p = [v for f, v in spec if f == "plant"]
+        rec_c = [v for f, v in spec if f == "controller"]
+        rp_vr, rc_vr = p.vrs(rec_p), c.vrs(rec_c)
+        rp_val, rc_val = (ct.c_double * len(rec_p))(), (ct.c_double * len(rec_c))()
+        col_p = [i for i, (f, _) in enumerate(spec) if f == "plant"]
+        col_c = [i for i, (f, _) in enumerate(spec) if f == "controller"]
+        m_p, m_c = p.vrs(MEASURED), c.vrs(MEASURED)
+        i_c, i_p = c.vrs(CURRENTS), p.vrs(CURRENTS)
+        meas, cur = (ct.c_double * 4)(), (ct.c_double * 2)()
+        n_rec = n // every + 1
+        times = np.empty(n_rec)
+        rows = np.empty((n_rec, len(spec)))
+        pc, cc = p.slave.component, c.slave.component
+        pget, pset, pstep = p.slave.fmi2GetReal, p.slave.fmi2SetReal, p.slave.fmi2DoStep
+        cget, cset, cstep = c.slave.fmi2GetReal, c.slave.fmi2SetReal, c.slave.fmi2DoStep
+        who, t, r = p, 0.0, 0
+
+        def partial(cause: str, status: str) -> SimulationError:
+            result = Result(times[:r].copy(), {nm: rows[:r, i].copy() for i, nm in
+                                               enumerate(names)},
+                            {"plant": p.warnings, "controller": c.warnings}, False, None)
+            err = SimulationError(who.name, t, status, cause, list(who.messages), result)
+            result.error = str(err)
+            return err
+
+        try:
+            who = p
+            p.start(plant_params or {})
+            who = c
+            c.start(controller_params or {})
+            for k in range(n + 1):
+                t = k * h
+                who = p
+                pget(pc, m_p, 4, meas)
+                if not math.isfinite(meas[0] + meas[1] + meas[2] + meas[3]):
+                    raise partial(f"non-finite measured state {list(meas)}", "non-finite")
+                who = c
+                cset(cc, m_c, 4, meas)
+                cget(cc, i_c, 2, cur)
+                if not math.isfinite(cur[0] + cur[1]):
+                    raise partial(f"non-finite currents {list(cur)}", "non-finite")
+                who = p
+                pset(pc, i_p, 2, cur)
+                if k == 0:
+                    who = p
+                    p.slave.exitInitializationMode()
+                    who = c
+                    c.slave.exitInitializationMode()
+                if k % every == 0:
+                    pget(pc, rp_vr, len(rec_p), rp_val)
+                    cget(cc, rc_vr, len(rec_c), rc_val)
+                    times[r] = t
+                    rows[r, col_p] = rp_val
+                    rows[r, col_c] = rc_val
+                    r += 1
+                if k == n:
+                    break
+                who = p
+                if pstep(pc, t, h, fmi2True) == fmi2Warning:
+                    p.warnings += 1
+                who = c
+                if cstep(cc, t, h, fmi2True) == fmi2Warning:
+                    c.warnings += 1
+        except SimulationError:
+            raise
+        except FMICallException as e:
+            raise partial(f"{e.function} returned {STATUS_NAMES[e.status]}",
+                          STATUS_NAMES[e.status]) from e
+        except Exception as e:  # noqa: BLE001 (report anything with its context)
+            raise partial(f"{type(e).__name__}: {e}", "exception") from e
+        return Result(times[:r], {nm: rows[:r, i] for i, nm in enumerate(names)},
+                      {"plant": p.warnings, "controller": c.warnings})

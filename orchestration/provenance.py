@@ -1,0 +1,61 @@
+"""What a result was made from: FMU checksums, software versions, machine, settings."""
+
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+from .paths import CONTROLLER_FMU, PLANT_FMU, ROOT
+
+PACKAGES = ("fmpy", "numpy", "scipy", "control", "slycot", "matplotlib")
+
+
+def _version(package: str) -> str:
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def _git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=10)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def provenance(settings: dict, fmus: tuple[Path, ...] = (PLANT_FMU, CONTROLLER_FMU)) -> dict:
+    """A JSON-ready record of the settings and of everything a rerun needs."""
+    from .master import fmu_checksum
+
+    return {
+        "settings": settings,
+        "fmus": {Path(f).name: {"sha256": fmu_checksum(Path(f))} for f in fmus},
+        "versions": {"python": sys.version.split()[0]} | {p: _version(p) for p in PACKAGES},
+        "machine": {"platform": platform.platform(), "processor": platform.machine(),
+                    "cpus": _cpu_count()},
+        "git_commit": _git_commit(),
+        "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+
+
+def _cpu_count() -> int:
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
+def write_summary(path: Path, settings: dict, results: dict,
+                  fmus: tuple[Path, ...] = (PLANT_FMU, CONTROLLER_FMU)) -> dict:
+    """Write ``summary.json``: provenance plus the scenario's headline results."""
+    summary = provenance(settings, fmus) | {"results": results}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    return summary

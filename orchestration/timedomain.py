@@ -1,0 +1,155 @@
+"""Time-domain scenario (thesis Table 7, Figures 30-32).
+
+The closed loop on one uncertain sample (sample 11 by default) tracks the reference circle at
+a few frequencies, for each outer-loop mode of the controller.  Per run: RMSE of theta11 and
+theta21 against their references (rad, over the whole run at the output grid, SPEC section
+5), peak and RMS current, the fraction of time a current exceeds 8 A (the drives' limit the
+thesis names), a CSV of the time series and a figure like Figures 30-32.  The table puts
+our RMSE beside the thesis's Table 7.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .master import Master, Result, SimulationError
+from .provenance import write_summary
+from .samples import table4
+
+LOOPS = {0: "FL only (uR = qref)", 1: "unity feedback (uR = e)", 2: "robust K (uR = K e)"}
+CURRENT_LIMIT = 8.0  # A, the drives' saturation threshold of the thesis (section 4.4)
+
+
+@dataclass
+class RunMetrics:
+    f: float
+    outer_loop: int
+    completed: bool
+    t_end: float
+    rmse_theta11: float
+    rmse_theta21: float
+    i_peak: float
+    i_rms: float
+    frac_above_limit: float
+    error: str = ""
+
+
+def metrics(result: Result, f: float, outer_loop: int) -> RunMetrics:
+    """RMSE of the actuated joints and current statistics of one (possibly partial) run."""
+    e1 = result["controller.theta11_ref"] - result["plant.theta11"]
+    e2 = result["controller.theta21_ref"] - result["plant.theta21"]
+    i = np.abs(np.column_stack([result["controller.i1"], result["controller.i2"]]))
+    n = len(result.time)
+    return RunMetrics(
+        f=f, outer_loop=outer_loop, completed=result.completed,
+        t_end=float(result.time[-1]) if n else 0.0,
+        rmse_theta11=float(np.sqrt(np.mean(e1**2))) if n else math.nan,
+        rmse_theta21=float(np.sqrt(np.mean(e2**2))) if n else math.nan,
+        i_peak=float(i.max()) if n else math.nan,
+        i_rms=float(np.sqrt(np.mean(i**2))) if n else math.nan,
+        frac_above_limit=float(np.mean(np.any(i > CURRENT_LIMIT, axis=1))) if n else math.nan,
+        error=result.error or "",
+    )
+
+
+def thesis_table7() -> dict[float, tuple[float, float, float, float]]:
+    """Table 7 of the thesis: f -> (without K: t11, t21, with K: t11, t21)."""
+    text = resources.files("orchestration").joinpath("data/thesis_table7_rmse.csv").read_text()
+    rows = list(csv.DictReader(text.splitlines()))
+    return {float(r["f_Hz"]): (float(r["without_theta11"]), float(r["without_theta21"]),
+                               float(r["with_theta11"]), float(r["with_theta21"]))
+            for r in rows}
+
+
+def plot_run(result: Result, m: RunMetrics, sample: int, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = result.time
+    fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for a, j in zip(ax[:2], ("11", "21"), strict=True):
+        a.plot(t, result[f"controller.theta{j}_ref"], "k--", label=f"theta{j} reference")
+        a.plot(t, result[f"plant.theta{j}"], label=f"theta{j}")
+        a.set_ylabel("[rad]")
+        a.legend(loc="upper right")
+    ax[2].plot(t, result["controller.i1"], label="i1")
+    ax[2].plot(t, result["controller.i2"], label="i2")
+    for s in (1, -1):
+        ax[2].axhline(s * CURRENT_LIMIT, color="r", lw=0.8, ls=":")
+    ax[2].set(xlabel="t [s]", ylabel="current [A]")
+    ax[2].legend(loc="upper right")
+    status = "" if m.completed else f" - stopped at t = {m.t_end:.3f} s"
+    fig.suptitle(f"sample {sample}, {m.f:g} Hz, {LOOPS[m.outer_loop]}: RMSE "
+                 f"{m.rmse_theta11:.4f} / {m.rmse_theta21:.4f} rad{status}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def table_markdown(rows: list[RunMetrics]) -> str:
+    """Table 7's layout: one line per frequency and mode, the thesis's values beside."""
+    thesis = thesis_table7()
+    lines = ["| f [Hz] | outer loop | RMSE theta11 | RMSE theta21 | thesis theta11 | "
+             "thesis theta21 | peak i [A] | RMS i [A] | time above 8 A | run |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for m in rows:
+        ref = thesis.get(m.f)
+        if ref is None:
+            th = ("", "")
+        elif m.outer_loop == 2:
+            th = (f"{ref[2]:.4f}", f"{ref[3]:.4f}")
+        else:
+            th = (f"{ref[0]:.4f}", f"{ref[1]:.4f}")
+        run = "complete" if m.completed else f"stopped at {m.t_end:.3f} s"
+        lines.append(f"| {m.f:g} | {LOOPS[m.outer_loop]} | {m.rmse_theta11:.4f} | "
+                     f"{m.rmse_theta21:.4f} | {th[0]} | {th[1]} | {m.i_peak:.3g} | "
+                     f"{m.i_rms:.3g} | {100 * m.frac_above_limit:.1f} % | {run} |")
+    return "\n".join(lines) + "\n"
+
+
+def run(out: Path, sample: int = 11, freqs=(1.0, 2.0, 4.0), loops=(0, 1, 2),
+        model_source: int = 2, t_end: float = 2.0, h: float = 1e-3,
+        samples: list[dict] | None = None, master: Master | None = None) -> list[RunMetrics]:
+    """Run every (frequency, outer loop) pair and write CSVs, figures, the table, a summary."""
+    samples = samples if samples is not None else table4()
+    if not 0 <= sample < len(samples):
+        raise ValueError(f"sample {sample} is not in the set (0..{len(samples) - 1})")
+    plant_params = dict(samples[sample])
+    master = master or Master()
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for f in freqs:
+        for loop in loops:
+            ctrl = {"f_ref": f, "outer_loop": loop, "model_source": model_source}
+            try:
+                result = master.run(t_end, h, plant_params, ctrl)
+            except SimulationError as e:
+                result = e.partial
+            m = metrics(result, f, loop)
+            stem = f"f{f:g}Hz_loop{loop}"
+            result.write_csv(out / f"{stem}.csv")
+            if len(result.time):
+                plot_run(result, m, sample, out / f"{stem}.png")
+            rows.append(m)
+            print(f"  {f:g} Hz, {LOOPS[loop]}: RMSE {m.rmse_theta11:.4f} / "
+                  f"{m.rmse_theta21:.4f} rad" + ("" if m.completed else f" ({m.error})"))
+    with open(out / "table7.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(list(RunMetrics.__dataclass_fields__))
+        for m in rows:
+            writer.writerow(list(vars(m).values()))
+    (out / "table7.md").write_text(table_markdown(rows))
+    write_summary(out / "summary.json",
+                  {"scenario": "timedomain", "sample": sample, "plant_parameters": plant_params,
+                   "freqs_Hz": list(freqs), "outer_loops": list(loops),
+                   "model_source": model_source, "t_end_s": t_end, "step_s": h},
+                  {"runs": [vars(m) for m in rows]})
+    return rows
