@@ -104,7 +104,10 @@ $(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h $(COM
 $(BUILD)/bench_controller_step: bench/controller_step.c bench/bench_util.h $(COMMON_SRC) $(FiveBarController_SRC) $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -O3 bench/controller_step.c $(COMMON_SRC) $(FiveBarController_SRC) $(LDLIBS) -o $@
 
-bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_controller_step
+$(BUILD)/bench_closed_loop: bench/closed_loop.c $(HEADERS)
+	$(CC) $(ALL_CFLAGS) -O2 bench/closed_loop.c -ldl $(LDLIBS) -o $@
+
+bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_controller_step $(BUILD)/bench_closed_loop
 	$(BUILD)/bench_plant_freeswing 20
 	$(BUILD)/bench_controller_step 20
 	$(PY) -m orchestration.bench

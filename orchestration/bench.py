@@ -1,83 +1,151 @@
-"""Per-step cost of driving the plant FMU from Python with fmpy's low-level calls.
+"""``make bench``: the per-step cost of the closed loop, from the C floor to the master.
 
-Compare with the native C loop of ``bench/plant_freeswing.c`` (``make bench`` runs both):
-the difference is the cost of the Python side of a master.
+Rows of the table (results/bench/bench.md and bench.json):
+
+* the two shipped FMU binaries stepped by a minimal native C master (``bench/closed_loop.c``,
+  dlopen, same ordering): the limit of this design;
+* the Python master (:class:`orchestration.master.Master`: fmpy low-level calls with
+  preallocated arrays), recording 12 signals every step and every 10 ms;
+* the same loop written with fmpy's plain ``getReal``/``setReal``/``doStep`` helpers;
+* reusing an instance: ``fmi2Reset`` against freeing and instantiating again;
+* the default sweep (``fl_feedforward``: 13 samples x 18 frequencies) with 1 and 2 workers.
 """
 
 from __future__ import annotations
 
-import ctypes as ct
-import shutil
-import tempfile
+import argparse
+import json
+import subprocess
 import time
+from pathlib import Path
 
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-    fmi2Warning,
-)
-from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
+from .master import MEASURED, Master, _unpacked
+from .paths import BUILD_DIR, CONTROLLER_FMU, PLANT_FMU, RESULTS_DIR, require
 
-from .paths import PLANT_FMU, require
+T_SIM = 2.0
+H = 1e-3
 
 
-def plant_freeswing(repeats: int = 5, steps: int = 1000, h: float = 1e-3) -> dict:
-    """Best-of-``repeats`` wall time of ``steps`` fmi2DoStep + fmi2GetReal calls."""
-    md = read_model_description(str(require(PLANT_FMU)))
-    vrs = {v.name: v.valueReference for v in md.modelVariables}
-    out_names = ["theta11", "theta21", "omega11", "omega21"]
-    out_vr = (ct.c_uint * len(out_names))(*[vrs[n] for n in out_names])
-    out_val = (ct.c_double * len(out_names))()
-    directory = tempfile.mkdtemp()
-    try:
-        extract(str(PLANT_FMU), directory)
-        slave = FMU2Slave(guid=md.guid, unzipDirectory=directory,
-                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
-        warnings = []
-
-        def log(_env, _name, status, _category, message):
-            if status > fmi2Warning:
-                print(f"FMU error: {message.decode()}")
-            warnings.append(status)
-
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(log)
-        callbacks.allocateMemory = _fmpy_callbacks.allocateMemory
-        callbacks.freeMemory = _fmpy_callbacks.freeMemory
-        slave.instantiate(callbacks=callbacks)
-        best_step = best_total = float("inf")
-        for _ in range(repeats):
-            slave.reset()
-            slave.setupExperiment(startTime=0.0)
-            slave.setReal([vrs["vx_start"]], [0.0])
-            slave.enterInitializationMode()
-            slave.exitInitializationMode()
-            do_step, get_real, comp = slave.fmi2DoStep, slave.fmi2GetReal, slave.component
-            t0 = time.perf_counter()
-            for k in range(steps):
-                do_step(comp, k * h, h, 1)
-                get_real(comp, out_vr, len(out_names), out_val)
-            best_total = min(best_total, time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            for _ in range(steps):
-                get_real(comp, out_vr, len(out_names), out_val)
-            best_step = min(best_step, time.perf_counter() - t0)
-        n_rhs = slave.getReal([vrs["n_rhs"]])[0]
-        slave.freeInstance()
-    finally:
-        shutil.rmtree(directory, ignore_errors=True)
-    return {"per_step_us": 1e6 * best_total / steps,
-            "get_real_us": 1e6 * best_step / steps, "n_rhs": n_rhs}
+def native_closed_loop() -> float:
+    """Microseconds per step of the native C master over the shipped binaries."""
+    args = [str(require(BUILD_DIR / "bench_closed_loop"))]
+    vr = {}
+    for fmu in (PLANT_FMU, CONTROLLER_FMU):
+        directory, md, _ = _unpacked(str(require(fmu)))
+        ident = md.coSimulation.modelIdentifier
+        args += [str(Path(directory) / "binaries" / "linux64" / f"{ident}.so"), md.guid]
+        vr[ident] = {v.name: v.valueReference for v in md.modelVariables}
+    for ident in ("FiveBarPlant", "FiveBarController"):
+        args.append(",".join(str(vr[ident][n]) for n in MEASURED))
+        args.append(",".join(str(vr[ident][n]) for n in ("i1", "i2")))
+    out = subprocess.run(args + ["20"], capture_output=True, text=True, check=True).stdout
+    return float(out.split()[0])
 
 
-def main() -> None:
-    r = plant_freeswing()
-    print("plant free swing from Python (fmpy low-level calls, best of 5)")
-    print(f"  per 1 ms step (fmi2DoStep + fmi2GetReal of 4 outputs): {r['per_step_us']:.2f} us")
-    print(f"  of which fmi2GetReal alone                           : {r['get_real_us']:.2f} us")
-    print(f"  right-hand-side evaluations per simulated second      : {r['n_rhs']:.0f}")
+def _best(fn, repeats: int = 5) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def master_per_step(master: Master, output_interval: float | None) -> float:
+    n = int(round(T_SIM / H))
+    return 1e6 * _best(lambda: master.run(T_SIM, H, {}, {}, output_interval=output_interval)) / n
+
+
+def plain_fmpy_per_step(master: Master) -> float:
+    """The same closed loop with fmpy's convenience helpers (lists in, lists out)."""
+    p, c = master.plant, master.controller
+    mp, mc = [p.variables[n].valueReference for n in MEASURED], \
+        [c.variables[n].valueReference for n in MEASURED]
+    ic, ip = [c.variables[n].valueReference for n in ("i1", "i2")], \
+        [p.variables[n].valueReference for n in ("i1", "i2")]
+    n = int(round(T_SIM / H))
+
+    def loop():
+        p.start({})
+        c.start({})
+        for k in range(n + 1):
+            c.slave.setReal(mc, p.slave.getReal(mp))
+            p.slave.setReal(ip, c.slave.getReal(ic))
+            if k == 0:
+                p.slave.exitInitializationMode()
+                c.slave.exitInitializationMode()
+            if k == n:
+                break
+            p.slave.doStep(k * H, H)
+            c.slave.doStep(k * H, H)
+
+    return 1e6 * _best(loop) / n
+
+
+def reuse_cost(master: Master) -> tuple[float, float]:
+    """Milliseconds to get a fresh instance of both FMUs: reset vs free + instantiate."""
+    def by_reset():
+        for fmu in (master.plant, master.controller):
+            fmu.slave.reset()
+
+    def by_reinstantiate():
+        for fmu in (master.plant, master.controller):
+            fmu.slave.fmi2FreeInstance(fmu.slave.component)
+            fmu.slave.instantiate(callbacks=fmu._callbacks)
+
+    return 1e3 * _best(by_reset, 20), 1e3 * _best(by_reinstantiate, 20)
+
+
+def sweep_wall(workers: int) -> float:
+    from . import sweep
+
+    t0 = time.perf_counter()
+    sweep.run_points(_default_sweep_jobs(), workers=workers, progress=False)
+    return time.perf_counter() - t0
+
+
+def _default_sweep_jobs():
+    from . import sweep
+    from .samples import table4
+
+    samples = table4()
+    cfg = sweep.CONFIGS["fl_feedforward"]
+    return [(s, samples[s], f, cfg["model_source"], cfg["outer_loop"], H)
+            for s in range(len(samples)) for f in sweep.DEFAULT_FREQS]
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m orchestration.bench")
+    parser.add_argument("--no-sweep", action="store_true", help="skip the sweep timings")
+    parser.add_argument("--out", type=Path, default=RESULTS_DIR / "bench")
+    args = parser.parse_args(argv)
+    master = Master()
+    rows = {}
+    rows["native C master, both FMUs [us/step]"] = native_closed_loop()
+    rows["Python master, record 12 signals every step [us/step]"] = master_per_step(master, None)
+    rows["Python master, record every 10 ms [us/step]"] = master_per_step(master, 1e-2)
+    rows["plain fmpy getReal/setReal/doStep [us/step]"] = plain_fmpy_per_step(master)
+    rows["master / native C"] = (rows["Python master, record 12 signals every step [us/step]"]
+                                 / rows["native C master, both FMUs [us/step]"])
+    rows["simulated s per wall s (master, every step)"] = \
+        1e6 / rows["Python master, record 12 signals every step [us/step]"] * H
+    reset_ms, reinst_ms = reuse_cost(master)
+    rows["fmi2Reset of both FMUs [ms]"] = reset_ms
+    rows["fmi2FreeInstance + fmi2Instantiate of both [ms]"] = reinst_ms
+    master.close()
+    if not args.no_sweep:
+        jobs = len(_default_sweep_jobs())
+        rows[f"default sweep ({jobs} runs), 1 worker [s]"] = sweep_wall(1)
+        rows[f"default sweep ({jobs} runs), 2 workers [s]"] = sweep_wall(2)
+    width = max(len(k) for k in rows)
+    lines = ["| measure | value |", "|---|---|"]
+    for k, v in rows.items():
+        print(f"  {k:<{width}}  {v:10.3f}")
+        lines.append(f"| {k} | {v:.3f} |")
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "bench.md").write_text("\n".join(lines) + "\n")
+    (args.out / "bench.json").write_text(json.dumps(rows, indent=2) + "\n")
+    print(f"wrote {args.out}/bench.md, bench.json")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,133 @@
+/*
+ * closed_loop.c - the closed loop of the two shipped FMU binaries, stepped by a minimal
+ * native C master (dlopen, the master's ordering, no recording): the limit of this design,
+ * against which the Python master's per-step cost is measured.
+ *
+ * usage: closed_loop PLANT.so PLANT_GUID CONTROLLER.so CONTROLLER_GUID
+ *        VR_MEAS_PLANT VR_I_PLANT VR_MEAS_CTRL VR_I_CTRL [repeats]
+ * prints: "<microseconds per communication step> <theta11 at the end>"
+ */
+#define _POSIX_C_SOURCE 199309L
+#include <dlfcn.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "fmi2Functions.h"
+
+typedef struct {
+    void *lib;
+    fmi2InstantiateTYPE *instantiate;
+    fmi2FreeInstanceTYPE *free_instance;
+    fmi2SetupExperimentTYPE *setup;
+    fmi2EnterInitializationModeTYPE *enter_init;
+    fmi2ExitInitializationModeTYPE *exit_init;
+    fmi2GetRealTYPE *get_real;
+    fmi2SetRealTYPE *set_real;
+    fmi2DoStepTYPE *do_step;
+} fmu_api;
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...)
+{
+    (void)env;
+    (void)name;
+    (void)category;
+    if (status > fmi2Warning)
+        fprintf(stderr, "FMU error: %s\n", message);
+}
+
+static void *symbol(void *lib, const char *name)
+{
+    void *s = dlsym(lib, name);
+    if (!s) {
+        fprintf(stderr, "missing symbol %s\n", name);
+        exit(1);
+    }
+    return s;
+}
+
+static fmu_api load(const char *path)
+{
+    fmu_api a;
+    a.lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!a.lib) {
+        fprintf(stderr, "cannot load %s: %s\n", path, dlerror());
+        exit(1);
+    }
+    *(void **)&a.instantiate = symbol(a.lib, "fmi2Instantiate");
+    *(void **)&a.free_instance = symbol(a.lib, "fmi2FreeInstance");
+    *(void **)&a.setup = symbol(a.lib, "fmi2SetupExperiment");
+    *(void **)&a.enter_init = symbol(a.lib, "fmi2EnterInitializationMode");
+    *(void **)&a.exit_init = symbol(a.lib, "fmi2ExitInitializationMode");
+    *(void **)&a.get_real = symbol(a.lib, "fmi2GetReal");
+    *(void **)&a.set_real = symbol(a.lib, "fmi2SetReal");
+    *(void **)&a.do_step = symbol(a.lib, "fmi2DoStep");
+    return a;
+}
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* The value references come from the command line (orchestration.bench reads them from
+ * the FMUs' modelDescription.xml). */
+int main(int argc, char **argv)
+{
+    if (argc < 9) {
+        fprintf(stderr, "usage: %s PLANT.so PLANT_GUID CTRL.so CTRL_GUID "
+                "VR_MEAS_PLANT(4, comma) VR_I_PLANT(2) VR_MEAS_CTRL(4) VR_I_CTRL(2) [repeats]\n",
+                argv[0]);
+        return 2;
+    }
+    fmi2ValueReference mp[4], ip[2], mc[4], ic[2];
+    if (sscanf(argv[5], "%u,%u,%u,%u", &mp[0], &mp[1], &mp[2], &mp[3]) != 4 ||
+        sscanf(argv[6], "%u,%u", &ip[0], &ip[1]) != 2 ||
+        sscanf(argv[7], "%u,%u,%u,%u", &mc[0], &mc[1], &mc[2], &mc[3]) != 4 ||
+        sscanf(argv[8], "%u,%u", &ic[0], &ic[1]) != 2) {
+        fprintf(stderr, "bad value references\n");
+        return 2;
+    }
+    const int repeats = argc > 9 ? atoi(argv[9]) : 10;
+    fmu_api P = load(argv[1]), C = load(argv[3]);
+    const fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    const int steps = 2000;
+    const double h = 1e-3;
+    double best = 1e300;
+    fmi2Real meas[4], cur[2];
+    for (int r = 0; r < repeats; ++r) {
+        fmi2Component p = P.instantiate("plant", fmi2CoSimulation, argv[2], "", &cb, 0, 0);
+        fmi2Component c = C.instantiate("controller", fmi2CoSimulation, argv[4], "", &cb, 0, 0);
+        if (!p || !c || P.setup(p, 0, 0, 0, 0, 0) || C.setup(c, 0, 0, 0, 0, 0) ||
+            P.enter_init(p) || C.enter_init(c))
+            return 1;
+        P.get_real(p, mp, 4, meas);
+        C.set_real(c, mc, 4, meas);
+        C.get_real(c, ic, 2, cur);
+        P.set_real(p, ip, 2, cur);
+        if (P.exit_init(p) > fmi2Warning || C.exit_init(c) > fmi2Warning)
+            return 1;
+        const double t0 = now();
+        for (int k = 0; k < steps; ++k) {
+            P.get_real(p, mp, 4, meas);
+            C.set_real(c, mc, 4, meas);
+            C.get_real(c, ic, 2, cur);
+            P.set_real(p, ip, 2, cur);
+            if (P.do_step(p, k * h, h, fmi2True) > fmi2Warning ||
+                C.do_step(c, k * h, h, fmi2True) > fmi2Warning)
+                return 1;
+        }
+        const double dt = now() - t0;
+        best = fmin(best, dt);
+        P.get_real(p, mp, 4, meas);
+        P.free_instance(p);
+        C.free_instance(c);
+    }
+    printf("%.4f %.12f\n", 1e6 * best / steps, meas[0]);
+    return 0;
+}
