@@ -25,7 +25,7 @@ COMMON_SRC := common_src/fmu.c common_src/mechanism.c common_src/ode.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing timedomain sweep test lint bench clean distclean venv
+.PHONY: all fmus freeswing timedomain sweep design test lint bench clean distclean venv
 
 all: freeswing
 
@@ -96,6 +96,9 @@ timedomain: fmus
 
 sweep: fmus
 	$(PY) -m orchestration sweep --config $(CONFIG) $(if $(FREQS),--freqs $(FREQS)) $(if $(JOBS),--jobs $(JOBS))
+
+design: fmus
+	$(PY) -m orchestration design $(if $(JOBS),--jobs $(JOBS))
 
 # --- benchmarks --------------------------------------------------------------
 $(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h $(COMMON_SRC) $(FiveBarPlant_SRC) $(HEADERS)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -26,6 +27,14 @@ def _floats(text: str) -> list[float]:
 
 def _ints(text: str) -> list[int]:
     return [int(x) for x in text.split(",") if x.strip()]
+
+
+def _controller(path: Path | None) -> dict | None:
+    """Controller parameters from a JSON file such as results/design/controller.json."""
+    if path is None:
+        return None
+    data = json.loads(Path(path).read_text())
+    return data.get("parameters", data)
 
 
 def _samples(path: Path | None):
@@ -59,6 +68,8 @@ def main(argv: list[str] | None = None) -> int:
     td.add_argument("--model-source", type=int, default=2, choices=(1, 2))
     td.add_argument("--t-end", type=float, default=2.0, help="simulated time per run [s]")
     td.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
+    td.add_argument("--controller", type=Path, help="controller parameters (JSON), e.g. "
+                    "results/design/controller.json (default: the FMU's K of eq. 4.22)")
 
     sw = sub.add_parser("sweep", help="frequency sweep over samples: Figs 17-19, 27, Tables 5-6")
     sw.add_argument("--config", choices=sorted(CONFIGS), default="fl_feedforward",
@@ -72,6 +83,30 @@ def main(argv: list[str] | None = None) -> int:
     sw.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
     sw.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sw.add_argument("--controller", type=Path, help="controller parameters (JSON)")
+
+    ds = sub.add_parser("design", help="robust design of section 4.4 from the swept family")
+    ds.add_argument("--out", type=Path, default=RESULTS_DIR / "design")
+    ds.add_argument("--sweep-dir", type=Path, default=RESULTS_DIR / "sweep" / "fl_feedforward",
+                    help="the FL family's sweep (run first if missing)")
+    ds.add_argument("--A", type=float, default=0.001, help="wP: steady-state error bound")
+    ds.add_argument("--M", type=float, default=3.0, help="wP: peak of S")
+    ds.add_argument("--wB", type=float, default=25.13, help="wP: bandwidth [rad/s]")
+    ds.add_argument("--wu", type=float, default=0.1, help="control weight (constant)")
+    ds.add_argument("--plant-order", type=int, default=2, help="poles of the centric G")
+    ds.add_argument("--centre", choices=("minimax", "log-ls"), default="minimax",
+                    help="criterion of the centric fit")
+    ds.add_argument("--wdelta-order", type=int, default=1, help="order of w_delta")
+    ds.add_argument("--gamma-tol", type=float, default=0.01,
+                    help="synthesize at gamma_opt * (1 + tol)")
+    ds.add_argument("--reduction", choices=("residualize", "truncate"),
+                    default="residualize", help="balanced reduction method")
+    ds.add_argument("--order", type=int, default=1, help="order of the reduced controller")
+    ds.add_argument("--fmu-controller", choices=("reduced", "full", "thesis"),
+                    default="reduced", help="the controller written to controller.json")
+    ds.add_argument("--no-verify", action="store_true",
+                    help="skip the co-simulated verification")
+    ds.add_argument("--jobs", type=int, default=None, help="worker processes")
 
     lhs = sub.add_parser("samples", help="generate a Latin-hypercube parameter set (CSV)")
     lhs.add_argument("--out", type=Path, default=RESULTS_DIR / "samples.csv")
@@ -92,17 +127,34 @@ def main(argv: list[str] | None = None) -> int:
         from . import timedomain
 
         timedomain.run(args.out, args.sample, args.freqs, args.loops, args.model_source,
-                       args.t_end, args.step, _samples(args.samples_csv))
+                       args.t_end, args.step, _samples(args.samples_csv),
+                       controller=_controller(args.controller))
         print(f"wrote {args.out}/table7.md, table7.csv, one CSV and PNG per run, summary.json")
     elif args.scenario == "sweep":
         from . import sweep
 
         out = args.out or RESULTS_DIR / "sweep" / args.config
         points = sweep.run(out, args.config, args.freqs, _samples(args.samples_csv),
-                           args.samples, args.step, args.jobs, not args.no_progress)
+                           args.samples, args.step, args.jobs, not args.no_progress,
+                           _controller(args.controller))
         failed = sum(1 for p in points if p.error)
         print(f"{len(points) // 2} runs, {failed // 2} failed; wrote {out}/responses.csv, "
               "envelope.csv, bode.png, thd_theta11.md, thd_theta21.md, summary.json")
+    elif args.scenario == "design":
+        from . import design
+
+        r = design.run(args.out, args.sweep_dir, args.A, args.M, args.wB, args.wu,
+                       args.plant_order, args.centre, args.wdelta_order, args.gamma_tol,
+                       args.reduction, args.order, args.fmu_controller, not args.no_verify,
+                       args.jobs)
+        print(f"centric G = {r['centric_plant']}, w_delta = {r['w_delta']}, "
+              f"gamma_opt = {r['gamma_opt']:.4f}, synthesized at {r['gamma']:.4f}")
+        for name, c in r["controllers"].items():
+            n = r["norms"][name]
+            print(f"  {name}: {c['zpk']}: NP {n.get('NP', math.nan):.4f} "
+                  f"RS {n.get('RS', math.nan):.4f} RP {n.get('RP', math.nan):.4f}")
+        print(f"wrote {args.out}/controller.json ({r['fmu_controller']['name']}), norms.md, "
+              "design figures, summary.json")
     elif args.scenario == "samples":
         from . import samples
 

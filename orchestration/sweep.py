@@ -67,7 +67,7 @@ class Point:
 
 
 def _job(master: Master, sample: int, params: dict, f: float, model_source: int,
-         outer_loop: int, h: float) -> list[Point]:
+         outer_loop: int, h: float, controller: dict | None = None) -> list[Point]:
     # At least 10 periods, and at least two blocks of the shortest exact number of periods
     # (for the settling check below).
     block_periods, block = periods_for_record(f, h, min_periods=1)
@@ -75,7 +75,8 @@ def _job(master: Master, sample: int, params: dict, f: float, model_source: int,
     settle = math.ceil(max(1.0, 2.0 / f) * f) / f  # whole periods, at least 1 s
     k0 = int(round(settle / h))
     t_end = (k0 + n_samples - 1) * h
-    ctrl = {"f_ref": f, "model_source": model_source, "outer_loop": outer_loop}
+    ctrl = dict(controller or {}) | {"f_ref": f, "model_source": model_source,
+                                     "outer_loop": outer_loop}
     record = ("plant.theta11", "plant.theta21", "controller.theta11_ref",
               "controller.theta21_ref")
     try:
@@ -110,7 +111,8 @@ def _worker_job(args) -> list[Point]:
 
 
 def run_points(jobs: list[tuple], workers: int = 1, progress: bool = True) -> list[Point]:
-    """Run (sample, params, f, model_source, outer_loop, h) jobs serially or in a pool.
+    """Run (sample, params, f, model_source, outer_loop, h[, controller parameters]) jobs
+    serially or in a pool.
 
     The order of the results is the order of the jobs, whatever the number of workers, and
     each run starts from a reset instance: a pool gives the serial results bit for bit."""
@@ -157,7 +159,7 @@ def envelope(points: list[Point], exclude_nominal: bool = True) -> dict:
     return env
 
 
-def plot_bode(points: list[Point], config: str, path: Path) -> None:
+def plot_bode(points: list[Point], config: str, path: Path, model=None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -165,7 +167,8 @@ def plot_bode(points: list[Point], config: str, path: Path) -> None:
 
     env = envelope(points)
     fine = np.logspace(np.log10(0.1), np.log10(20), 400)
-    model = nominal_response(config, fine)
+    model = (nominal_response(config, fine) if model is None
+             else np.array([model(2j * np.pi * f) for f in fine]))
     fig, ax = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
     for col, joint in enumerate((1, 2)):
         fs = sorted(f for j, f in env if j == joint)
@@ -272,8 +275,13 @@ def read_points(path: Path) -> list[Point]:
 
 def run(out: Path, config: str = "fl_feedforward", freqs=DEFAULT_FREQS,
         samples: list[dict] | None = None, sample_ids: list[int] | None = None,
-        h: float = 1e-3, workers: int | None = None, progress: bool = True) -> list[Point]:
-    """Sweep one configuration; write responses, envelope, Bode figure, THD tables."""
+        h: float = 1e-3, workers: int | None = None, progress: bool = True,
+        controller: dict | None = None, model=None) -> list[Point]:
+    """Sweep one configuration; write responses, envelope, Bode figure, THD tables.
+
+    ``controller``: extra controller parameters (e.g. K.b, K.a of a designed K);
+    ``model``: the design model drawn in the Bode figure (default :func:`nominal_response`
+    of the configuration), a callable of s."""
     if config not in CONFIGS:
         raise ValueError(f"unknown configuration {config!r}: one of {', '.join(CONFIGS)}")
     cfg = CONFIGS[config]
@@ -281,8 +289,8 @@ def run(out: Path, config: str = "fl_feedforward", freqs=DEFAULT_FREQS,
     if sample_ids is None:
         sample_ids = [0] if cfg["samples"] == "nominal" else list(range(len(samples)))
     workers = workers or len(os.sched_getaffinity(0))
-    jobs = [(s, dict(samples[s]), float(f), cfg["model_source"], cfg["outer_loop"], h)
-            for s in sample_ids for f in freqs]
+    jobs = [(s, dict(samples[s]), float(f), cfg["model_source"], cfg["outer_loop"], h,
+             controller) for s in sample_ids for f in freqs]
     t0 = time.perf_counter()
     points = run_points(jobs, workers, progress)
     wall = time.perf_counter() - t0
@@ -294,7 +302,7 @@ def run(out: Path, config: str = "fl_feedforward", freqs=DEFAULT_FREQS,
         w.writerow(["joint", "f", "mag_db_min", "mag_db_max", "phase_deg_min", "phase_deg_max"])
         for (joint, f), e in sorted(env.items()):
             w.writerow([joint, f, *e])
-    plot_bode(points, config, out / "bode.png")
+    plot_bode(points, config, out / "bode.png", model)
     for joint in (1, 2):
         (out / f"thd_theta{joint}1.md").write_text(thd_table(points, config, joint))
     other = {"fl_feedforward": "closed_loop", "closed_loop": "fl_feedforward"}.get(config)
@@ -306,7 +314,7 @@ def run(out: Path, config: str = "fl_feedforward", freqs=DEFAULT_FREQS,
     write_summary(out / "summary.json",
                   {"scenario": "sweep", "config": config, **{k: v for k, v in cfg.items()},
                    "freqs_Hz": list(freqs), "samples": sample_ids, "step_s": h,
-                   "workers": workers},
+                   "workers": workers, "controller": controller or {}},
                   {"runs": len(jobs), "failed": len(points) - len(good), "wall_s": wall,
                    "thd_db_range": [min(p.thd_db for p in good), max(p.thd_db for p in good)]
                    if good else None,

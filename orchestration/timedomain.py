@@ -117,8 +117,11 @@ def table_markdown(rows: list[RunMetrics]) -> str:
 
 def run(out: Path, sample: int = 11, freqs=(1.0, 2.0, 4.0), loops=(0, 1, 2),
         model_source: int = 2, t_end: float = 2.0, h: float = 1e-3,
-        samples: list[dict] | None = None, master: Master | None = None) -> list[RunMetrics]:
-    """Run every (frequency, outer loop) pair and write CSVs, figures, the table, a summary."""
+        samples: list[dict] | None = None, master: Master | None = None,
+        controller: dict | None = None) -> list[RunMetrics]:
+    """Run every (frequency, outer loop) pair and write CSVs, figures, the table, a summary.
+
+    ``controller``: extra controller parameters, e.g. the K.b, K.a of a designed K."""
     samples = samples if samples is not None else table4()
     if not 0 <= sample < len(samples):
         raise ValueError(f"sample {sample} is not in the set (0..{len(samples) - 1})")
@@ -128,7 +131,8 @@ def run(out: Path, sample: int = 11, freqs=(1.0, 2.0, 4.0), loops=(0, 1, 2),
     rows = []
     for f in freqs:
         for loop in loops:
-            ctrl = {"f_ref": f, "outer_loop": loop, "model_source": model_source}
+            ctrl = dict(controller or {}) | {"f_ref": f, "outer_loop": loop,
+                                             "model_source": model_source}
             try:
                 result = master.run(t_end, h, plant_params, ctrl)
             except SimulationError as e:
@@ -150,6 +154,7 @@ def run(out: Path, sample: int = 11, freqs=(1.0, 2.0, 4.0), loops=(0, 1, 2),
     write_summary(out / "summary.json",
                   {"scenario": "timedomain", "sample": sample, "plant_parameters": plant_params,
                    "freqs_Hz": list(freqs), "outer_loops": list(loops),
-                   "model_source": model_source, "t_end_s": t_end, "step_s": h},
+                   "model_source": model_source, "t_end_s": t_end, "step_s": h,
+                   "controller": controller or {}},
                   {"runs": [vars(m) for m in rows]})
     return rows
