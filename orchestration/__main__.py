@@ -94,9 +94,11 @@ def main(argv: list[str] | None = None) -> int:
     ds.add_argument("--wB", type=float, default=25.13, help="wP: bandwidth [rad/s]")
     ds.add_argument("--wu", type=float, default=0.1, help="control weight (constant)")
     ds.add_argument("--plant-order", type=int, default=2, help="poles of the centric G")
-    ds.add_argument("--centre", choices=("minimax", "log-ls"), default="minimax",
-                    help="criterion of the centric fit")
+    ds.add_argument("--centre", choices=("relative-minimax", "log-ls", "minimax"),
+                    default="relative-minimax", help="criterion of the centric fit")
     ds.add_argument("--wdelta-order", type=int, default=1, help="order of w_delta")
+    ds.add_argument("--wdelta-hf-max", type=float, default=1.0,
+                    help="cap of abs(w_delta) above the swept band (0: none)")
     ds.add_argument("--gamma-tol", type=float, default=0.01,
                     help="synthesize at gamma_opt * (1 + tol)")
     ds.add_argument("--reduction", choices=("residualize", "truncate"),
@@ -145,8 +147,8 @@ def main(argv: list[str] | None = None) -> int:
 
         r = design.run(args.out, args.sweep_dir, args.A, args.M, args.wB, args.wu,
                        args.plant_order, args.centre, args.wdelta_order, args.gamma_tol,
-                       args.reduction, args.order, args.fmu_controller, not args.no_verify,
-                       args.jobs)
+                       args.wdelta_hf_max or None, args.reduction, args.order,
+                       args.fmu_controller, not args.no_verify, args.jobs)
         print(f"centric G = {r['centric_plant']}, w_delta = {r['w_delta']}, "
               f"gamma_opt = {r['gamma_opt']:.4f}, synthesized at {r['gamma']:.4f}")
         for name, c in r["controllers"].items():

@@ -52,10 +52,23 @@ def _cpu_count() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 
+def _json_default(obj):
+    """numpy arrays and scalars, complex numbers and anything else printable."""
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, complex):
+        return [obj.real, obj.imag]
+    return str(obj)
+
+
 def write_summary(path: Path, settings: dict, results: dict,
                   fmus: tuple[Path, ...] = (PLANT_FMU, CONTROLLER_FMU)) -> dict:
     """Write ``summary.json``: provenance plus the scenario's headline results."""
     summary = provenance(settings, fmus) | {"results": results}
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    path.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
     return summary
