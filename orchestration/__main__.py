@@ -110,6 +110,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="skip the co-simulated verification")
     ds.add_argument("--jobs", type=int, default=None, help="worker processes")
 
+    rp = sub.add_parser("reproduce", help="the whole study and its report against the thesis")
+    rp.add_argument("--out", type=Path, default=RESULTS_DIR / "report")
+    rp.add_argument("--quick", action="store_true",
+                    help="coarse grid (1, 2, 4, 8, 16 Hz) and samples 0, 1, 4, 11, 12")
+    rp.add_argument("--jobs", type=int, default=None, help="worker processes")
+
     lhs = sub.add_parser("samples", help="generate a Latin-hypercube parameter set (CSV)")
     lhs.add_argument("--out", type=Path, default=RESULTS_DIR / "samples.csv")
     lhs.add_argument("--n", type=int, default=10, help="Latin-hypercube samples")
@@ -157,6 +163,10 @@ def main(argv: list[str] | None = None) -> int:
                   f"RS {n.get('RS', math.nan):.4f} RP {n.get('RP', math.nan):.4f}")
         print(f"wrote {args.out}/controller.json ({r['fmu_controller']['name']}), norms.md, "
               "design figures, summary.json")
+    elif args.scenario == "reproduce":
+        from . import report
+
+        report.run(args.out, args.quick, args.jobs)
     elif args.scenario == "samples":
         from . import samples
 

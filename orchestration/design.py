@@ -141,8 +141,12 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
         gamma_tol: float = 0.01, wdelta_hf_max: float | None = 1.0,
         reduction: str = "residualize", order: int = 1,
         fmu_controller: str = "reduced", verify: bool = True, workers: int | None = None,
-        progress: bool = True) -> dict:
-    """The whole design; writes results/design/ and returns the summary's results."""
+        progress: bool = True, verify_freqs=sweep.DEFAULT_FREQS,
+        verify_samples: list[int] | None = None) -> dict:
+    """The whole design; writes results/design/ and returns the summary's results.
+
+    ``verify_freqs``, ``verify_samples``: the grid of the co-simulated verification sweep
+    (default: the full grid over every sample)."""
     out.mkdir(parents=True, exist_ok=True)
     freqs, resp = load_family(sweep_dir, workers, progress)
     G_zpk = fit_centric_plant(freqs, resp, order=plant_order, method=centre)
@@ -188,7 +192,8 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
     results = {
         "centric_plant": str(G_zpk), "plant_gain": G_zpk.gain, "plant_poles": G_zpk.poles,
         "centre_criterion": centre,
-        "lm_max": float(lm.max()), "w_delta": str(wdelta), "w_delta_margins": margins,
+        "lm_max": float(lm.max()), "lm": lm.tolist(), "freqs_hz": freqs.tolist(),
+        "w_delta": str(wdelta), "w_delta_margins": margins,
         "wP": robust.zpk_string(wP), "wP_rounded": robust.zpk_string(wPr), "wu": wu,
         "gamma_opt": syn.gamma_opt, "gamma": syn.gamma, "gamma_rel_tol": gamma_tol,
         "controllers": {n: {"zpk": robust.zpk_string(K), "order": int(ct.ss(K).nstates)}
@@ -199,8 +204,9 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
     }
     if verify:
         print(f"design: verifying {fmu_name} = {controller_file['zpk']} in the co-simulation")
-        points = sweep.run(out / "verification", "closed_loop", workers=workers,
-                           progress=progress, controller=params, model=T)
+        points = sweep.run(out / "verification", "closed_loop", freqs=verify_freqs,
+                           sample_ids=verify_samples, workers=workers, progress=progress,
+                           controller=params, model=T)
         good = [p for p in points if not p.error and p.sample >= 1]
         dev = max(abs(complex(p.re, p.im) - T(2j * np.pi * p.f)) / abs(T(2j * np.pi * p.f))
                   for p in good) if good else math.nan

@@ -1,0 +1,145 @@
+"""Reference outputs of the FMUs for CI regression (``tests/reference/``).
+
+The cases: a free swing of the plant; the closed loop in each outer-loop mode at 1 Hz and
+4 Hz for the nominal parameters and Table 4's sample 11; a few sweep points.  Each is kept
+as a small CSV (fmpy's format) at a 10 ms output grid, with a tolerance per signal.
+
+A fresh build is compared with :func:`compare`, which names the first sample outside
+tolerance per signal (signal, time, expected, got, tolerance).  ``make update-reference``
+rewrites the files; do that only after a deliberate change of the model, the controller or
+their numerics, and say why in the commit (see the README).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fmpy.util import read_csv, write_csv
+
+from .master import Master
+from .paths import ROOT
+from .samples import table4
+
+REFERENCE_DIR = ROOT / "tests" / "reference"
+STEP = 1e-3
+GRID = 1e-2
+
+# Tolerances (absolute) per kind of signal: far above the rounding differences of other
+# compilers or libm versions (measured below 1e-12 over these short runs), far below any
+# change of the model or controller that matters (the closed loop's tracking error is
+# 1e-2 rad, its currents 1-30 A).
+TOL_ANGLE = 1e-7       # rad
+TOL_RATE = 1e-5        # rad/s
+TOL_POSITION = 1e-8    # m
+TOL_CURRENT = 1e-5     # A
+TOL_RESPONSE = 1e-7    # complex response, per component
+TOL_THD = 1e-4         # dB
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    make: Callable[[Master], np.ndarray]
+    tolerances: dict[str, float]
+
+
+def _structured(time: np.ndarray, columns: dict[str, np.ndarray]) -> np.ndarray:
+    dtype = [("time", float)] + [(n, float) for n in columns]
+    out = np.empty(len(time), dtype=dtype)
+    out["time"] = time
+    for n, v in columns.items():
+        out[n] = v
+    return out
+
+
+def _freeswing(master: Master) -> np.ndarray:
+    import fmpy
+
+    from .paths import PLANT_FMU
+
+    r = fmpy.simulate_fmu(str(PLANT_FMU), stop_time=0.3, step_size=STEP, output_interval=GRID,
+                          start_values={"vx_start": 0.0},
+                          output=["theta11", "theta12", "theta21", "theta22", "x", "y"])
+    return _structured(r["time"], {n: r[n] for n in r.dtype.names if n != "time"})
+
+
+CLOSED_LOOP_SIGNALS = {"plant.theta11": TOL_ANGLE, "plant.theta21": TOL_ANGLE,
+                       "plant.omega11": TOL_RATE, "controller.i1": TOL_CURRENT,
+                       "controller.i2": TOL_CURRENT, "controller.uR1": TOL_ANGLE}
+
+
+def _closed_loop(sample: int, f: float, loop: int) -> Callable[[Master], np.ndarray]:
+    def make(master: Master) -> np.ndarray:
+        r = master.run(0.5, STEP, table4()[sample], {"f_ref": f, "outer_loop": loop},
+                       tuple(CLOSED_LOOP_SIGNALS), output_interval=GRID)
+        return _structured(r.time, {n.replace(".", "_"): r[n] for n in CLOSED_LOOP_SIGNALS})
+    return make
+
+
+def _sweep_points(master: Master) -> np.ndarray:
+    from .sweep import _job
+
+    rows = []
+    for ms, loop in ((2, 0), (2, 2)):  # fl_feedforward, closed_loop
+        for f in (2.0, 8.0):
+            for p in _job(master, 11, table4()[11], f, ms, loop, STEP):
+                rows.append((len(rows), p.re, p.im, p.thd_db))
+    a = np.array(rows)
+    return _structured(a[:, 0], {"re": a[:, 1], "im": a[:, 2], "thd_db": a[:, 3]})
+
+
+def cases() -> list[Case]:
+    out = [Case("plant_freeswing", _freeswing,
+                {"theta11": TOL_ANGLE, "theta12": TOL_ANGLE, "theta21": TOL_ANGLE,
+                 "theta22": TOL_ANGLE, "x": TOL_POSITION, "y": TOL_POSITION})]
+    for sample in (0, 11):
+        for f in (1.0, 4.0):
+            for loop in (0, 1, 2):
+                out.append(Case(f"closed_loop_sample{sample}_{f:g}Hz_loop{loop}",
+                                _closed_loop(sample, f, loop),
+                                {n.replace(".", "_"): t for n, t in
+                                 CLOSED_LOOP_SIGNALS.items()}))
+    out.append(Case("sweep_points_sample11", _sweep_points,
+                    {"re": TOL_RESPONSE, "im": TOL_RESPONSE, "thd_db": TOL_THD}))
+    return out
+
+
+def compare(case: Case, got: np.ndarray, directory: Path = REFERENCE_DIR) -> list[str]:
+    """Readable differences between a fresh result and the stored reference."""
+    expected = read_csv(str(directory / f"{case.name}.csv"))
+    problems = []
+    if len(got) != len(expected) or np.max(np.abs(got["time"] - expected["time"])) > 1e-9:
+        return [f"{case.name}: {len(got)} samples, the reference has {len(expected)} "
+                "(or the time grids differ)"]
+    for signal, tol in case.tolerances.items():
+        diff = np.abs(got[signal] - expected[signal])
+        bad = np.flatnonzero(~(diff <= tol))
+        if bad.size:
+            k = bad[0]
+            problems.append(
+                f"{case.name}: {signal} at t = {got['time'][k]:.4g}: expected "
+                f"{expected[signal][k]:.12g}, got {got[signal][k]:.12g}, tolerance {tol:g} "
+                f"({bad.size} of {len(diff)} samples outside, largest difference "
+                f"{np.nanmax(diff) if not np.all(np.isnan(diff)) else math.nan:.3g})")
+    return problems
+
+
+def update(directory: Path = REFERENCE_DIR) -> None:
+    directory.mkdir(parents=True, exist_ok=True)
+    master = Master()
+    for case in cases():
+        write_csv(str(directory / f"{case.name}.csv"), case.make(master))
+        print(f"wrote {directory / case.name}.csv")
+    master.close()
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] == ["update"]:
+        update()
+    else:
+        raise SystemExit("usage: python -m orchestration.reference update")
