@@ -25,9 +25,9 @@ COMMON_SRC := common_src/fmu.c common_src/mechanism.c common_src/ode.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing timedomain sweep design test lint bench clean distclean venv
+.PHONY: all fmus freeswing timedomain sweep design reproduce update-reference test lint bench clean distclean venv
 
-all: freeswing
+all: reproduce
 
 venv: $(VENV_STAMP)
 
@@ -47,10 +47,15 @@ HEADERS := $(BUILD)/fmi-headers/.stamp $(COMMON_HDR)
 
 # --- the FMUs: one rule set per model ------------------------------------------
 # $(call fmu_rules,MODEL_IDENTIFIER,SOURCE_DIR)
+# The FMU holds modelDescription.xml (with the <SourceFiles> list), the binary, sources/
+# (every .c and .h it is compiled from, flat, for `fmpy compile` and other importers),
+# documentation/index.html (md_gen --html, with SOURCE_DIR/about.html) and model.png.
 define fmu_rules
 $(1)_DIR := $(BUILD)/$(1)
 $(1)_BIN := $$($(1)_DIR)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB)
 $(1)_SRC := $(wildcard $(2)/*.c)
+$(1)_PACKAGED := $$($(1)_DIR)/modelDescription.xml $$($(1)_DIR)/documentation/index.html \
+	$$($(1)_DIR)/model.png $$($(1)_DIR)/sources.stamp
 
 $$($(1)_BIN): $(COMMON_SRC) $$($(1)_SRC) $(HEADERS)
 	mkdir -p $$(dir $$@)
@@ -61,12 +66,27 @@ $(BUILD)/md_gen_$(1): common_src/md_gen.c $(COMMON_SRC) $$($(1)_SRC) $(HEADERS)
 
 $$($(1)_DIR)/modelDescription.xml: $(BUILD)/md_gen_$(1)
 	mkdir -p $$(dir $$@)
-	$(BUILD)/md_gen_$(1) > $$@
+	$(BUILD)/md_gen_$(1) $$(notdir $(COMMON_SRC) $$($(1)_SRC)) > $$@.tmp && mv $$@.tmp $$@
 
-fmus/$(1).fmu: $$($(1)_BIN) $$($(1)_DIR)/modelDescription.xml
+$$($(1)_DIR)/documentation/index.html: $(BUILD)/md_gen_$(1) $(2)/about.html
+	mkdir -p $$(dir $$@)
+	$(BUILD)/md_gen_$(1) --html $(2)/about.html > $$@.tmp && mv $$@.tmp $$@
+
+$$($(1)_DIR)/model.png: tools/fmu_icon.py $(VENV_STAMP)
+	mkdir -p $$(dir $$@)
+	$(PY) tools/fmu_icon.py $(1) $$@
+
+$$($(1)_DIR)/sources.stamp: $(COMMON_SRC) $(COMMON_HDR) $$($(1)_SRC) $(wildcard $(2)/*.h)
+	rm -rf $$($(1)_DIR)/sources
+	mkdir -p $$($(1)_DIR)/sources
+	cp $$^ $$($(1)_DIR)/sources/
+	touch $$@
+
+fmus/$(1).fmu: $$($(1)_BIN) $$($(1)_PACKAGED)
 	mkdir -p fmus
 	rm -f $$@
-	cd $$($(1)_DIR) && $(abspath $(PY)) -m zipfile -c $$(abspath $$@) modelDescription.xml binaries
+	cd $$($(1)_DIR) && $(abspath $(PY)) -m zipfile -c $$(abspath $$@) modelDescription.xml \
+		model.png binaries sources documentation
 endef
 
 $(eval $(call fmu_rules,FiveBarPlant,plant_src))
@@ -77,9 +97,16 @@ MECH_LIB := $(BUILD)/libfivebar_mechanism.$(SHLIB)
 
 $(MECH_LIB): common_src/mechanism.c common_src/mechanism.h
 	mkdir -p $(BUILD)
-	$(CC) $(ALL_CFLAGS) -fPIC -shared common_src/mechanism.c $(LDLIBS) -o $@
+	$(CC) $(ALL_CFLAGS) -DFIVEBAR_EXPORT_INTERNALS -fPIC -shared common_src/mechanism.c $(LDLIBS) -o $@
 
-fmus: fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu $(MECH_LIB)
+# --- the master's native inner loop (loaded with ctypes by orchestration.master) ---
+COSIM_LIB := $(BUILD)/libfivebar_cosim.$(SHLIB)
+
+$(COSIM_LIB): master_src/cosim_loop.c $(BUILD)/fmi-headers/.stamp
+	mkdir -p $(BUILD)
+	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared master_src/cosim_loop.c $(LDLIBS) -o $@
+
+fmus: fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu $(MECH_LIB) $(COSIM_LIB)
 
 # --- scenarios ---------------------------------------------------------------
 freeswing: fmus
@@ -99,6 +126,14 @@ sweep: fmus
 
 design: fmus
 	$(PY) -m orchestration design $(if $(JOBS),--jobs $(JOBS))
+
+# The whole study and its report (results/report/index.html); QUICK=1 for a first look.
+reproduce: fmus
+	$(PY) -m orchestration reproduce $(if $(QUICK),--quick) $(if $(JOBS),--jobs $(JOBS))
+
+# Regenerate tests/reference/ after a deliberate change of the model or the controller.
+update-reference: fmus
+	$(PY) -m orchestration.reference update
 
 # --- benchmarks --------------------------------------------------------------
 $(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h $(COMMON_SRC) $(FiveBarPlant_SRC) $(HEADERS)

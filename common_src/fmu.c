@@ -60,6 +60,7 @@ typedef struct {
 double *fmu_values(fmu_instance *inst) { return inst->v; }
 void *fmu_data(fmu_instance *inst) { return inst->data; }
 double fmu_time(const fmu_instance *inst) { return inst->time; }
+int fmu_outputs_current(const fmu_instance *inst) { return inst->started && !inst->outputs_dirty; }
 
 static int category_index(const char *category)
 {
@@ -844,11 +845,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     if (s > fmi2Warning)
         return model_status(inst, s);
     inst->time = t_end;
+    /* The outputs at t_end are computed when they are read or when new inputs are set,
+     * whichever comes first: a master that sets inputs before reading evaluates a model
+     * with direct feedthrough once per communication point, not twice. */
     inst->outputs_dirty = 1;
-    const fmi2Status so = refresh_outputs(inst);
-    if (so > fmi2Warning)
-        return model_status(inst, so);
-    return so > s ? so : s;
+    return s;
 }
 
 /* Asynchronous stepping is not supported: every status query answers for

@@ -20,6 +20,12 @@
 
 #include "fmi2Functions.h"
 
+/* Internal: hidden, see mechanism.h; the fmi2* functions declared above keep
+ * their default visibility (FMI2_Export). */
+#if defined(__GNUC__) && !defined(FIVEBAR_EXPORT_INTERNALS)
+#pragma GCC visibility push(hidden)
+#endif
+
 #define FMU_GUID_SIZE 39 /* "{8-4-4-4-12}" and the terminating NUL */
 
 typedef enum { FMU_REAL, FMU_INTEGER } fmu_type;
@@ -81,6 +87,8 @@ extern const fmu_model fmu_model_definition;
 double *fmu_values(fmu_instance *inst);     /* variable values, by value reference */
 void *fmu_data(fmu_instance *inst);         /* the model's plain-data state        */
 double fmu_time(const fmu_instance *inst);
+/* 1 when the outputs were computed from the current state, time and inputs. */
+int fmu_outputs_current(const fmu_instance *inst);
 
 /* Logs a message through the FMI logger.  Warnings and errors are always
  * passed on; fmi2OK messages only when debug logging is on for `category`
@@ -94,5 +102,9 @@ void fmu_log(fmu_instance *inst, fmi2Status status, const char *category, const 
 /* GUID derived from the model's variable table and version: the XML
  * generator writes it, fmi2Instantiate checks it. */
 void fmu_guid(const fmu_model *m, char out[FMU_GUID_SIZE]);
+
+#if defined(__GNUC__) && !defined(FIVEBAR_EXPORT_INTERNALS)
+#pragma GCC visibility pop
+#endif
 
 #endif

@@ -6,7 +6,15 @@
  * variables: names, value references, units, starts, bounds, dependencies
  * and the GUID cannot disagree.
  *
- * usage: md_gen > modelDescription.xml
+ * usage: md_gen [SOURCE_FILE...] > modelDescription.xml
+ *        md_gen --html [FRAGMENT.html] > documentation/index.html
+ *
+ * The source files named on the command line (relative to the FMU's sources/
+ * directory) are listed in <CoSimulation><SourceFiles>, so that an importer
+ * can compile the FMU for its own platform.  With --html the generator writes
+ * the FMU's documentation page instead: the model's HTML fragment (what it
+ * does, its reference), then its interface and every variable from the same
+ * table.
  */
 #include <math.h>
 #include <stdio.h>
@@ -118,9 +126,8 @@ static int put_dependencies(const fmu_model *m, const char *deps, int kinds)
     return 0;
 }
 
-int main(void)
+static int write_model_description(const fmu_model *m, int nsources, char **sources)
 {
-    const fmu_model *m = &fmu_model_definition;
     char guid[FMU_GUID_SIZE];
     fmu_guid(m, guid);
 
@@ -138,7 +145,17 @@ int main(void)
     printf("    canBeInstantiatedOnlyOncePerProcess=\"false\" "
            "canNotUseMemoryManagementFunctions=\"false\"\n");
     printf("    canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\"\n");
-    printf("    providesDirectionalDerivative=\"false\"/>\n\n");
+    printf("    providesDirectionalDerivative=\"false\"%s>\n", nsources > 0 ? "" : "/");
+    if (nsources > 0) {
+        printf("    <SourceFiles>\n");
+        for (int i = 0; i < nsources; ++i) {
+            printf("      <File name=\"");
+            put_escaped(sources[i]);
+            printf("\"/>\n");
+        }
+        printf("    </SourceFiles>\n  </CoSimulation>\n");
+    }
+    printf("\n");
 
     /* Units: each one used, once, in the order of first use. */
     printf("  <UnitDefinitions>\n");
@@ -226,4 +243,151 @@ int main(void)
             printf("      <Unknown index=\"%d\"/>\n", i + 1);
     printf("    </InitialUnknowns>\n  </ModelStructure>\n\n</fmiModelDescription>\n");
     return 0;
+}
+
+/* ------------------------------------------------------------ documentation */
+
+static void put_cell(const char *s)
+{
+    printf("<td>");
+    put_escaped(s);
+    printf("</td>");
+}
+
+static void put_real_cell(double x)
+{
+    char num[32];
+    put_cell(isnan(x) ? "" : fmt_real(x, num));
+}
+
+/* Copies a file to stdout; returns -1 if it cannot be read. */
+static int put_file(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return -1;
+    char buf[4096];
+    size_t n;
+    while ((n = fread(buf, 1, sizeof buf, f)) > 0)
+        fwrite(buf, 1, n, stdout);
+    const int failed = ferror(f);
+    fclose(f);
+    return failed ? -1 : 0;
+}
+
+static void put_variable_table(const fmu_model *m, fmu_causality causality, const char *title)
+{
+    int count = 0;
+    for (int i = 0; i < m->nvars; ++i)
+        count += m->vars[i].causality == causality;
+    if (count == 0)
+        return;
+    const int has_start = causality == FMU_PARAMETER || causality == FMU_INPUT;
+    const int has_bounds = causality == FMU_PARAMETER;
+    const int has_deps = causality == FMU_OUTPUT;
+    printf("<h3>%s (%d)</h3>\n<table>\n<tr><th>name</th><th>value reference</th><th>type</th>"
+           "<th>unit</th><th>variability</th>", title, count);
+    if (has_start)
+        printf("<th>default</th>");
+    if (has_bounds)
+        printf("<th>min</th><th>max</th>");
+    if (has_deps)
+        printf("<th>depends directly on</th>");
+    printf("<th>description</th></tr>\n");
+    for (int i = 0; i < m->nvars; ++i) {
+        const fmu_variable *v = &m->vars[i];
+        if (v->causality != causality)
+            continue;
+        char vr[16];
+        snprintf(vr, sizeof vr, "%d", i);
+        printf("<tr><td><code>");
+        put_escaped(v->name);
+        printf("</code></td>");
+        put_cell(vr);
+        put_cell(v->type == FMU_REAL ? "Real" : "Integer");
+        put_cell(v->unit ? v->unit : "1");
+        put_cell(variability_name(v->variability));
+        if (has_start)
+            put_real_cell(v->start);
+        if (has_bounds) {
+            put_real_cell(v->min);
+            put_real_cell(v->max);
+        }
+        if (has_deps)
+            put_cell(v->depends_on && v->depends_on[0] ? v->depends_on : "(none)");
+        put_cell(v->description);
+        printf("</tr>\n");
+    }
+    printf("</table>\n");
+}
+
+static int write_html(const fmu_model *m, const char *fragment)
+{
+    char guid[FMU_GUID_SIZE], n1[32], n2[32], n3[32];
+    fmu_guid(m, guid);
+    printf("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+           "<title>%s</title>\n<style>\n"
+           "body { font-family: sans-serif; max-width: 70em; margin: 2em auto; padding: 0 1em; "
+           "line-height: 1.4; }\n"
+           "table { border-collapse: collapse; margin: 0.5em 0 1.5em; }\n"
+           "th, td { border: 1px solid #bbb; padding: 0.2em 0.5em; text-align: left; "
+           "vertical-align: top; }\n"
+           "th { background: #eee; }\ncode { font-size: 95%%; }\n</style>\n</head>\n<body>\n",
+           m->identifier);
+    printf("<img src=\"../model.png\" alt=\"\" style=\"float: right; width: 96px\">\n");
+    printf("<h1>%s</h1>\n<p>", m->identifier);
+    put_escaped(m->description);
+    printf(".</p>\n");
+    if (fragment && put_file(fragment) != 0) {
+        fprintf(stderr, "md_gen: cannot read %s\n", fragment);
+        return 1;
+    }
+    printf("<h2>Interface</h2>\n<table>\n");
+    printf("<tr><th>standard</th><td>FMI 2.0, co-simulation</td></tr>\n");
+    printf("<tr><th>modelIdentifier</th><td><code>%s</code></td></tr>\n", m->identifier);
+    printf("<tr><th>version</th><td>%s</td></tr>\n", m->version);
+    printf("<tr><th>GUID</th><td><code>%s</code> (derived from the variable table and the "
+           "version, checked by <code>fmi2Instantiate</code>)</td></tr>\n", guid);
+    printf("<tr><th>default experiment</th><td>start 0 s, stop %s s, communication step %s s, "
+           "tolerance %s</td></tr>\n", fmt_real(m->default_stop, n1),
+           fmt_real(m->default_step, n2), fmt_real(m->default_tolerance, n3));
+    printf("<tr><th>capabilities</th><td>variable communication step size, any number of "
+           "instances per process, <code>fmi2Get/SetFMUstate</code> and FMU state "
+           "serialization, <code>fmi2Reset</code>; outputs valid in Initialization Mode</td>"
+           "</tr>\n");
+    printf("<tr><th>files</th><td><code>binaries/</code> (exports only the <code>fmi2*</code> "
+           "functions, depends on libc and libm only), <code>sources/</code> (the C sources "
+           "listed in <code>SourceFiles</code>: rebuild with <code>fmpy compile</code>), "
+           "<code>documentation/</code> (this page), <code>model.png</code></td></tr>\n");
+    printf("</table>\n<h2>Variables</h2>\n<p>Value references are the indices of the "
+           "variable table; units are SI, declared in <code>modelDescription.xml</code> "
+           "(1: dimensionless). Parameters are fixed: set them before "
+           "<code>fmi2ExitInitializationMode</code>. Values outside [min, max] and "
+           "non-finite values are refused by <code>fmi2SetReal</code>.</p>\n");
+    put_variable_table(m, FMU_PARAMETER, "Parameters");
+    put_variable_table(m, FMU_INPUT, "Inputs");
+    put_variable_table(m, FMU_OUTPUT, "Outputs");
+    put_variable_table(m, FMU_LOCAL, "Local variables (diagnostics)");
+    printf("</body>\n</html>\n");
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    const fmu_model *m = &fmu_model_definition;
+    if (argc > 1 && strcmp(argv[1], "--html") == 0) {
+        if (argc > 3) {
+            fprintf(stderr, "usage: md_gen --html [FRAGMENT.html]\n");
+            return 2;
+        }
+        return write_html(m, argc == 3 ? argv[2] : NULL);
+    }
+    for (int i = 1; i < argc; ++i) {
+        if (argv[i][0] == '-' || argv[i][0] == '\0') {
+            fprintf(stderr, "usage: md_gen [SOURCE_FILE...] (paths relative to the FMU's "
+                            "sources/): bad argument '%s'\n", argv[i]);
+            return 2;
+        }
+    }
+    return write_model_description(m, argc - 1, argv + 1);
 }

@@ -483,11 +483,17 @@ void fb_H_h(const fb_params *p, const double q[6], const double dq[6], double H[
     }
 }
 
-/* Orthonormal basis N (6x2, row-major) of the null space of the 4x6 matrix
- * A, from a Householder QR of A^T.  FB_SINGULAR when A is rank-deficient. */
-static fb_status null_space_basis(const double A[24], double N[12])
+/* Householder QR of A^T (6x4): A^T = Q R with Q = H0 H1 H2 H3.  The reflectors and R
+ * are kept, so that both the null space of A (the last two columns of Q) and solutions of
+ * A x = b (x = Q [R^-T b; 0]) are cheap.  FB_SINGULAR when A is rank-deficient. */
+typedef struct {
+    double v[4][6], beta[4];
+    double R[4][4];
+} qr_At;
+
+static fb_status qr_of_At(const double A[24], qr_At *f)
 {
-    double X[6][4], v[4][6], beta[4];
+    double X[6][4];
     double scale = 0.0;
     for (int i = 0; i < 6; ++i)
         for (int k = 0; k < 4; ++k) {
@@ -505,74 +511,172 @@ static fb_status null_space_basis(const double A[24], double N[12])
         const double alpha = X[k][k] > 0.0 ? -norm : norm;
         double vv = 0.0;
         for (int i = 0; i < 6; ++i) {
-            v[k][i] = i < k ? 0.0 : X[i][k];
+            f->v[k][i] = i < k ? 0.0 : X[i][k];
             if (i == k)
-                v[k][i] -= alpha;
-            vv += v[k][i] * v[k][i];
+                f->v[k][i] -= alpha;
+            vv += f->v[k][i] * f->v[k][i];
         }
-        beta[k] = 2.0 / vv;
+        f->beta[k] = 2.0 / vv;
         for (int j = k; j < 4; ++j) {
             double s = 0.0;
             for (int i = k; i < 6; ++i)
-                s += v[k][i] * X[i][j];
-            s *= beta[k];
+                s += f->v[k][i] * X[i][j];
+            s *= f->beta[k];
             for (int i = k; i < 6; ++i)
-                X[i][j] -= s * v[k][i];
+                X[i][j] -= s * f->v[k][i];
         }
     }
+    for (int k = 0; k < 4; ++k)
+        for (int j = 0; j < 4; ++j)
+            f->R[k][j] = j >= k ? X[k][j] : 0.0;
+    return FB_OK;
+}
+
+/* y <- Q y (the reflectors applied last to first). */
+static void apply_Q(const qr_At *f, double y[6])
+{
+    for (int k = 3; k >= 0; --k) {
+        double s = 0.0;
+        for (int i = k; i < 6; ++i)
+            s += f->v[k][i] * y[i];
+        s *= f->beta[k];
+        for (int i = k; i < 6; ++i)
+            y[i] -= s * f->v[k][i];
+    }
+}
+
+/* Orthonormal basis N (6x2, row-major) of null(A): the last two columns of Q. */
+static void null_space_of(const qr_At *f, double N[12])
+{
     for (int col = 0; col < 2; ++col) {
         double y[6] = {0};
         y[4 + col] = 1.0;
-        for (int k = 3; k >= 0; --k) {
-            double s = 0.0;
-            for (int i = k; i < 6; ++i)
-                s += v[k][i] * y[i];
-            s *= beta[k];
-            for (int i = k; i < 6; ++i)
-                y[i] -= s * v[k][i];
-        }
+        apply_Q(f, y);
         for (int i = 0; i < 6; ++i)
             N[i * 2 + col] = y[i];
     }
-    return FB_OK;
+}
+
+/* Sines and cosines of one chain's absolute and relative angles. */
+typedef struct {
+    double s1, c1;   /* th1        */
+    double s12, c12; /* th1 + th2  */
+    double s2, c2;   /* th2        */
+} chain_trig;
+
+static void chain_trig_of(double th1, double th2, chain_trig *t)
+{
+    t->s1 = sin(th1);
+    t->c1 = cos(th1);
+    t->s12 = sin(th1 + th2);
+    t->c12 = cos(th1 + th2);
+    t->s2 = sin(th2);
+    t->c2 = cos(th2);
 }
 
 fb_status fb_forward_dynamics(const fb_params *p, double lambda_c, const double q[6],
                               const double dq[6], double tau1, double tau2, double ddq[6])
 {
-    double A[24], Ad[24], phi[4], N[12], H[36], h[6], S[36];
     if (!all_finite(q, 6) || !all_finite(dq, 6) || !isfinite(tau1) || !isfinite(tau2) ||
         !isfinite(lambda_c))
         return FB_NOT_FINITE;
-    fb_A(p, q, A);
-    fb_Adot(p, q, dq, Ad);
-    fb_phi(p, q, phi);
-    fb_H_h(p, q, dq, H, h);
-    fb_status st = null_space_basis(A, N);
-    if (st != FB_OK)
-        return st;
+    const double l0 = p->l0, l1 = p->l1, l2 = p->l2;
+    chain_trig r, l;
+    chain_trig_of(q[Q11], q[Q12], &r);
+    chain_trig_of(q[Q21], q[Q22], &l);
+    /* A (eq. 2.8) from the shared trigonometry. */
+    double A[24] = {0};
+    A[0 * 6 + QX] = 1.0;
+    A[0 * 6 + Q11] = l1 * r.s1 + l2 * r.s12;
+    A[0 * 6 + Q12] = l2 * r.s12;
+    A[1 * 6 + QY] = 1.0;
+    A[1 * 6 + Q11] = -l1 * r.c1 - l2 * r.c12;
+    A[1 * 6 + Q12] = -l2 * r.c12;
+    A[2 * 6 + QX] = 1.0;
+    A[2 * 6 + Q21] = -l1 * l.s1 - l2 * l.s12;
+    A[2 * 6 + Q22] = -l2 * l.s12;
+    A[3 * 6 + QY] = 1.0;
+    A[3 * 6 + Q21] = -l1 * l.c1 - l2 * l.c12;
+    A[3 * 6 + Q22] = -l2 * l.c12;
+    /* Adot dq, the loop-closure residual phi and the Baumgarte right-hand side. */
+    const double w1 = dq[Q11], w12 = dq[Q11] + dq[Q12];
+    const double w2 = dq[Q21], w22 = dq[Q21] + dq[Q22];
+    const double adq[4] = {l1 * r.c1 * w1 * w1 + l2 * r.c12 * w12 * w12,
+                           l1 * r.s1 * w1 * w1 + l2 * r.s12 * w12 * w12,
+                           -l1 * l.c1 * w2 * w2 - l2 * l.c12 * w22 * w22,
+                           l1 * l.s1 * w2 * w2 + l2 * l.s12 * w22 * w22};
+    const double phi[4] = {q[QX] - (l0 + l1 * r.c1 + l2 * r.c12),
+                           q[QY] - (l1 * r.s1 + l2 * r.s12),
+                           q[QX] - (-l0 - l1 * l.c1 - l2 * l.c12),
+                           q[QY] - (l1 * l.s1 + l2 * l.s12)};
+    double b[4];
+    for (int k = 0; k < 4; ++k) {
+        double a = 0.0;
+        for (int j = 0; j < 6; ++j)
+            a += A[k * 6 + j] * dq[j];
+        b[k] = -adq[k] - 2.0 * lambda_c * a - lambda_c * lambda_c * phi[k];
+    }
+    /* H (block-diagonal 2x2 blocks) and h of the two serial chains (eq. 2.28-2.32). */
+    const double k2 = p->m2 * l1 * p->lg2, d22 = p->m2 * p->lg2 * p->lg2 + p->Jz2;
+    const double d11 = p->m1 * p->lg1 * p->lg1 + p->Jz1 + p->m2 * (l1 * l1 + p->lg2 * p->lg2) +
+                       p->Jz2;
+    const double gm = p->g * (p->m1 * p->lg1 + p->m2 * l1), gm2 = p->g * p->m2 * p->lg2;
+    double Hb[2][3], hv[6] = {0};
+    const chain_trig *ch[2] = {&r, &l};
+    for (int c = 0; c < 2; ++c) {
+        const chain_trig *t = ch[c];
+        const int i = c ? Q21 : Q11;
+        const double a1 = dq[i], a2 = dq[i + 1];
+        Hb[c][0] = d11 + 2.0 * k2 * t->c2;
+        Hb[c][1] = d22 + k2 * t->c2;
+        Hb[c][2] = d22;
+        hv[i] = -k2 * t->s2 * (2.0 * a1 * a2 + a2 * a2) + gm * t->c1 + gm2 * t->c12;
+        hv[i + 1] = k2 * t->s2 * a1 * a1 + gm2 * t->c12;
+    }
+    /* Null-space method: ddq = ddq_p + N z with A ddq_p = b (ddq_p = Q [R^-T b; 0]) and
+     * (N^T H N) z = N^T (U - h - H ddq_p).  The same solution as eq. 2.42 wherever C
+     * exists (range(C) = null(A)), and defined at a Type-2 singularity. */
+    qr_At f;
+    if (qr_of_At(A, &f) != FB_OK)
+        return FB_SINGULAR;
+    double y[6] = {0};
+    for (int k = 0; k < 4; ++k) {
+        double s = b[k];
+        for (int j = 0; j < k; ++j)
+            s -= f.R[j][k] * y[j];
+        y[k] = s / f.R[k][k];
+    }
+    apply_Q(&f, y);
+    double N[12];
+    null_space_of(&f, N);
     const double U[6] = {0.0, 0.0, tau1, 0.0, tau2, 0.0};
-    for (int r = 0; r < 2; ++r) {
-        double rhs = 0.0;
-        for (int c = 0; c < 6; ++c) {
-            double s = 0.0;
-            for (int k = 0; k < 6; ++k)
-                s += N[k * 2 + r] * H[k * 6 + c];
-            S[r * 6 + c] = s;
-            rhs += N[c * 2 + r] * (U[c] - h[c]);
+    double res[6], HN[6][2];
+    res[QX] = res[QY] = 0.0;
+    HN[QX][0] = HN[QX][1] = HN[QY][0] = HN[QY][1] = 0.0;
+    for (int c = 0; c < 2; ++c) {
+        const int i = c ? Q21 : Q11;
+        res[i] = U[i] - hv[i] - (Hb[c][0] * y[i] + Hb[c][1] * y[i + 1]);
+        res[i + 1] = U[i + 1] - hv[i + 1] - (Hb[c][1] * y[i] + Hb[c][2] * y[i + 1]);
+        for (int col = 0; col < 2; ++col) {
+            HN[i][col] = Hb[c][0] * N[i * 2 + col] + Hb[c][1] * N[(i + 1) * 2 + col];
+            HN[i + 1][col] = Hb[c][1] * N[i * 2 + col] + Hb[c][2] * N[(i + 1) * 2 + col];
         }
-        ddq[r] = rhs;
     }
-    for (int r = 0; r < 4; ++r) {
-        double adq = 0.0, addq = 0.0;
-        for (int c = 0; c < 6; ++c) {
-            S[(r + 2) * 6 + c] = A[r * 6 + c];
-            adq += A[r * 6 + c] * dq[c];
-            addq += Ad[r * 6 + c] * dq[c];
+    double M2[4] = {0}, g2[2] = {0}, z[2];
+    for (int k = 0; k < 6; ++k) {
+        for (int a = 0; a < 2; ++a) {
+            g2[a] += N[k * 2 + a] * res[k];
+            for (int bb = 0; bb < 2; ++bb)
+                M2[a * 2 + bb] += N[k * 2 + a] * HN[k][bb];
         }
-        ddq[r + 2] = -addq - 2.0 * lambda_c * adq - lambda_c * lambda_c * phi[r];
     }
-    return fb_solve(6, S, ddq, 1, FB_PIVOT_TOL);
+    /* N^T H N is the kinetic-energy metric on null(A): positive definite. */
+    if (solve2(M2, g2, z, FB_PIVOT_TOL * fmax(fabs(M2[0]), fabs(M2[3])) *
+               fmax(fabs(M2[0]), fabs(M2[3]))) != FB_OK)
+        return FB_SINGULAR;
+    for (int i = 0; i < 6; ++i)
+        ddq[i] = y[i] + N[i * 2] * z[0] + N[i * 2 + 1] * z[1];
+    return all_finite(ddq, 6) ? FB_OK : FB_NOT_FINITE;
 }
 
 fb_status fb_inverse_dynamics(const fb_params *p, const double q[6], const double dq[6],

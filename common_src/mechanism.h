@@ -25,6 +25,14 @@
 extern "C" {
 #endif
 
+/* Internal to the binary these files are linked into: hidden even where the
+ * build does not pass -fvisibility=hidden (an FMU rebuilt from sources/ by
+ * another tool), so that two FMUs in one process cannot bind to each other's
+ * functions.  The test library defines FIVEBAR_EXPORT_INTERNALS. */
+#if defined(__GNUC__) && !defined(FIVEBAR_EXPORT_INTERNALS)
+#pragma GCC visibility push(hidden)
+#endif
+
 /* Geometric and inertial parameters; both chains share them (Table 3). */
 typedef struct {
     double m1, m2;     /* link masses, proximal and distal [kg]                 */
@@ -137,6 +145,10 @@ void fb_energy(const fb_params *p, const double q[6], const double dq[6], double
  * place by LU with partial pivoting (M and b are overwritten, x in b).
  * Returns FB_SINGULAR when a pivot is below tol * max|M|. n <= 8. */
 fb_status fb_solve(int n, double *M, double *b, int nrhs, double tol);
+
+#if defined(__GNUC__) && !defined(FIVEBAR_EXPORT_INTERNALS)
+#pragma GCC visibility pop
+#endif
 
 #ifdef __cplusplus
 }

@@ -53,9 +53,12 @@ ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void 
     long steps = 0;
 
     msg[0] = '\0';
-    if (f(ctx, *t, y, k[0], msg, msg_size) != 0)
-        return ODE_RHS_FAILED;
-    s->n_rhs++;
+    if (!s->k1_valid) {
+        if (f(ctx, *t, y, k[0], msg, msg_size) != 0)
+            return ODE_RHS_FAILED;
+        s->n_rhs++;
+        s->k1_valid = 1;
+    }
     if (s->h <= 0.0)
         s->h = fmin(1e-4, t_end - *t);
 
@@ -63,6 +66,7 @@ ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void 
         if (++steps > s->max_steps) {
             snprintf(msg, msg_size, "integrator: more than %ld steps in one communication step "
                      "at t = %.17g", s->max_steps, *t);
+            s->k1_valid = 0;
             return ODE_TOO_MANY_STEPS;
         }
         double h_prop = s->h;
@@ -75,6 +79,7 @@ ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void 
         if (h <= 16.0 * DBL_EPSILON * fmax(fabs(*t), 1.0)) {
             snprintf(msg, msg_size, "integrator: step size underflow (h = %.3g) at t = %.17g",
                      h, *t);
+            s->k1_valid = 0;
             return ODE_STEP_UNDERFLOW;
         }
         const double tt = *t;
@@ -126,6 +131,7 @@ ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void 
                 char cause[256];
                 snprintf(cause, sizeof cause, "%s", msg[0] ? msg : "non-finite state");
                 snprintf(msg, msg_size, "integrator failed at t = %.17g: %s", tt, cause);
+                s->k1_valid = 0;
                 return stage_failed ? ODE_RHS_FAILED : ODE_NOT_FINITE;
             }
             msg[0] = '\0';

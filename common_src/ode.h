@@ -14,6 +14,11 @@
 
 #include <stddef.h>
 
+/* Internal: hidden, see mechanism.h. */
+#if defined(__GNUC__) && !defined(FIVEBAR_EXPORT_INTERNALS)
+#pragma GCC visibility push(hidden)
+#endif
+
 #define ODE_MAX_DIM 16
 
 /* Right-hand side dy/dt = f(t, y).  Returns 0 on success; on failure a
@@ -30,6 +35,8 @@ typedef struct {
     long n_rhs;          /* statistics since ode_init                             */
     long n_steps;
     long n_rejected;
+    int k1_valid;        /* k[0] holds f at the current point (first same as last): the
+                            caller clears it when the right-hand side changes (inputs) */
     double k[7][ODE_MAX_DIM]; /* stage derivatives (workspace)                  */
 } ode_solver;
 
@@ -46,5 +53,9 @@ typedef enum { ODE_OK = 0, ODE_RHS_FAILED, ODE_STEP_UNDERFLOW, ODE_TOO_MANY_STEP
  * failure y and *t hold the last accepted point and msg says why and where. */
 ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void *ctx,
                          double *t, double t_end, double *y, char *msg, size_t msg_size);
+
+#if defined(__GNUC__) && !defined(FIVEBAR_EXPORT_INTERNALS)
+#pragma GCC visibility pop
+#endif
 
 #endif

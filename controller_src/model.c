@@ -118,6 +118,8 @@ typedef struct {
     double h_last;             /* 0 before the first step: then w holds x itself */
     int k_started;             /* the bumpless initial state is fixed */
     int sat_active;
+    double e_sample[2];        /* tracking error of the last output evaluation ... */
+    double e_time;             /* ... and its time */
     int nodes;
     double table[FF_MAX_NODES][6]; /* Ha (row-major 2x2), ha along one period */
 } controller;
@@ -487,6 +489,9 @@ static fmi2Status controller_outputs(fmu_instance *inst)
     v[VR_uR2] = uR[1];
     v[VR_e1] = e[0];
     v[VR_e2] = e[1];
+    c->e_sample[0] = e[0];
+    c->e_sample[1] = e[1];
+    c->e_time = t;
     v[VR_saturated] = sat;
     return fmi2OK;
 }
@@ -499,15 +504,20 @@ static fmi2Status controller_do_step(fmu_instance *inst, double t, double h)
         c->k_started = 1;
         return fmi2OK;
     }
-    /* The sampled error of this instant, from the inputs held over the step. */
-    ref_state ref;
-    const fb_status st = reference(c, t, &ref);
-    if (st != FB_OK) {
-        fmu_log(inst, fmi2Error, "logStatusError", "reference at t = %.17g: %s", t,
-                fb_status_string(st));
-        return fmi2Error;
+    /* The sampled error of this instant, from the inputs held over the step: the one the
+     * outputs were computed with when they are current (no second evaluation). */
+    double e[2] = {c->e_sample[0], c->e_sample[1]};
+    if (!fmu_outputs_current(inst) || c->e_time != t) {
+        ref_state ref;
+        const fb_status st = reference(c, t, &ref);
+        if (st != FB_OK) {
+            fmu_log(inst, fmi2Error, "logStatusError", "reference at t = %.17g: %s", t,
+                    fb_status_string(st));
+            return fmi2Error;
+        }
+        e[0] = ref.q[2] - v[VR_theta11];
+        e[1] = ref.q[4] - v[VR_theta21];
     }
-    const double e[2] = {ref.q[2] - v[VR_theta11], ref.q[4] - v[VR_theta21]};
     const int n = c->k.n;
     for (int j = 0; j < 2; ++j) {
         double x[K_MAX_ORDER];

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -44,6 +45,18 @@ def _samples(path: Path | None):
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .sweep import SweepInterrupted
+
+    try:
+        return _main(argv)
+    except SweepInterrupted as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+
+
+def _main(argv: list[str] | None = None) -> int:
     from .sweep import CONFIGS, DEFAULT_FREQS
 
     parser = argparse.ArgumentParser(prog="python -m orchestration",
@@ -124,7 +137,13 @@ def main(argv: list[str] | None = None) -> int:
     lhs.add_argument("--length-tol", type=float, default=0.05, help="lengths")
     lhs.add_argument("--candidates", type=int, default=5, help="best of N by maximin")
 
+    for p in (td, sw, ds, rp):
+        p.add_argument("--python-loop", action="store_true",
+                       help="step with the readable Python loop instead of the native inner "
+                       "loop (same results, bit for bit; slower)")
     args = parser.parse_args(argv)
+    if getattr(args, "python_loop", False):
+        os.environ["FIVEBAR_PYTHON_LOOP"] = "1"  # read by every Master, workers included
     if args.scenario == "freeswing":
         from . import freeswing
 

@@ -4,8 +4,10 @@ Rows of the table (results/bench/bench.md and bench.json):
 
 * the two shipped FMU binaries stepped by a minimal native C master (``bench/closed_loop.c``,
   dlopen, same ordering): the limit of this design;
-* the Python master (:class:`orchestration.master.Master`: fmpy low-level calls with
-  preallocated arrays), recording 12 signals every step and every 10 ms;
+* the master (:class:`orchestration.master.Master`) with its native inner loop (the
+  default) and with its Python loop (fmpy low-level calls with preallocated arrays),
+  recording 12 signals every step or every 10 ms; each variant is timed in pairs with the
+  native C master (median of 5 pairs), so that machine drift cancels in the ratios;
 * the same loop written with fmpy's plain ``getReal``/``setReal``/``doStep`` helpers;
 * reusing an instance: ``fmi2Reset`` against freeing and instantiating again;
 * the default sweep (``fl_feedforward``: 13 samples x 18 frequencies) with 1 and 2 workers.
@@ -18,6 +20,8 @@ import json
 import subprocess
 import time
 from pathlib import Path
+
+import numpy as np
 
 from .master import MEASURED, Master, _unpacked
 from .paths import BUILD_DIR, CONTROLLER_FMU, PLANT_FMU, RESULTS_DIR, require
@@ -54,6 +58,18 @@ def _best(fn, repeats: int = 5) -> float:
 def master_per_step(master: Master, output_interval: float | None) -> float:
     n = int(round(T_SIM / H))
     return 1e6 * _best(lambda: master.run(T_SIM, H, {}, {}, output_interval=output_interval)) / n
+
+
+def paired(variant, pairs: int = 5) -> tuple[float, float]:
+    """Median over ``pairs`` back-to-back (native, variant) runs of the variant's cost and of
+    its ratio to the native loop, so that drift of the machine cancels."""
+    costs, ratios = [], []
+    for _ in range(pairs):
+        native = native_closed_loop()
+        cost = variant()
+        costs.append(cost)
+        ratios.append(cost / native)
+    return float(np.median(costs)), float(np.median(ratios))
 
 
 def plain_fmpy_per_step(master: Master) -> float:
@@ -119,20 +135,33 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-sweep", action="store_true", help="skip the sweep timings")
     parser.add_argument("--out", type=Path, default=RESULTS_DIR / "bench")
     args = parser.parse_args(argv)
-    master = Master()
+    fast, slow = Master(fast=True), Master(fast=False)
+    master = slow
     rows = {}
-    rows["native C master, both FMUs [us/step]"] = native_closed_loop()
-    rows["Python master, record 12 signals every step [us/step]"] = master_per_step(master, None)
-    rows["Python master, record every 10 ms [us/step]"] = master_per_step(master, 1e-2)
-    rows["plain fmpy getReal/setReal/doStep [us/step]"] = plain_fmpy_per_step(master)
-    rows["master / native C"] = (rows["Python master, record 12 signals every step [us/step]"]
-                                 / rows["native C master, both FMUs [us/step]"])
-    rows["simulated s per wall s (master, every step)"] = \
-        1e6 / rows["Python master, record 12 signals every step [us/step]"] * H
+    native = float(np.median([native_closed_loop() for _ in range(5)]))
+    rows["native C master, both FMUs [us/step]"] = native
+    for label, variant in (
+            ("master, native inner loop (default), 12 signals every step",
+             lambda: master_per_step(fast, None)),
+            ("master, native inner loop, record every 10 ms",
+             lambda: master_per_step(fast, 1e-2)),
+            ("master, Python loop, 12 signals every step", lambda: master_per_step(slow, None)),
+            ("master, Python loop, record every 10 ms", lambda: master_per_step(slow, 1e-2)),
+            ("plain fmpy getReal/setReal/doStep", lambda: plain_fmpy_per_step(slow))):
+        cost, ratio = paired(variant)
+        rows[f"{label} [us/step]"] = cost
+        rows[f"{label} / native"] = ratio
+    n_steps = int(round(T_SIM / H))
+    r = fast.run(T_SIM, H, {}, {}, record=("plant.n_rhs",))
+    rows["plant right-hand-side evaluations per step (closed loop)"] = \
+        float(r["plant.n_rhs"][-1]) / n_steps
+    rows["simulated s per wall s (native inner loop)"] = \
+        1e6 / rows["master, native inner loop (default), 12 signals every step [us/step]"] * H
     reset_ms, reinst_ms = reuse_cost(master)
     rows["fmi2Reset of both FMUs [ms]"] = reset_ms
     rows["fmi2FreeInstance + fmi2Instantiate of both [ms]"] = reinst_ms
-    master.close()
+    fast.close()
+    slow.close()
     if not args.no_sweep:
         jobs = len(_default_sweep_jobs())
         rows[f"default sweep ({jobs} runs), 1 worker [s]"] = sweep_wall(1)

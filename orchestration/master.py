@@ -23,8 +23,10 @@ import atexit
 import ctypes as ct
 import hashlib
 import math
+import os
 import shutil
 import tempfile
+import warnings
 from collections import deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -46,6 +48,7 @@ from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
 from .paths import CONTROLLER_FMU, PLANT_FMU, require
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+CALL_NAMES = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
 MEASURED = ("theta11", "theta21", "omega11", "omega21")
 CURRENTS = ("i1", "i2")
 
@@ -54,6 +57,44 @@ DEFAULT_RECORD = (
     "controller.uR1", "controller.uR2", "controller.i1", "controller.i2", "plant.x",
     "plant.y", "controller.x_ref", "controller.y_ref",
 )
+
+
+class _CosimFmu(ct.Structure):
+    _fields_ = [("get_real", ct.c_void_p), ("set_real", ct.c_void_p),
+                ("do_step", ct.c_void_p), ("component", ct.c_void_p)]
+
+
+class _CosimVrs(ct.Structure):
+    _PU = ct.POINTER(ct.c_uint)
+    _PI = ct.POINTER(ct.c_int)
+    _fields_ = [("meas_plant", _PU), ("meas_ctrl", _PU), ("cur_ctrl", _PU),
+                ("cur_plant", _PU), ("rec_plant", _PU), ("rec_ctrl", _PU),
+                ("n_rec_plant", ct.c_size_t), ("n_rec_ctrl", ct.c_size_t),
+                ("col_plant", _PI), ("col_ctrl", _PI), ("n_cols", ct.c_size_t)]
+
+
+class _CosimResult(ct.Structure):
+    _fields_ = [("code", ct.c_int), ("fmu", ct.c_int), ("call", ct.c_int),
+                ("status", ct.c_int), ("step", ct.c_long), ("rows", ct.c_long),
+                ("warnings", ct.c_long * 2)]
+
+
+@cache
+def _native_loop():
+    """The native inner loop (``master_src/cosim_loop.c``), or None if it is not built."""
+    from .paths import COSIM_LIB
+
+    if not COSIM_LIB.exists():
+        warnings.warn(f"{COSIM_LIB} not built (make fmus): using the Python loop",
+                      RuntimeWarning, stacklevel=3)
+        return None
+    lib = ct.CDLL(str(COSIM_LIB))
+    lib.cosim_run.restype = ct.c_int
+    lib.cosim_run.argtypes = [ct.POINTER(_CosimFmu), ct.POINTER(_CosimFmu),
+                              ct.POINTER(_CosimVrs), ct.c_double, ct.c_long, ct.c_long,
+                              ct.c_void_p, ct.c_void_p, ct.c_void_p, ct.c_void_p,
+                              ct.POINTER(_CosimResult)]
+    return lib
 
 
 class SimulationError(RuntimeError):
@@ -152,6 +193,13 @@ class LoadedFMU:
             self.slave.setInteger(list(self.vrs(ints)), [int(v) for v in ints.values()])
         self.slave.enterInitializationMode()
 
+    def native(self) -> _CosimFmu:
+        """The instance's fmi2 function pointers and handle, for the native loop."""
+        dll = self.slave.dll
+        return _CosimFmu(ct.cast(dll.fmi2GetReal, ct.c_void_p).value,
+                         ct.cast(dll.fmi2SetReal, ct.c_void_p).value,
+                         ct.cast(dll.fmi2DoStep, ct.c_void_p).value, self.slave.component)
+
     def close(self) -> None:
         """Free the instance (the shared library stays loaded for other instances)."""
         self.slave.fmi2FreeInstance(self.slave.component)
@@ -170,9 +218,15 @@ def _split(record: Iterable[str]) -> list[tuple[str, str]]:
 class Master:
     """Steps one plant and one controller instance; call :meth:`run` any number of times."""
 
-    def __init__(self, plant_fmu: Path = PLANT_FMU, controller_fmu: Path = CONTROLLER_FMU):
+    def __init__(self, plant_fmu: Path = PLANT_FMU, controller_fmu: Path = CONTROLLER_FMU,
+                 fast: bool | None = None):
+        """``fast``: step with the native inner loop (default, unless the environment sets
+        FIVEBAR_PYTHON_LOOP=1); both loops give bit-identical records."""
         self.plant = LoadedFMU(plant_fmu, "plant")
         self.controller = LoadedFMU(controller_fmu, "controller")
+        if fast is None:
+            fast = os.environ.get("FIVEBAR_PYTHON_LOOP", "") != "1"
+        self.fast = fast and _native_loop() is not None
 
     def close(self) -> None:
         self.plant.close()
@@ -222,6 +276,43 @@ class Master:
             p.start(plant_params or {})
             who = c
             c.start(controller_params or {})
+            if self.fast:
+                # The exchange of t = 0 in Initialization Mode, as the loop below makes it.
+                who = p
+                pget(pc, m_p, 4, meas)
+                if not math.isfinite(meas[0] + meas[1] + meas[2] + meas[3]):
+                    raise partial(f"non-finite measured state {list(meas)}", "non-finite")
+                who = c
+                cset(cc, m_c, 4, meas)
+                cget(cc, i_c, 2, cur)
+                if not math.isfinite(cur[0] + cur[1]):
+                    raise partial(f"non-finite currents {list(cur)}", "non-finite")
+                who = p
+                pset(pc, i_p, 2, cur)
+                p.slave.exitInitializationMode()
+                who = c
+                c.slave.exitInitializationMode()
+                vrs = _CosimVrs(m_p, m_c, i_c, i_p, rp_vr, rc_vr, len(rec_p), len(rec_c),
+                                (ct.c_int * len(col_p))(*col_p),
+                                (ct.c_int * len(col_c))(*col_c), len(spec))
+                res = _CosimResult()
+                rows = np.ascontiguousarray(rows)
+                _native_loop().cosim_run(ct.byref(p.native()), ct.byref(c.native()),
+                                         ct.byref(vrs), h, n, every, times.ctypes.data,
+                                         rows.ctypes.data, ct.addressof(rp_val),
+                                         ct.addressof(rc_val), ct.byref(res))
+                r = res.rows
+                p.warnings += res.warnings[0]
+                c.warnings += res.warnings[1]
+                if res.code:
+                    who = (p, c)[res.fmu]
+                    t = res.step * h
+                    if res.code == 2:
+                        raise partial("non-finite " + ("measured state" if res.fmu == 0
+                                                       else "currents"), "non-finite")
+                    raise partial(f"{CALL_NAMES[res.call]} returned "
+                                  f"{STATUS_NAMES[res.status]}", STATUS_NAMES[res.status])
+                n = -1  # done: skip the Python loop
             for k in range(n + 1):
                 t = k * h
                 who = p

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-FMU_DIR = ROOT / "fmus"
+# FIVEBAR_FMU_DIR points the tests (and the master) at other builds of the same FMUs, e.g.
+# the sanitizer build of `make sanitize` (build/sanitize/fmus).
+FMU_DIR = Path(os.environ.get("FIVEBAR_FMU_DIR") or ROOT / "fmus")
 BUILD_DIR = ROOT / "build"
 RESULTS_DIR = ROOT / "results"
 
@@ -15,6 +18,7 @@ CONTROLLER_FMU = FMU_DIR / "FiveBarController.fmu"
 
 _SHLIB = "dylib" if sys.platform == "darwin" else "so"
 MECHANISM_LIB = BUILD_DIR / f"libfivebar_mechanism.{_SHLIB}"
+COSIM_LIB = BUILD_DIR / f"libfivebar_cosim.{_SHLIB}"
 
 
 def require(path: Path) -> Path:

@@ -17,6 +17,8 @@ that spans a whole number of samples).
 from __future__ import annotations
 
 import csv
+import hashlib
+import json
 import math
 import os
 import time
@@ -110,27 +112,108 @@ def _worker_job(args) -> list[Point]:
     return _job(_WORKER, *args)
 
 
-def run_points(jobs: list[tuple], workers: int = 1, progress: bool = True) -> list[Point]:
+class SweepInterrupted(RuntimeError):
+    """A sweep stopped before its end (a worker died, or Ctrl-C); the finished runs are
+    saved and rerunning the same sweep resumes."""
+
+
+def _job_key(job: tuple) -> str:
+    """What a run's result depends on: the job and the FMU binaries."""
+    from .master import fmu_checksum
+    from .paths import CONTROLLER_FMU, PLANT_FMU
+
+    sample, params, f, ms, loop, h, *rest = job
+    data = [fmu_checksum(PLANT_FMU), fmu_checksum(CONTROLLER_FMU), sample,
+            sorted(params.items()), repr(float(f)), ms, loop, repr(float(h)),
+            sorted((rest[0] or {}).items()) if rest else []]
+    return hashlib.sha256(json.dumps(data, default=repr).encode()).hexdigest()
+
+
+def _run_file(store: Path, job: tuple) -> Path:
+    return store / f"sample{job[0]:02d}_f{float(job[2]):g}Hz.json"
+
+
+def _load_done(store: Path, job: tuple) -> list[Point] | None:
+    path = _run_file(store, job)
+    if not path.exists():
+        return None
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None  # a partial write: recompute
+    if data.get("key") != _job_key(job):
+        return None  # another configuration, parameter set or FMU build
+    return [Point(**p) for p in data["points"]]
+
+
+def _save(store: Path, job: tuple, points: list[Point]) -> None:
+    path = _run_file(store, job)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"key": _job_key(job), "points": [asdict(p) for p in points]}))
+    os.replace(tmp, path)  # atomic: a run file is either whole or absent
+
+
+def run_points(jobs: list[tuple], workers: int = 1, progress: bool = True,
+               store: Path | None = None) -> list[Point]:
     """Run (sample, params, f, model_source, outer_loop, h[, controller parameters]) jobs
     serially or in a pool.
 
     The order of the results is the order of the jobs, whatever the number of workers, and
-    each run starts from a reset instance: a pool gives the serial results bit for bit."""
+    each run starts from a reset instance: a pool gives the serial results bit for bit.
+
+    With ``store``, every finished run is saved there at once (one file per run, written
+    atomically), runs already saved for the same job and FMU binaries are not run again,
+    and a worker that dies or a Ctrl-C stops the sweep with :class:`SweepInterrupted` (or
+    KeyboardInterrupt) with the finished runs kept: rerunning resumes."""
+    from concurrent.futures import as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
     from tqdm import tqdm
 
-    bar = tqdm(total=len(jobs), unit="run", disable=not progress, smoothing=0.1)
-    results: list[list[Point]] = []
-    if workers <= 1:
-        master = Master()
-        for job in jobs:
-            results.append(_job(master, *job))
-            bar.update()
-        master.close()
-    else:
-        with ProcessPoolExecutor(max_workers=workers, initializer=_worker_init) as pool:
-            for points in pool.map(_worker_job, jobs, chunksize=1):
-                results.append(points)
-                bar.update()
+    results: list[list[Point] | None] = [None] * len(jobs)
+    if store is not None:
+        store.mkdir(parents=True, exist_ok=True)
+        for i, job in enumerate(jobs):
+            results[i] = _load_done(store, job)
+    todo = [i for i, r in enumerate(results) if r is None]
+    done_before = len(jobs) - len(todo)
+    if done_before:
+        print(f"resuming: {done_before} of {len(jobs)} runs already done in {store}")
+    bar = tqdm(total=len(jobs), initial=done_before, unit="run", disable=not progress,
+               smoothing=0.1)
+
+    def finish(i: int, points: list[Point]) -> None:
+        results[i] = points
+        if store is not None:
+            _save(store, jobs[i], points)
+        bar.update()
+
+    def saved() -> str:
+        n = sum(r is not None for r in results)
+        return f"{n} of {len(jobs)} runs are saved" + (f" in {store}" if store else "")
+
+    try:
+        if workers <= 1 or len(todo) <= 1:
+            master = Master()
+            for i in todo:
+                finish(i, _job(master, *jobs[i]))
+            master.close()
+        else:
+            with ProcessPoolExecutor(max_workers=workers, initializer=_worker_init) as pool:
+                futures = {pool.submit(_worker_job, jobs[i]): i for i in todo}
+                try:
+                    for fut in as_completed(futures):
+                        finish(futures[fut], fut.result())
+                except BaseException:
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    raise
+    except BrokenProcessPool as e:
+        raise SweepInterrupted(f"a worker process died (killed?); {saved()}; run the same "
+                               "sweep again to compute the rest") from e
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"\ninterrupted: {saved()}; run the same sweep again to resume")
+        raise
     bar.close()
     return [p for points in results for p in points]
 
@@ -292,7 +375,7 @@ def run(out: Path, config: str = "fl_feedforward", freqs=DEFAULT_FREQS,
     jobs = [(s, dict(samples[s]), float(f), cfg["model_source"], cfg["outer_loop"], h,
              controller) for s in sample_ids for f in freqs]
     t0 = time.perf_counter()
-    points = run_points(jobs, workers, progress)
+    points = run_points(jobs, workers, progress, store=out / "runs")
     wall = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     write_points(points, out / "responses.csv")
@@ -310,6 +393,12 @@ def run(out: Path, config: str = "fl_feedforward", freqs=DEFAULT_FREQS,
         mine, theirs = points, read_points(out.parent / other / "responses.csv")
         ol, cl = (mine, theirs) if config == "fl_feedforward" else (theirs, mine)
         plot_thd_comparison(ol, cl, out.parent / "thd_comparison.png")
+    with open(out / "failed.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["sample", "f", "error"])
+        for p in points:
+            if p.error and p.joint == 1:
+                w.writerow([p.sample, p.f, p.error])
     good = [p for p in points if not p.error]
     write_summary(out / "summary.json",
                   {"scenario": "sweep", "config": config, **{k: v for k, v in cfg.items()},

@@ -213,8 +213,12 @@ static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
     double *v = fmu_values(inst);
     plant *pl = fmu_data(inst);
     char msg[384];
-    pl->tau[0] = pl->Kt * limited_current(v[VR_i1], v[VR_i_max]);
-    pl->tau[1] = pl->Kt * limited_current(v[VR_i2], v[VR_i_max]);
+    const double tau[2] = {pl->Kt * limited_current(v[VR_i1], v[VR_i_max]),
+                           pl->Kt * limited_current(v[VR_i2], v[VR_i_max])};
+    if (tau[0] != pl->tau[0] || tau[1] != pl->tau[1])
+        pl->ode.k1_valid = 0; /* new torques: the derivative at the start changes */
+    pl->tau[0] = tau[0];
+    pl->tau[1] = tau[1];
     pl->type2_warnings = 0;
     double tt = t;
     ode_status st = ode_integrate(&pl->ode, plant_rhs, plant_on_step, pl, &tt, t + h, pl->y,

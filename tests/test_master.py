@@ -86,9 +86,11 @@ def test_mid_run_error_keeps_the_samples_recorded_so_far(master):
     assert np.all(np.isfinite(p["plant.theta11"]))
 
 
-def test_non_finite_value_stops_the_run_with_partial_results(master, monkeypatch):
-    """A NaN measurement (here injected into the plant's fmi2GetReal) stops the run at the
-    step it appears, naming the plant."""
+def test_non_finite_value_stops_the_run_with_partial_results(plant_fmu, controller_fmu,
+                                                             monkeypatch):
+    """A NaN measurement (here injected into the plant's fmi2GetReal, as the Python loop
+    calls it) stops the run at the step it appears, naming the plant."""
+    master = Master(plant_fmu, controller_fmu, fast=False)
     original = master.plant.slave.fmi2GetReal
     calls = {"n": 0}
 
@@ -169,3 +171,36 @@ def test_parallel_sweep_equals_serial_bit_for_bit():
     serial = sweep.run_points(jobs, workers=1, progress=False)
     parallel = sweep.run_points(jobs, workers=2, progress=False)
     assert serial == parallel
+
+
+@pytest.mark.parametrize("plant,ctrl,interval", [
+    ({}, {"f_ref": 2.0}, None),
+    ("sample11", {"f_ref": 4.0, "outer_loop": 1}, 1e-2),
+    ({}, {"f_ref": 1.0, "outer_loop": 0, "model_source": 1}, None),
+])
+def test_native_inner_loop_records_are_bit_identical(plant_fmu, controller_fmu, plant, ctrl,
+                                                     interval):
+    plant = table4()[11] if plant == "sample11" else plant
+    fast = Master(plant_fmu, controller_fmu, fast=True)
+    slow = Master(plant_fmu, controller_fmu, fast=False)
+    assert fast.fast and not slow.fast
+    a = fast.run(0.5, 1e-3, plant, ctrl, RECORD, output_interval=interval)
+    b = slow.run(0.5, 1e-3, plant, ctrl, RECORD, output_interval=interval)
+    assert np.array_equal(a.time, b.time)
+    for name in RECORD:
+        assert np.array_equal(a[name], b[name]), name
+    assert a.warnings == b.warnings
+
+
+def test_native_inner_loop_reports_errors_as_the_python_loop(plant_fmu, controller_fmu):
+    errors = []
+    for fast in (True, False):
+        m = Master(plant_fmu, controller_fmu, fast=fast)
+        with pytest.raises(SimulationError) as e:
+            m.run(0.2, 1e-3, {}, {"f_ref": 1.0, "outer_loop": 1, "model_source": 1}, RECORD)
+        errors.append(e.value)
+    fast_err, slow_err = errors
+    assert (fast_err.fmu, fast_err.time, fast_err.status) == \
+        (slow_err.fmu, slow_err.time, slow_err.status)
+    assert np.array_equal(fast_err.partial["plant.theta11"], slow_err.partial["plant.theta11"])
+    assert fast_err.messages == slow_err.messages

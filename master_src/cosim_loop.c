@@ -1,0 +1,119 @@
+/*
+ * cosim_loop.c - the master's native inner loop (the fast path of orchestration.master).
+ *
+ * The Python master loads both FMUs with fmpy, instantiates and initializes them, makes the
+ * exchange of t = 0 and leaves Initialization Mode; then it hands this loop the fmi2
+ * function pointers and component handles of the two instances and preallocated arrays.
+ * The loop makes the same calls in the same order as the Python loop (so the records are
+ * bit-identical): at each t_k > 0 plant outputs -> controller inputs -> controller outputs
+ * -> plant inputs; the record at every `every`-th step; then fmi2DoStep of both.  It checks
+ * every status and every exchanged value, and stops at the first failure, saying where.
+ */
+#include <math.h>
+#include <stddef.h>
+
+#include "fmi2FunctionTypes.h"
+
+#if defined(_WIN32)
+#define COSIM_EXPORT __declspec(dllexport)
+#else
+#define COSIM_EXPORT __attribute__((visibility("default")))
+#endif
+
+typedef struct {
+    fmi2GetRealTYPE *get_real;
+    fmi2SetRealTYPE *set_real;
+    fmi2DoStepTYPE *do_step;
+    fmi2Component component;
+} cosim_fmu;
+
+typedef struct {
+    const fmi2ValueReference *meas_plant, *meas_ctrl; /* 4 each */
+    const fmi2ValueReference *cur_ctrl, *cur_plant;   /* 2 each */
+    const fmi2ValueReference *rec_plant, *rec_ctrl;
+    size_t n_rec_plant, n_rec_ctrl;
+    const int *col_plant, *col_ctrl; /* column of each recorded value in a row */
+    size_t n_cols;
+} cosim_vrs;
+
+/* Where and why the loop stopped. */
+enum { COSIM_OK = 0, COSIM_STATUS = 1, COSIM_NOT_FINITE = 2 };
+
+typedef struct {
+    int code;       /* COSIM_OK, COSIM_STATUS or COSIM_NOT_FINITE */
+    int fmu;        /* 0 plant, 1 controller */
+    int call;       /* 0 fmi2GetReal, 1 fmi2SetReal, 2 fmi2DoStep */
+    int status;     /* the fmi2Status returned */
+    long step;      /* k of the failure */
+    long rows;      /* rows written */
+    long warnings[2];
+} cosim_result;
+
+#define CALL(fmu_index, call_index, expr)                                               \
+    do {                                                                                \
+        const fmi2Status st_ = (expr);                                                  \
+        if (st_ == fmi2Warning) {                                                       \
+            if (call_index == 2) /* as the Python loop: warnings of fmi2DoStep */       \
+                res->warnings[fmu_index]++;                                             \
+        } else if (st_ != fmi2OK) {                                                     \
+            res->code = COSIM_STATUS;                                                   \
+            res->fmu = fmu_index;                                                       \
+            res->call = call_index;                                                     \
+            res->status = (int)st_;                                                     \
+            res->step = k;                                                              \
+            return res->code;                                                           \
+        }                                                                               \
+    } while (0)
+
+COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const cosim_vrs *v,
+                           double h, long n, long every, double *times, double *rows,
+                           double *rec_plant, double *rec_ctrl, cosim_result *res);
+
+/* Runs communication steps k = 0..n (the exchange of k = 0 is already made), recording
+ * row r = k / every into rows[r * n_cols ...] and times[r]. */
+COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const cosim_vrs *v,
+                           double h, long n, long every, double *times, double *rows,
+                           double *rec_plant, double *rec_ctrl, cosim_result *res)
+{
+    fmi2Real meas[4], cur[2];
+    res->code = COSIM_OK;
+    res->rows = 0;
+    res->warnings[0] = res->warnings[1] = 0;
+    for (long k = 0; k <= n; ++k) {
+        const double t = (double)k * h;
+        if (k > 0) {
+            CALL(0, 0, plant->get_real(plant->component, v->meas_plant, 4, meas));
+            if (!isfinite(meas[0] + meas[1] + meas[2] + meas[3])) {
+                res->code = COSIM_NOT_FINITE;
+                res->fmu = 0;
+                res->step = k;
+                return res->code;
+            }
+            CALL(1, 1, ctrl->set_real(ctrl->component, v->meas_ctrl, 4, meas));
+            CALL(1, 0, ctrl->get_real(ctrl->component, v->cur_ctrl, 2, cur));
+            if (!isfinite(cur[0] + cur[1])) {
+                res->code = COSIM_NOT_FINITE;
+                res->fmu = 1;
+                res->step = k;
+                return res->code;
+            }
+            CALL(0, 1, plant->set_real(plant->component, v->cur_plant, 2, cur));
+        }
+        if (k % every == 0) {
+            CALL(0, 0, plant->get_real(plant->component, v->rec_plant, v->n_rec_plant,
+                                       rec_plant));
+            CALL(1, 0, ctrl->get_real(ctrl->component, v->rec_ctrl, v->n_rec_ctrl, rec_ctrl));
+            double *row = rows + (size_t)res->rows * v->n_cols;
+            for (size_t i = 0; i < v->n_rec_plant; ++i)
+                row[v->col_plant[i]] = rec_plant[i];
+            for (size_t i = 0; i < v->n_rec_ctrl; ++i)
+                row[v->col_ctrl[i]] = rec_ctrl[i];
+            times[res->rows++] = t;
+        }
+        if (k == n)
+            break;
+        CALL(0, 2, plant->do_step(plant->component, t, h, fmi2True));
+        CALL(1, 2, ctrl->do_step(ctrl->component, t, h, fmi2True));
+    }
+    return COSIM_OK;
+}

@@ -1,0 +1,105 @@
+"""Faults in sweeps: failed runs, a killed worker and Ctrl-C lose no finished run, and the
+same command resumes, computing only what is missing."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from orchestration import sweep
+from orchestration.paths import ROOT
+from orchestration.samples import table4, write_csv
+
+FREQS = (1.0, 2.0, 4.0)
+
+
+def test_a_failing_run_is_listed_and_the_others_finish(tmp_path):
+    bad = dict(table4()[0], m1=0.0)  # fails at initialization
+    points = sweep.run(tmp_path, "fl_feedforward", freqs=FREQS, samples=[table4()[0], bad],
+                       sample_ids=[0, 1], workers=1, progress=False)
+    failed = [p for p in points if p.error]
+    assert len(failed) == 2 * len(FREQS) and all(p.sample == 1 for p in failed)
+    assert all("m1 = 0" in p.error for p in failed)
+    assert all(not p.error for p in points if p.sample == 0)
+    rows = list(csv.DictReader(open(tmp_path / "failed.csv")))
+    assert [(int(r["sample"]), float(r["f"])) for r in rows] == [(1, f) for f in FREQS]
+
+
+def test_rerun_computes_only_what_is_missing(tmp_path, monkeypatch):
+    kw = dict(freqs=FREQS, sample_ids=[0, 11], workers=1, progress=False)
+    first = sweep.run(tmp_path, "fl_feedforward", **kw)
+    runs = sorted((tmp_path / "runs").glob("*.json"))
+    assert len(runs) == 6
+    runs[2].unlink()
+    calls = []
+    original = sweep._job
+
+    def counting(master, *job):
+        calls.append(job[:3:2])
+        return original(master, *job)
+
+    monkeypatch.setattr(sweep, "_job", counting)
+    again = sweep.run(tmp_path, "fl_feedforward", **kw)
+    assert len(calls) == 1
+    assert again == first  # the resumed sweep is the same, bit for bit
+    # A changed job (another controller) is not taken from the store.
+    calls.clear()
+    sweep.run(tmp_path, "fl_feedforward", **kw, controller={"lambda": 41.0})
+    assert len(calls) == 6
+
+
+def _start_sweep(out: Path, samples_csv: Path) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "orchestration", "sweep", "--config", "fl_feedforward",
+           "--freqs", "0.5,1,2", "--samples-csv", str(samples_csv), "--jobs", "2",
+           "--no-progress", "--out", str(out)]
+    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+
+
+def _wait_for_runs(out: Path, n: int, proc: subprocess.Popen, timeout: float = 120) -> None:
+    t0 = time.time()
+    while len(list((out / "runs").glob("*.json"))) < n:
+        assert proc.poll() is None, proc.communicate()
+        assert time.time() - t0 < timeout, "the sweep made no progress"
+        time.sleep(0.05)
+
+
+def _samples_csv(tmp_path: Path) -> Path:
+    path = tmp_path / "samples.csv"
+    write_csv(table4()[:7], path)  # samples 0-6: 21 runs
+    return path
+
+
+@pytest.mark.parametrize("fault", ["kill-worker", "ctrl-c"])
+def test_an_interrupted_sweep_keeps_its_runs_and_resumes(tmp_path, fault):
+    out = tmp_path / "sweep"
+    samples_csv = _samples_csv(tmp_path)
+    proc = _start_sweep(out, samples_csv)
+    _wait_for_runs(out, 3, proc)
+    if fault == "kill-worker":
+        children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
+                                  text=True).stdout.split()
+        assert children, "no worker process found"
+        os.kill(int(children[0]), signal.SIGKILL)
+    else:
+        os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    assert ("a worker process died" in err) if fault == "kill-worker" else \
+        (proc.returncode == 130)
+    saved = list((out / "runs").glob("*.json"))
+    assert 3 <= len(saved) < 21
+    # Rerun: only the missing runs are computed, and the sweep completes.
+    proc = _start_sweep(out, samples_csv)
+    stdout, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert f"resuming: {len(saved)} of 21 runs already done" in stdout
+    assert len(list((out / "runs").glob("*.json"))) == 21
+    assert len(list(csv.DictReader(open(out / "responses.csv")))) == 42
