@@ -271,32 +271,36 @@ class Master:
             result.error = str(err)
             return err
 
+        def exchange() -> None:
+            """Plant outputs -> controller inputs -> controller outputs -> plant inputs."""
+            nonlocal who
+            who = p
+            pget(pc, m_p, 4, meas)
+            if not math.isfinite(meas[0] + meas[1] + meas[2] + meas[3]):
+                raise partial(f"non-finite measured state {list(meas)}", "non-finite")
+            who = c
+            cset(cc, m_c, 4, meas)
+            cget(cc, i_c, 2, cur)
+            if not math.isfinite(cur[0] + cur[1]):
+                raise partial(f"non-finite currents {list(cur)}", "non-finite")
+            who = p
+            pset(pc, i_p, 2, cur)
+
         try:
             who = p
             p.start(plant_params or {})
             who = c
             c.start(controller_params or {})
+            exchange()  # t = 0, in Initialization Mode
+            who = p
+            p.slave.exitInitializationMode()
+            who = c
+            c.slave.exitInitializationMode()
             if self.fast:
-                # The exchange of t = 0 in Initialization Mode, as the loop below makes it.
-                who = p
-                pget(pc, m_p, 4, meas)
-                if not math.isfinite(meas[0] + meas[1] + meas[2] + meas[3]):
-                    raise partial(f"non-finite measured state {list(meas)}", "non-finite")
-                who = c
-                cset(cc, m_c, 4, meas)
-                cget(cc, i_c, 2, cur)
-                if not math.isfinite(cur[0] + cur[1]):
-                    raise partial(f"non-finite currents {list(cur)}", "non-finite")
-                who = p
-                pset(pc, i_p, 2, cur)
-                p.slave.exitInitializationMode()
-                who = c
-                c.slave.exitInitializationMode()
                 vrs = _CosimVrs(m_p, m_c, i_c, i_p, rp_vr, rc_vr, len(rec_p), len(rec_c),
                                 (ct.c_int * len(col_p))(*col_p),
                                 (ct.c_int * len(col_c))(*col_c), len(spec))
                 res = _CosimResult()
-                rows = np.ascontiguousarray(rows)
                 _native_loop().cosim_run(ct.byref(p.native()), ct.byref(c.native()),
                                          ct.byref(vrs), h, n, every, times.ctypes.data,
                                          rows.ctypes.data, ct.addressof(rp_val),
@@ -315,22 +319,8 @@ class Master:
                 n = -1  # done: skip the Python loop
             for k in range(n + 1):
                 t = k * h
-                who = p
-                pget(pc, m_p, 4, meas)
-                if not math.isfinite(meas[0] + meas[1] + meas[2] + meas[3]):
-                    raise partial(f"non-finite measured state {list(meas)}", "non-finite")
-                who = c
-                cset(cc, m_c, 4, meas)
-                cget(cc, i_c, 2, cur)
-                if not math.isfinite(cur[0] + cur[1]):
-                    raise partial(f"non-finite currents {list(cur)}", "non-finite")
-                who = p
-                pset(pc, i_p, 2, cur)
-                if k == 0:
-                    who = p
-                    p.slave.exitInitializationMode()
-                    who = c
-                    c.slave.exitInitializationMode()
+                if k > 0:
+                    exchange()
                 if k % every == 0:
                     pget(pc, rp_vr, len(rec_p), rp_val)
                     cget(cc, rc_vr, len(rec_c), rc_val)
