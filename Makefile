@@ -92,6 +92,15 @@ endef
 $(eval $(call fmu_rules,FiveBarPlant,plant_src))
 $(eval $(call fmu_rules,FiveBarController,controller_src))
 
+# The closed loop as one SSP 1.0 file: both FMUs, the six connections, the thesis scenario.
+fmus/FiveBarClosedLoop.ssp: fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu tools/make_ssp.py \
+		orchestration/data/table4.csv
+	$(PY) tools/make_ssp.py --plant fmus/FiveBarPlant.fmu --controller fmus/FiveBarController.fmu --out $@
+
+# ... and as one FMI 2.0 FMU (fmpy's container FMU; not part of `make fmus`).
+fmus/FiveBarClosedLoop.fmu: fmus/FiveBarClosedLoop.ssp tools/make_container.py
+	$(PY) tools/make_container.py fmus/FiveBarClosedLoop.ssp $@
+
 # --- the mechanism model as a plain library, for tests and analyses ---------
 MECH_LIB := $(BUILD)/libfivebar_mechanism.$(SHLIB)
 
@@ -106,7 +115,8 @@ $(COSIM_LIB): master_src/cosim_loop.c $(BUILD)/fmi-headers/.stamp
 	mkdir -p $(BUILD)
 	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared master_src/cosim_loop.c $(LDLIBS) -o $@
 
-fmus: fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu $(MECH_LIB) $(COSIM_LIB)
+fmus: fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu fmus/FiveBarClosedLoop.ssp $(MECH_LIB) \
+	$(COSIM_LIB)
 
 # --- scenarios ---------------------------------------------------------------
 freeswing: fmus
@@ -151,15 +161,88 @@ bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_controller_step $(BUIL
 	$(PY) -m orchestration.bench
 
 # --- tests -------------------------------------------------------------------
-test: fmus
-	$(PY) -m ruff check orchestration tests
+test: fmus $(BUILD)/fmu_check
+	$(PY) -m ruff check orchestration tests tools
 	$(PY) -m pytest -q
 
 lint: venv
-	$(PY) -m ruff check orchestration tests
+	$(PY) -m ruff check orchestration tests tools
 
 clean:
-	rm -rf $(BUILD) fmus/*.fmu results
+	rm -rf $(BUILD) fmus/*.fmu fmus/*.ssp results
 
 distclean: clean
 	rm -rf $(VENV)
+
+# --- hardening (issue 8): sanitizers, valgrind, fuzzing, soak -------------------------
+# The native check harness (tests/native/fmu_check.c): a closed loop over the FMU binaries,
+# FMU-state round trips, illegal calls, reset, and a count of the FMUs' allocations.
+$(BUILD)/fmu_check: tests/native/fmu_check.c $(BUILD)/fmi-headers/.stamp
+	$(CC) $(ALL_CFLAGS) tests/native/fmu_check.c -ldl $(LDLIBS) -o $@
+
+# make sanitize: both FMUs built from the same sources with AddressSanitizer and
+# UndefinedBehaviorSanitizer into build/sanitize/ (FMUs in build/sanitize/fmus/), and the FMU
+# tests run on them (FIVEBAR_FMU_DIR).  Python is not instrumented, so libasan is preloaded
+# (with libstdc++, whose __cxa_throw ASan intercepts: C++ extensions such as matplotlib's
+# throw during import); detect_leaks=0 because the interpreter itself leaks at exit
+# (valgrind checks the FMUs' leaks, `make valgrind`).
+SAN_BUILD  := $(BUILD)/sanitize
+SAN_FLAGS  := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+SAN_CFLAGS := -std=c11 $(WARN) $(CFLAGS) $(SAN_FLAGS) -Icommon_src -I$(BUILD)/fmi-headers
+SAN_ENV     = LD_PRELOAD="$$($(CC) -print-file-name=libasan.so) $$($(CC) -print-file-name=libstdc++.so)" \
+	ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1 \
+	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 FIVEBAR_FMU_DIR=$(abspath $(SAN_BUILD)/fmus)
+SAN_TESTS  := tests/test_plant_fmu.py tests/test_controller_fmu.py tests/test_fuzz.py \
+	tests/test_bad_inputs.py tests/test_concurrency.py tests/test_determinism.py \
+	tests/test_memory.py
+
+define san_rules
+$(SAN_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB): $(COMMON_SRC) $$($(1)_SRC) $(HEADERS)
+	mkdir -p $$(dir $$@)
+	$(CC) $(SAN_CFLAGS) -fPIC -fvisibility=hidden -shared $(COMMON_SRC) $$($(1)_SRC) $(LDLIBS) -o $$@
+
+$(SAN_BUILD)/fmus/$(1).fmu: $(SAN_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB) $$($(1)_PACKAGED)
+	mkdir -p $$(dir $$@)
+	rm -rf $(SAN_BUILD)/$(1)/sources $(SAN_BUILD)/$(1)/documentation $$@
+	cp -r $$($(1)_DIR)/modelDescription.xml $$($(1)_DIR)/model.png $$($(1)_DIR)/sources \
+		$$($(1)_DIR)/documentation $(SAN_BUILD)/$(1)/
+	cd $(SAN_BUILD)/$(1) && $(abspath $(PY)) -m zipfile -c $$(abspath $$@) modelDescription.xml \
+		model.png binaries sources documentation
+endef
+
+$(eval $(call san_rules,FiveBarPlant))
+$(eval $(call san_rules,FiveBarController))
+
+$(SAN_BUILD)/fmu_check: tests/native/fmu_check.c $(BUILD)/fmi-headers/.stamp
+	mkdir -p $(dir $@)
+	$(CC) $(SAN_CFLAGS) tests/native/fmu_check.c -ldl $(LDLIBS) -o $@
+
+sanitize-fmus: $(SAN_BUILD)/fmus/FiveBarPlant.fmu $(SAN_BUILD)/fmus/FiveBarController.fmu \
+	$(SAN_BUILD)/fmu_check
+
+sanitize: fmus sanitize-fmus
+	$(SAN_ENV) FIVEBAR_FMU_CHECK=$(abspath $(SAN_BUILD)/fmu_check) \
+		$(PY) -m pytest -q -p no:cacheprovider $(SAN_TESTS)
+
+# make valgrind: a closed loop of 10 simulated seconds (and state round trips, illegal
+# calls, reset) under valgrind memcheck: 0 errors, 0 bytes lost after fmi2FreeInstance.
+valgrind: fmus $(BUILD)/fmu_check
+	$(PY) -m pytest -q -p no:cacheprovider tests/test_memory.py
+
+# make fuzz: the fuzzed FMI call sequences of tests/test_fuzz.py with many more examples
+# (FUZZ_EXAMPLES per FMU and property; CI runs 200).
+FUZZ_EXAMPLES ?= 20000
+fuzz: fmus
+	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider tests/test_fuzz.py -s
+
+# make bad-inputs: regenerate docs/bad_inputs.md (the bad-input specification).
+bad-inputs: fmus
+	$(PY) tests/bad_inputs.py --write docs/bad_inputs.md
+
+# make soak: one hour of simulated closed loop through the master (by hand, not in CI);
+# figures in results/soak/.
+SOAK_SECONDS ?= 3600
+soak: fmus
+	$(PY) tools/soak.py --seconds $(SOAK_SECONDS) --out results/soak
+
+.PHONY: sanitize sanitize-fmus valgrind fuzz bad-inputs soak

@@ -43,6 +43,8 @@ struct fmu_instance {
     int outputs_dirty;        /* an input changed since the outputs were computed */
     double *v;                /* variable values                          */
     void *data;               /* the model's plain-data state             */
+    unsigned char *states;    /* FMU states it allocated and not yet freed: a list
+                                 through their headers, freed by fmi2FreeInstance */
     char last_message[MSG_SIZE];
 };
 
@@ -51,6 +53,9 @@ struct fmu_instance {
 typedef struct {
     uint32_t magic;
     const fmu_model *model;
+    /* the instance that allocated it and its list of live states (not serialized) */
+    fmu_instance *owner;
+    unsigned char *prev, *next;
     int state, started;
     double time, stop_time;
     int stop_defined;
@@ -261,6 +266,14 @@ void fmi2FreeInstance(fmi2Component c)
     if (!inst)
         return;
     fmi2CallbackFreeMemory free_memory = inst->cb.freeMemory;
+    /* All memory of the instance, FMU states the master did not free included. */
+    while (inst->states) {
+        unsigned char *s = inst->states;
+        snapshot_header hd;
+        memcpy(&hd, s, sizeof hd);
+        inst->states = hd.next;
+        free_memory(s);
+    }
     free_memory(inst->data);
     free_memory(inst->v);
     free_memory(inst->name);
@@ -498,9 +511,14 @@ static fmi2Status set_values(fmu_instance *inst, const char *func, const fmi2Val
         const double x = real ? real[i] : (double)integer[i];
         if (!settable(inst, var, func))
             return fmi2Error;
-        if (!isfinite(x))
-            return log_error(inst, "%s: %s = %g at t = %g is not a finite number", func,
-                             var->name, x, inst->time);
+        if (!isfinite(x)) {
+            if (isnan(var->min) && isnan(var->max))
+                return log_error(inst, "%s: %s = %g at t = %g is not a finite number (allowed: "
+                                 "any finite value)", func, var->name, x, inst->time);
+            return log_error(inst, "%s: %s = %g at t = %g is not a finite number: allowed "
+                             "range [%g, %g]", func, var->name, x, inst->time, var->min,
+                             var->max);
+        }
         if ((!isnan(var->min) && x < var->min) || (!isnan(var->max) && x > var->max))
             return log_error(inst, "%s: %s = %g at t = %g is out of its range [%g, %g]", func,
                              var->name, x, inst->time, var->min, var->max);
@@ -594,10 +612,53 @@ static size_t snapshot_size(const fmu_model *m)
     return sizeof(snapshot_header) + (size_t)m->nvars * sizeof(double) + m->data_size;
 }
 
-static void snapshot_write(const fmu_instance *inst, unsigned char *buf)
+static snapshot_header header_of(const unsigned char *buf)
 {
     snapshot_header hd;
-    memset(&hd, 0, sizeof hd);
+    memcpy(&hd, buf, sizeof hd);
+    return hd;
+}
+
+/* The list of an instance's live states, linked through their headers. */
+static void set_links(unsigned char *buf, fmu_instance *owner, unsigned char *prev,
+                      unsigned char *next)
+{
+    snapshot_header hd = header_of(buf);
+    hd.owner = owner;
+    hd.prev = prev;
+    hd.next = next;
+    memcpy(buf, &hd, sizeof hd);
+}
+
+static void track(fmu_instance *inst, unsigned char *buf)
+{
+    set_links(buf, inst, NULL, inst->states);
+    if (inst->states) {
+        const snapshot_header nx = header_of(inst->states);
+        set_links(inst->states, nx.owner, buf, nx.next);
+    }
+    inst->states = buf;
+}
+
+static void untrack(unsigned char *buf)
+{
+    const snapshot_header hd = header_of(buf);
+    if (hd.prev) {
+        const snapshot_header pv = header_of(hd.prev);
+        set_links(hd.prev, pv.owner, pv.prev, hd.next);
+    } else if (hd.owner) {
+        hd.owner->states = hd.next;
+    }
+    if (hd.next) {
+        const snapshot_header nx = header_of(hd.next);
+        set_links(hd.next, nx.owner, hd.prev, nx.next);
+    }
+}
+
+/* Writes the instance's dynamic part into buf; the links of buf are kept. */
+static void snapshot_write(const fmu_instance *inst, unsigned char *buf)
+{
+    snapshot_header hd = header_of(buf);
     hd.magic = SNAPSHOT_MAGIC;
     hd.model = inst->model;
     hd.state = inst->state;
@@ -613,16 +674,16 @@ static void snapshot_write(const fmu_instance *inst, unsigned char *buf)
 
 static int snapshot_valid(const fmu_instance *inst, const unsigned char *buf)
 {
-    snapshot_header hd;
-    memcpy(&hd, buf, sizeof hd);
+    const snapshot_header hd = header_of(buf);
+    const int s = hd.state;
     return hd.magic == SNAPSHOT_MAGIC && hd.model == inst->model &&
-           (hd.state & ST_ANY_ALIVE) && hd.state != ST_FATAL;
+           (s == ST_INSTANTIATED || s == ST_INIT || s == ST_STEP_COMPLETE ||
+            s == ST_STEP_FAILED || s == ST_TERMINATED || s == ST_ERROR);
 }
 
 static void snapshot_read(fmu_instance *inst, const unsigned char *buf)
 {
-    snapshot_header hd;
-    memcpy(&hd, buf, sizeof hd);
+    const snapshot_header hd = header_of(buf);
     inst->state = hd.state;
     inst->started = hd.started;
     inst->time = hd.time;
@@ -650,6 +711,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
         buf = inst->cb.allocateMemory(1, snapshot_size(inst->model));
         if (!buf)
             return log_error(inst, "fmi2GetFMUstate: out of memory");
+        memset(buf, 0, sizeof(snapshot_header));
+        track(inst, buf);
     }
     snapshot_write(inst, buf);
     *FMUstate = buf;
@@ -681,15 +744,38 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
         return fmi2OK;
     if (!snapshot_valid(inst, *FMUstate))
         return log_error(inst, "fmi2FreeFMUstate: not a state of this instance");
-    inst->cb.freeMemory(*FMUstate);
+    /* Freed by the instance that allocated it, with its callbacks. */
+    const snapshot_header hd = header_of(*FMUstate);
+    fmu_instance *owner = hd.owner ? hd.owner : inst;
+    untrack(*FMUstate);
+    owner->cb.freeMemory(*FMUstate);
     *FMUstate = NULL;
     return fmi2OK;
 }
 
-/* Serialized form: a header that identifies the model build, then the
- * snapshot with its model pointer left out. */
-#define SERIAL_MAGIC "FIVEBAR-FMU-STATE-1"
-#define SERIAL_HEADER (sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE + sizeof(uint64_t))
+/* Serialized form: a header that identifies the model build and checks the bytes, then the
+ * snapshot with its pointers (model, owner, list links) left out. */
+#define SERIAL_MAGIC "FIVEBAR-FMU-STATE-2"
+#define SERIAL_HEADER (sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE + 2 * sizeof(uint64_t))
+
+/* FNV-1a over n bytes: the check sum of a serialized state. */
+static uint64_t fnv1a_bytes(const unsigned char *p, size_t n)
+{
+    uint64_t h = 14695981039346656037ull;
+    for (size_t i = 0; i < n; ++i) {
+        h ^= p[i];
+        h *= 1099511628211ull;
+    }
+    return h;
+}
+
+static void blank_pointers(unsigned char *snapshot)
+{
+    memset(snapshot + offsetof(snapshot_header, model), 0, sizeof(void *));
+    memset(snapshot + offsetof(snapshot_header, owner), 0, sizeof(void *));
+    memset(snapshot + offsetof(snapshot_header, prev), 0, sizeof(void *));
+    memset(snapshot + offsetof(snapshot_header, next), 0, sizeof(void *));
+}
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
@@ -722,8 +808,10 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     memcpy(out + sizeof(SERIAL_MAGIC), guid, FMU_GUID_SIZE);
     memcpy(out + sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE, &n, sizeof n);
     memcpy(out + SERIAL_HEADER, FMUstate, n);
-    /* The model pointer is only meaningful in this process: blank it. */
-    memset(out + SERIAL_HEADER + offsetof(snapshot_header, model), 0, sizeof(void *));
+    /* The pointers are only meaningful in this process: blank them. */
+    blank_pointers(out + SERIAL_HEADER);
+    const uint64_t sum = fnv1a_bytes(out + SERIAL_HEADER, (size_t)n);
+    memcpy(out + sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE + sizeof n, &sum, sizeof sum);
     return fmi2OK;
 }
 
@@ -739,13 +827,26 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serialized[],
     char guid[FMU_GUID_SIZE];
     fmu_guid(inst->model, guid);
     const unsigned char *in = (const unsigned char *)serialized;
-    uint64_t n = 0;
-    if (size >= SERIAL_HEADER)
+    uint64_t n = 0, sum = 0;
+    if (size >= SERIAL_HEADER) {
         memcpy(&n, in + sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE, sizeof n);
+        memcpy(&sum, in + sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE + sizeof n, sizeof sum);
+    }
     if (size != need || memcmp(in, SERIAL_MAGIC, sizeof(SERIAL_MAGIC)) != 0 ||
         memcmp(in + sizeof(SERIAL_MAGIC), guid, FMU_GUID_SIZE) != 0 || n != snapshot_size(inst->model))
         return log_error(inst, "fmi2DeSerializeFMUstate: the %zu bytes are not a serialized "
                          "state of this %s build", size, inst->model->identifier);
+    if (fnv1a_bytes(in + SERIAL_HEADER, (size_t)n) != sum)
+        return log_error(inst, "fmi2DeSerializeFMUstate: corrupt state (check sum mismatch)");
+    snapshot_header hd;
+    memcpy(&hd, in + SERIAL_HEADER, sizeof hd);
+    hd.model = inst->model;
+    {
+        unsigned char probe[sizeof hd];
+        memcpy(probe, &hd, sizeof hd);
+        if (!snapshot_valid(inst, probe))
+            return log_error(inst, "fmi2DeSerializeFMUstate: corrupt state");
+    }
     unsigned char *buf = *FMUstate;
     if (buf && !snapshot_valid(inst, buf))
         return log_error(inst, "fmi2DeSerializeFMUstate: *FMUstate is not a state of this "
@@ -754,17 +855,16 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serialized[],
         buf = inst->cb.allocateMemory(1, (size_t)n);
         if (!buf)
             return log_error(inst, "fmi2DeSerializeFMUstate: out of memory");
+        memset(buf, 0, sizeof(snapshot_header));
+        track(inst, buf);
     }
-    memcpy(buf, in + SERIAL_HEADER, (size_t)n);
-    snapshot_header hd;
-    memcpy(&hd, buf, sizeof hd);
-    hd.model = inst->model;
+    /* Into buf, its list links kept. */
+    const snapshot_header links = header_of(buf);
+    hd.owner = links.owner;
+    hd.prev = links.prev;
+    hd.next = links.next;
     memcpy(buf, &hd, sizeof hd);
-    if (!snapshot_valid(inst, buf)) {
-        if (!*FMUstate)
-            inst->cb.freeMemory(buf);
-        return log_error(inst, "fmi2DeSerializeFMUstate: corrupt state");
-    }
+    memcpy(buf + sizeof hd, in + SERIAL_HEADER + sizeof hd, (size_t)n - sizeof hd);
     *FMUstate = buf;
     return fmi2OK;
 }

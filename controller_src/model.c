@@ -177,23 +177,47 @@ static int rhp_roots(const double *p, int deg)
     return changes;
 }
 
+/* "K.b = [b0 ... b8], K.a = [a0 ... a8]", for the messages that refuse a K(s). */
+static const char *k_coefficients(const double *b, const double *a, char *out, size_t size)
+{
+    size_t len = 0;
+    for (int p = 0; p < 2; ++p) {
+        const double *x = p ? a : b;
+        int n = snprintf(out + len, size - len, "%sK.%c = [", p ? ", " : "", p ? 'a' : 'b');
+        for (int i = 0; i < K_COEFFS && n >= 0 && len + (size_t)n < size; ++i) {
+            len += (size_t)n;
+            n = snprintf(out + len, size - len, i ? " %g" : "%g", x[i]);
+        }
+        if (n < 0 || len + (size_t)n >= size)
+            return out;
+        len += (size_t)n;
+        n = snprintf(out + len, size - len, "]");
+        if (n < 0 || len + (size_t)n >= size)
+            return out;
+        len += (size_t)n;
+    }
+    return out;
+}
+
 static fmi2Status build_k(fmu_instance *inst, controller *c)
 {
     const double *v = fmu_values(inst);
     const double *b = v + VR_Kb0, *a = v + VR_Ka0;
+    char coeffs[320];
+    k_coefficients(b, a, coeffs, sizeof coeffs);
     int lead = 0;
     while (lead < K_COEFFS && a[lead] == 0.0)
         ++lead;
     if (lead == K_COEFFS) {
-        fmu_log(inst, fmi2Error, "logStatusError", "K.a: the denominator of K(s) is all zero");
+        fmu_log(inst, fmi2Error, "logStatusError", "K.a: the denominator of K(s) is all zero (%s)", coeffs);
         return fmi2Error;
     }
     for (int i = 0; i < lead; ++i)
         if (b[i] != 0.0) {
             fmu_log(inst, fmi2Error, "logStatusError",
                     "K(s) is improper: K.b[%d] = %g multiplies s^%d but the denominator has "
-                    "degree %d (right-align both, K.a[%d] is its leading coefficient)", i, b[i],
-                    K_MAX_ORDER - i, K_MAX_ORDER - lead, lead);
+                    "degree %d (right-align both, K.a[%d] is its leading coefficient; %s)", i,
+                    b[i], K_MAX_ORDER - i, K_MAX_ORDER - lead, lead, coeffs);
             return fmi2Error;
         }
     const int n = K_MAX_ORDER - lead;
@@ -208,7 +232,8 @@ static fmi2Status build_k(fmu_instance *inst, controller *c)
         ++zeros;
     if (zeros > 1) {
         fmu_log(inst, fmi2Error, "logStatusError",
-                "K(s) has %d poles at s = 0: at most one integrator is allowed", zeros);
+                "K(s) has %d poles at s = 0: at most one integrator is allowed (%s)", zeros,
+                coeffs);
         return fmi2Error;
     }
     const int rhp = rhp_roots(alpha, n - zeros);
@@ -216,11 +241,12 @@ static fmi2Status build_k(fmu_instance *inst, controller *c)
         if (rhp > 0)
             fmu_log(inst, fmi2Error, "logStatusError",
                     "K(s) is unstable: its denominator K.a has %d root(s) in the open right "
-                    "half-plane", rhp);
+                    "half-plane (%s)", rhp, coeffs);
         else
             fmu_log(inst, fmi2Error, "logStatusError",
                     "K(s): the denominator K.a has roots on the imaginary axis other than "
-                    "s = 0 (Routh array degenerate); not supported");
+                    "s = 0, or in the right half-plane (Routh array degenerate); not "
+                    "supported (%s)", coeffs);
         return fmi2Error;
     }
     /* Controllable canonical form, states scaled by w0^-i so that the entries are of

@@ -233,7 +233,8 @@ static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
     }
     if (st != ODE_OK) {
         fmu_log(inst, fmi2Error, "logStatusError",
-                "integration of [%.17g, %.17g] s failed at t = %.17g s: %s", t, t + h, tt, msg);
+                "integration of [%.17g, %.17g] s failed at t = %.17g s: %s (inputs i1 = %g A, "
+                "i2 = %g A)", t, t + h, tt, msg, v[VR_i1], v[VR_i2]);
         return fmi2Error;
     }
     double phi[4];

@@ -56,7 +56,8 @@ def shapes(model: str):
     joint = (200, 200, 205) if controller else (220, 90, 40)
     out = [("segment", (to_pixels((-0.11, -0.012)), to_pixels((0.11, -0.012))), 2.0,
             (90, 90, 90))]
-    for a, b in zip(pts, pts[1:]):  # the four moving links (the base is the ground line)
+    # the four moving links (the base is the ground line)
+    for a, b in zip(pts, pts[1:], strict=False):
         out.append(("segment", (a, b), 3.5, link))
     for p in (pts[0], pts[4]):
         out.append(("disc", (p, 6.0), 0.0, (60, 60, 60)))
@@ -90,7 +91,7 @@ def render(model: str) -> bytes:
                 if cover > 0.0:  # "over" compositing onto what is below
                     a_new = cover + alpha * (1 - cover)
                     rgb = tuple((c * cover + b * alpha * (1 - cover)) / a_new
-                                for c, b in zip(colour, rgb))
+                                for c, b in zip(colour, rgb, strict=True))
                     alpha = a_new
             rows += bytes(round(c) for c in rgb) + bytes([round(255 * alpha)])
     return bytes(rows)
