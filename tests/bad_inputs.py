@@ -1,0 +1,336 @@
+"""The bad-input matrix of both FMUs (issue 8, item 3): the specification and its generator.
+
+For every parameter and input of both FMUs (read from their modelDescription.xml) and each
+of 0, a negative value, NaN, +Inf and 1e300 (for Integer variables NaN and +Inf go through
+fmi2SetReal, a type error, and 2147483647 stands for 1e300), plus geometry cases (a linkage
+that cannot be assembled, a start pose out of reach, singular start poses, reference circles
+leaving the workspace or through a singularity), the rules below say
+
+* the moment of the fmi2Error: ``set`` (the fmi2SetReal/fmi2SetInteger that passes the
+  value), ``exit`` (fmi2ExitInitializationMode), ``doStep`` (the first 1 ms step), or
+  ``accepted`` (no error; outputs finite);
+* the words the logged message must contain: the variable, the value as C's %g prints it
+  and the allowed range.
+
+The rules are written from the declared ranges (modelDescription.xml), the physical ranges
+of the model (SPEC, README "Errors") and an independent geometry oracle (law of cosines,
+below), not from running the FMUs.  ``python tests/bad_inputs.py --write docs/bad_inputs.md``
+(``make bad-inputs``) writes the table; tests/test_bad_inputs.py checks that the file is up
+to date and runs every case against the FMUs.
+
+Protocol of a case: instantiate, fmi2SetupExperiment(0); a parameter is set in Instantiated,
+then fmi2EnterInitializationMode; an input is set in Initialization Mode; then
+fmi2ExitInitializationMode and one fmi2DoStep(0, 1 ms).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PARAM_MAX = 1e4  # fb_params_check: masses, lengths, inertias in (0, 1e4]
+INT_MAX = 2**31 - 1
+
+NOMINAL = dict(m1=0.062, m2=0.1105, l0=0.05, l1=0.12, l2=0.16, lg1=0.06, lg2=0.068,
+               Jz1=0.0002751, Jz2=0.0004538)
+PHYSICAL = ("m1", "m2", "l0", "l1", "l2", "lg1", "lg2", "Jz1", "Jz2")
+
+
+@dataclass
+class Case:
+    fmu: str                 # "plant" | "controller"
+    label: str               # what is tested
+    values: dict             # name -> value (all set at their stage)
+    moment: str              # set | exit | doStep | accepted
+    words: list = field(default_factory=list)
+    via_real: bool = False   # an Integer variable given a non-integer value by fmi2SetReal
+
+
+def g(x: float) -> str:
+    """A number as C's printf %g prints it."""
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:g}"
+
+
+# ------------------------------------------------------------ the geometry oracle
+def chain_ik(l1: float, l2: float, dx: float, dy: float):
+    """Elbow-out IK of one RR chain: (th1, th2), 'unreachable' or 'singular'."""
+    c2 = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    if abs(c2) > 1 + 1e-12:
+        return "unreachable"
+    s2 = math.sqrt(max(0.0, 1 - c2 * c2))
+    if s2 < 1e-6:
+        return "singular"
+    th2 = math.atan2(s2, c2)
+    return math.atan2(dy, dx) - math.atan2(l2 * s2, l1 + l2 * c2), th2
+
+
+def pose(p: dict, x: float, y: float):
+    """Both chains at (x, y): the four angles, or 'unreachable' / 'singular'."""
+    r = chain_ik(p["l1"], p["l2"], x - p["l0"], y)
+    if isinstance(r, str):
+        return r
+    lft = chain_ik(p["l1"], p["l2"], -(x + p["l0"]), y)
+    if isinstance(lft, str):
+        return lft
+    return r + lft
+
+
+def type2(angles) -> float:
+    """|sin| of the angle between the distal links (0 at a Type-2 singularity)."""
+    return abs(math.sin(sum(angles)))
+
+
+def start_outcome(p: dict, x: float, y: float) -> tuple[str, list]:
+    a = pose(p, x, y)
+    if a == "unreachable":
+        return "exit", ["start pose", f"({g(x)}, {g(y)})", "outside the workspace"]
+    if a == "singular":
+        return "exit", ["start pose", f"({g(x)}, {g(y)})", "singular"]
+    if type2(a) < 1e-6:
+        return "exit", ["start pose", f"({g(x)}, {g(y)})", "Type-2 singularity"]
+    return "accepted", []
+
+
+def circle_outcome(p: dict, f: float, r: float, xc: float, yc: float, nodes: int = 1024):
+    """The controller's check of the whole reference circle at its table nodes."""
+    n = nodes if f > 0 else 1
+    for j in range(n):
+        t = j / (n * f) if f > 0 else 0.0
+        ph = 2 * math.pi * f * t
+        x, y = xc - r * math.sin(ph), yc - r * math.cos(ph)
+        a = pose(p, x, y)
+        if a == "unreachable":
+            return "exit", ["reference circle", f"({g(xc)}, {g(yc)})", f"r_ref = {g(r)}",
+                            "outside the workspace"]
+        if a == "singular" or type2(a) < 1e-9:
+            return "exit", ["reference circle", f"({g(xc)}, {g(yc)})", f"r_ref = {g(r)}",
+                            "singularity"]
+    return "accepted", []
+
+
+# ---------------------------------------------------------------------- the rules
+def load_variables(fmu_path: Path) -> list:
+    from fmpy import read_model_description
+
+    return [v for v in read_model_description(str(fmu_path)).modelVariables
+            if v.causality in ("parameter", "input")]
+
+
+def negative(name: str, start: float) -> float:
+    """The negative value of a case: minus the default, or a small negative one."""
+    if start < 0:
+        return start
+    if start > 0:
+        return -start
+    return {"x_start": -0.02, "vy_start": -0.1, "xc_ref": -0.01}.get(name, -1.0)
+
+
+def declared(v) -> tuple[float | None, float | None]:
+    lo = float(v.min) if v.min is not None else None
+    hi = float(v.max) if v.max is not None else None
+    return lo, hi
+
+
+def range_words(v) -> str:
+    lo, hi = declared(v)
+    return f"[{g(lo)}, {g(hi)}]" if lo is not None else "any finite value"
+
+
+PLANT_START = dict(x_start=0.0, y_start=0.108)
+CIRCLE = dict(f_ref=2.0, r_ref=0.05, xc_ref=0.0, yc_ref=0.158)
+
+
+def k_outcome(values: dict) -> tuple[str, list]:
+    """K(s) from K.b/K.a (defaults eq. 4.22 with one coefficient changed)."""
+    b = [0.0] * 7 + [1.7, 40.8]
+    a = [0.0] * 7 + [1.0, 0.025]
+    for name, x in values.items():
+        i = int(name[4])
+        (b if name[2] == "b" else a)[i] = x
+    lead = next((i for i, x in enumerate(a) if x != 0.0), None)
+    listing = "K.b = [" + " ".join(g(x) for x in b) + "], K.a = [" + \
+        " ".join(g(x) for x in a) + "]"
+    if lead is None:
+        return "exit", ["all zero", listing]
+    if any(x != 0.0 for x in b[:lead]):
+        return "exit", ["improper", listing]
+    alpha = [x / a[lead] for x in a[lead:]]
+    zeros = 0
+    while zeros < len(alpha) - 1 and alpha[len(alpha) - 1 - zeros] == 0.0:
+        zeros += 1
+    if zeros > 1:
+        return "exit", [f"{zeros} poles at s = 0", listing]
+    poly = alpha[:len(alpha) - zeros]
+    import numpy as np
+
+    roots = np.roots(poly) if len(poly) > 1 else []
+    # Unstable or marginal: the Routh array counts the roots in the open right half-plane,
+    # or degenerates (a zero in its first column); either message says so.
+    if any(z.real > -1e-12 for z in roots):
+        return "exit", ["K(s)", "denominator K.a", "right half-plane", listing]
+    return "accepted", []
+
+
+def expected(fmu: str, v, x: float) -> tuple[str, list]:
+    """Moment and message words for variable ``v`` (a model description entry) = x."""
+    name = v.name
+    lo, hi = declared(v)
+    if v.type == "Integer" and not float(x).is_integer():
+        return "set", [name, "is not of this type"]
+    if not math.isfinite(x):
+        return "set", [f"{name} = {g(x)}", "not a finite number", range_words(v)]
+    if (lo is not None and x < lo) or (hi is not None and x > hi):
+        return "set", [f"{name} = {g(x)}", "out of its range", range_words(v)]
+    # In the declared range: the model's own checks at fmi2ExitInitializationMode.
+    prefix = "nominal model: " if fmu == "controller" else ""
+    if name in PHYSICAL and not (0 < x <= PARAM_MAX):
+        return "exit", [f"{prefix}parameter {name} = {g(x)}", "not physical",
+                        f"allowed range (0, {g(PARAM_MAX)}]"]
+    if name in ("Kt", "lambda") and not x > 0:
+        return "exit", [f"parameter {name} = {g(x)}", "not physical", "allowed range (0, 1e4]"]
+    p = dict(NOMINAL)
+    if name in PHYSICAL:
+        p[name] = x
+        bound = {"lg1": "l1", "lg2": "l2"}.get(name)
+        if bound and x > p[bound]:
+            return "exit", [f"parameter {name} = {g(x)}", f"allowed range (0, {bound} ="]
+        for lg, link in (("lg1", "l1"), ("lg2", "l2")):
+            if name == link and p[lg] > x:
+                return "exit", [f"parameter {lg} = {g(p[lg])}", f"allowed range (0, {link} = "
+                                f"{g(x)}]"]
+    if fmu == "plant":
+        if name == "i1" or name == "i2":
+            if abs(x) > 1e100:  # accelerations overflow: the step fails and says so
+                return "doStep", ["integration of [0, 0.001] s failed", "non-finite",
+                                  f"{name} = {g(x)}"]
+            return "accepted", []
+        if name in PHYSICAL or name in PLANT_START:
+            s = dict(PLANT_START)
+            if name in PLANT_START:
+                s[name] = x
+            return start_outcome(p, s["x_start"], s["y_start"])
+        return "accepted", []
+    if name.startswith("K."):
+        return k_outcome({name: x})
+    if name in PHYSICAL or name in CIRCLE:
+        c = dict(CIRCLE)
+        if name in CIRCLE:
+            c[name] = x
+        return circle_outcome(p, c["f_ref"], c["r_ref"], c["xc_ref"], c["yc_ref"])
+    return "accepted", []
+
+
+def matrix_values(v) -> list[tuple[str, float]]:
+    start = float(v.start) if v.start is not None else 0.0
+    big = float(INT_MAX) if v.type == "Integer" else 1e300
+    return [("zero", 0.0), ("negative", negative(v.name, start)), ("NaN", math.nan),
+            ("+Inf", math.inf), ("1e300" if v.type != "Integer" else "2147483647", big)]
+
+
+def geometry_cases() -> list[Case]:
+    p = NOMINAL
+    y_stretched = math.sqrt((p["l1"] + p["l2"]) ** 2 - p["l0"] ** 2)
+    c = (p["l2"] - p["l0"]) / p["l1"]
+    y_type2 = p["l1"] * math.sqrt(1 - c * c)
+    out = []
+
+    def add(fmu, label, values, moment, words):
+        out.append(Case(fmu, label, values, moment, words))
+
+    add("plant", "unassemblable: motors farther apart than two chains reach (l0 > l1 + l2)",
+        {"l0": 0.3}, *start_outcome(dict(p, l0=0.3), 0.0, 0.108))
+    add("plant", "start pose out of reach", {"x_start": 1.0},
+        *start_outcome(p, 1.0, 0.108))
+    add("plant", "start pose with both chains fully stretched (Type-1)",
+        {"y_start": y_stretched}, *start_outcome(p, 0.0, y_stretched))
+    add("plant", "start pose with the right chain folded (Type-1)",
+        {"x_start": p["l0"] + (p["l2"] - p["l1"]), "y_start": 0.0},
+        *start_outcome(p, p["l0"] + p["l2"] - p["l1"], 0.0))
+    add("plant", "start pose at a Type-2 singularity (distal links collinear)",
+        {"y_start": y_type2}, *start_outcome(p, 0.0, y_type2))
+    add("plant", "start pose below the motors (mirrored, reachable)", {"y_start": -0.108},
+        *start_outcome(p, 0.0, -0.108))
+    add("controller", "nominal linkage unassemblable (l0 > l1 + l2)", {"l0": 0.3},
+        *circle_outcome(dict(p, l0=0.3), 2.0, 0.05, 0.0, 0.158))
+    add("controller", "reference circle leaving the workspace", {"r_ref": 0.3},
+        *circle_outcome(p, 2.0, 0.3, 0.0, 0.158))
+    add("controller", "reference point at a Type-1 singularity (chains stretched)",
+        {"r_ref": 0.0, "yc_ref": y_stretched},
+        *circle_outcome(p, 2.0, 0.0, 0.0, y_stretched))
+    add("controller", "reference point at a Type-2 singularity",
+        {"r_ref": 0.0, "yc_ref": y_type2}, *circle_outcome(p, 2.0, 0.0, 0.0, y_type2))
+    add("controller", "measured state that cannot be assembled (model_source 1)",
+        {"model_source": 1, "theta11": 0.0, "theta21": 0.0}, "exit",
+        ["measured state (theta11, theta21) = (0, 0)", "cannot be assembled"])
+    return out
+
+
+def cases(plant_fmu: Path, controller_fmu: Path) -> list[Case]:
+    out = []
+    for fmu, path in (("plant", plant_fmu), ("controller", controller_fmu)):
+        for v in load_variables(path):
+            for label, x in matrix_values(v):
+                moment, words = expected(fmu, v, x)
+                out.append(Case(fmu, label, {v.name: x}, moment, words,
+                                via_real=v.type == "Integer" and not math.isfinite(x)))
+    return out + geometry_cases()
+
+
+def markdown(all_cases: list[Case]) -> str:
+    lines = [
+        "# Bad-input matrix",
+        "",
+        "Generated by `python tests/bad_inputs.py --write docs/bad_inputs.md` (`make "
+        "bad-inputs`) from the FMUs' modelDescription.xml and the rules in "
+        "`tests/bad_inputs.py`; `tests/test_bad_inputs.py` checks that this file is up to "
+        "date and runs every row against both FMUs. Do not edit by hand.",
+        "",
+        "Protocol: instantiate, `fmi2SetupExperiment(0)`; parameters are set in Instantiated, "
+        "inputs in Initialization Mode; then `fmi2ExitInitializationMode` and one "
+        "`fmi2DoStep(0, 1 ms)`. **moment** is the call that must return `fmi2Error` "
+        "(`set`, `exit`, `doStep`), or `accepted` (every call succeeds and the outputs are "
+        "finite). The logged message must contain every phrase of the last column. After "
+        "each case the process is alive, and the same instance, reset, initializes with "
+        "the defaults and steps.",
+        "",
+        f"{len(all_cases)} cases.",
+        "",
+        "| FMU | case | values | moment | message contains |",
+        "|---|---|---|---|---|",
+    ]
+    for c in all_cases:
+        values = ", ".join(f"`{k}` = {g(x)}" for k, x in c.values.items())
+        if c.via_real:
+            values += " (by fmi2SetReal)"
+        words = "; ".join(f"`{w}`" for w in c.words) if c.words else ""
+        lines.append(f"| {c.fmu} | {c.label} | {values} | {c.moment} | {words} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--write", type=Path, help="write the table here")
+    args = parser.parse_args(argv)
+    sys.path.insert(0, str(ROOT))
+    from orchestration.paths import CONTROLLER_FMU, PLANT_FMU, require
+
+    text = markdown(cases(require(PLANT_FMU), require(CONTROLLER_FMU)))
+    if args.write:
+        args.write.parent.mkdir(parents=True, exist_ok=True)
+        args.write.write_text(text)
+        print(f"wrote {args.write}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

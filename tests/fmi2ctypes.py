@@ -1,0 +1,287 @@
+"""A thin ctypes binding of an FMU's fmi2* functions, for the hardening tests.
+
+fmpy's wrappers check arguments and raise on every error status, which is what a user
+wants and what a fuzzer does not: here every function takes raw arguments (NULL pointers,
+wrong counts, any value reference) and returns the raw fmi2Status. One :class:`Library` per
+FMU binary (loaded once per process, shared by all its instances); an :class:`Instance`
+keeps the messages its logger received and counts the memory it was given through the
+callbacks, so that a test can check that fmi2FreeInstance returned all of it.
+
+ctypes releases the GIL during each foreign call, so instances can be stepped from several
+threads at once (tests/test_concurrency.py).
+"""
+
+from __future__ import annotations
+
+import ctypes as ct
+import threading
+from functools import cache
+from pathlib import Path
+
+from fmpy.fmi2 import (
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+from harness import unpacked
+
+OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
+CO_SIMULATION = 1
+
+_libc = ct.CDLL(None)
+_libc.calloc.restype = ct.c_void_p
+_libc.calloc.argtypes = [ct.c_size_t, ct.c_size_t]
+_libc.free.argtypes = [ct.c_void_p]
+_libc.free.restype = None
+
+P = ct.c_void_p
+UINTP = ct.POINTER(ct.c_uint)
+DBLP = ct.POINTER(ct.c_double)
+INTP = ct.POINTER(ct.c_int)
+SIZE = ct.c_size_t
+
+_SIGNATURES = {
+    "fmi2Instantiate": (P, [ct.c_char_p, ct.c_int, ct.c_char_p, ct.c_char_p,
+                            ct.POINTER(fmi2CallbackFunctions), ct.c_int, ct.c_int]),
+    "fmi2FreeInstance": (None, [P]),
+    "fmi2SetDebugLogging": (ct.c_int, [P, ct.c_int, SIZE, ct.POINTER(ct.c_char_p)]),
+    "fmi2SetupExperiment": (ct.c_int, [P, ct.c_int, ct.c_double, ct.c_double, ct.c_int,
+                                       ct.c_double]),
+    "fmi2EnterInitializationMode": (ct.c_int, [P]),
+    "fmi2ExitInitializationMode": (ct.c_int, [P]),
+    "fmi2Terminate": (ct.c_int, [P]),
+    "fmi2Reset": (ct.c_int, [P]),
+    "fmi2GetReal": (ct.c_int, [P, UINTP, SIZE, DBLP]),
+    "fmi2GetInteger": (ct.c_int, [P, UINTP, SIZE, INTP]),
+    "fmi2GetBoolean": (ct.c_int, [P, UINTP, SIZE, INTP]),
+    "fmi2GetString": (ct.c_int, [P, UINTP, SIZE, ct.POINTER(ct.c_char_p)]),
+    "fmi2SetReal": (ct.c_int, [P, UINTP, SIZE, DBLP]),
+    "fmi2SetInteger": (ct.c_int, [P, UINTP, SIZE, INTP]),
+    "fmi2SetBoolean": (ct.c_int, [P, UINTP, SIZE, INTP]),
+    "fmi2SetString": (ct.c_int, [P, UINTP, SIZE, ct.POINTER(ct.c_char_p)]),
+    "fmi2GetFMUstate": (ct.c_int, [P, ct.POINTER(P)]),
+    "fmi2SetFMUstate": (ct.c_int, [P, P]),
+    "fmi2FreeFMUstate": (ct.c_int, [P, ct.POINTER(P)]),
+    "fmi2SerializedFMUstateSize": (ct.c_int, [P, P, ct.POINTER(SIZE)]),
+    "fmi2SerializeFMUstate": (ct.c_int, [P, P, ct.c_char_p, SIZE]),
+    "fmi2DeSerializeFMUstate": (ct.c_int, [P, ct.c_char_p, SIZE, ct.POINTER(P)]),
+    "fmi2GetDirectionalDerivative": (ct.c_int, [P, UINTP, SIZE, UINTP, SIZE, DBLP, DBLP]),
+    "fmi2SetRealInputDerivatives": (ct.c_int, [P, UINTP, SIZE, INTP, DBLP]),
+    "fmi2GetRealOutputDerivatives": (ct.c_int, [P, UINTP, SIZE, INTP, DBLP]),
+    "fmi2DoStep": (ct.c_int, [P, ct.c_double, ct.c_double, ct.c_int]),
+    "fmi2CancelStep": (ct.c_int, [P]),
+    "fmi2GetStatus": (ct.c_int, [P, ct.c_int, INTP]),
+    "fmi2GetRealStatus": (ct.c_int, [P, ct.c_int, DBLP]),
+    "fmi2GetIntegerStatus": (ct.c_int, [P, ct.c_int, INTP]),
+    "fmi2GetBooleanStatus": (ct.c_int, [P, ct.c_int, INTP]),
+    "fmi2GetStringStatus": (ct.c_int, [P, ct.c_int, ct.POINTER(ct.c_char_p)]),
+}
+
+
+class Library:
+    """The fmi2* functions of one FMU binary, with argtypes set."""
+
+    def __init__(self, fmu_path: Path):
+        directory, md = unpacked(str(fmu_path))
+        self.md = md
+        self.identifier = md.coSimulation.modelIdentifier
+        self.so = Path(directory) / "binaries" / "linux64" / f"{self.identifier}.so"
+        self.dll = ct.CDLL(str(self.so))
+        for name, (restype, argtypes) in _SIGNATURES.items():
+            fn = getattr(self.dll, name)
+            fn.restype, fn.argtypes = restype, argtypes
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.by_vr = {v.valueReference: v for v in md.modelVariables}
+        self.nvars = len(md.modelVariables)
+
+    def vr(self, name: str) -> int:
+        return self.variables[name].valueReference
+
+    def __getattr__(self, name: str):
+        # lib.fmi2DoStep(...) etc.
+        return getattr(self.dll, name)
+
+
+@cache
+def library(fmu_path: str) -> Library:
+    return Library(Path(fmu_path))
+
+
+def uints(values) -> ct.Array:
+    return (ct.c_uint * max(1, len(values)))(*values)
+
+
+def doubles(values) -> ct.Array:
+    return (ct.c_double * max(1, len(values)))(*values)
+
+
+def ints(values) -> ct.Array:
+    return (ct.c_int * max(1, len(values)))(*values)
+
+
+class Instance:
+    """One instance, created with counting memory callbacks and a logger that keeps every
+    message as (status, category, text)."""
+
+    def __init__(self, lib: Library, name: str = "instance", logging_on: bool = False,
+                 guid: bytes | None = None):
+        self.lib = lib
+        self.messages: list[tuple[int, str, str]] = []
+        self.outstanding: dict[int, int] = {}  # address -> bytes, of memory given to the FMU
+        self._lock = threading.Lock()
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._log)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(self._alloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(self._free)
+        self._cb = cb  # the FMU keeps pointers into it
+        self.c = lib.fmi2Instantiate(name.encode(), CO_SIMULATION,
+                                     lib.md.guid.encode() if guid is None else guid, b"",
+                                     ct.byref(cb), 0, 1 if logging_on else 0)
+
+    # callbacks ----------------------------------------------------------------------
+    def _log(self, _env, _name, status, category, message):
+        self.messages.append((status, (category or b"").decode(),
+                              (message or b"").decode(errors="replace")))
+
+    def _alloc(self, n, size):
+        p = _libc.calloc(n, size)
+        if p:
+            with self._lock:
+                self.outstanding[p] = n * size
+        return p
+
+    def _free(self, p):
+        if p:
+            with self._lock:
+                assert self.outstanding.pop(p, None) is not None, \
+                    f"freeMemory({p:#x}): not a block this instance was given"
+        _libc.free(p)
+
+    # convenience ---------------------------------------------------------------------
+    def errors(self) -> list[str]:
+        return [m for s, _, m in self.messages if s >= ERROR]
+
+    def setup(self, start: float = 0.0) -> int:
+        return self.lib.fmi2SetupExperiment(self.c, 0, 0.0, start, 0, 0.0)
+
+    def set_real(self, names_values: dict[str, float]) -> int:
+        vrs = [self.lib.vr(n) for n in names_values]
+        return self.lib.fmi2SetReal(self.c, uints(vrs), len(vrs),
+                                    doubles(list(names_values.values())))
+
+    def set_values(self, values: dict[str, float]) -> int:
+        """Reals and Integers by name; the worse status."""
+        reals = {k: v for k, v in values.items() if self.lib.variables[k].type == "Real"}
+        integers = {k: v for k, v in values.items() if self.lib.variables[k].type != "Real"}
+        status = OK
+        if reals:
+            status = max(status, self.set_real(reals))
+        if integers:
+            vrs = [self.lib.vr(n) for n in integers]
+            status = max(status, self.lib.fmi2SetInteger(
+                self.c, uints(vrs), len(vrs), ints([int(v) for v in integers.values()])))
+        return status
+
+    def get_real(self, vrs: list[int]) -> tuple[int, list[float]]:
+        out = doubles([0.0] * len(vrs))
+        st = self.lib.fmi2GetReal(self.c, uints(vrs), len(vrs), out)
+        return st, list(out[:len(vrs)])
+
+    def initialize(self, values: dict | None = None) -> int:
+        st = max(self.setup(), self.set_values(values or {}))
+        st = max(st, self.lib.fmi2EnterInitializationMode(self.c))
+        return max(st, self.lib.fmi2ExitInitializationMode(self.c))
+
+    def do_step(self, t: float, h: float) -> int:
+        return self.lib.fmi2DoStep(self.c, t, h, 1)
+
+    def get_state(self) -> tuple[int, ct.c_void_p]:
+        s = ct.c_void_p()
+        return self.lib.fmi2GetFMUstate(self.c, ct.byref(s)), s
+
+    def serialize(self, state: ct.c_void_p) -> bytes | None:
+        n = SIZE()
+        if self.lib.fmi2SerializedFMUstateSize(self.c, state, ct.byref(n)) != OK:
+            return None
+        buf = ct.create_string_buffer(n.value)
+        if self.lib.fmi2SerializeFMUstate(self.c, state, buf, n.value) != OK:
+            return None
+        return buf.raw
+
+    def snapshot(self) -> bytes | None:
+        """The instance's whole dynamic state, as serialized bytes (None if refused)."""
+        st, s = self.get_state()
+        if st != OK:
+            return None
+        data = self.serialize(s)
+        self.lib.fmi2FreeFMUstate(self.c, ct.byref(s))
+        return data
+
+    def free(self) -> None:
+        if self.c:
+            self.lib.fmi2FreeInstance(self.c)
+            self.c = None
+
+
+MEASURED = ("theta11", "theta21", "omega11", "omega21")
+RECORDED_PLANT = ("theta11", "theta12", "theta21", "theta22", "omega11", "omega21", "x", "y",
+                  "phi_norm")
+RECORDED_CTRL = ("i1", "i2", "uR1", "uR2", "e1", "e2")
+
+
+class ClosedLoop:
+    """A plant and a controller instance in the master's ordering (plant outputs at t_k ->
+    controller inputs -> controller currents at t_k -> plant inputs, then fmi2DoStep of
+    both), every call straight through ctypes, so that it can run in any thread."""
+
+    def __init__(self, plant: Library, ctrl: Library, name: str = "loop"):
+        self.p, self.c = Instance(plant, f"{name}-plant"), Instance(ctrl, f"{name}-ctrl")
+        assert self.p.c and self.c.c
+        self.pl, self.cl = plant, ctrl
+        self.mp = uints([plant.vr(n) for n in MEASURED])
+        self.mc = uints([ctrl.vr(n) for n in MEASURED])
+        self.ic = uints([ctrl.vr(n) for n in ("i1", "i2")])
+        self.ip = uints([plant.vr(n) for n in ("i1", "i2")])
+        self.rp = uints([plant.vr(n) for n in RECORDED_PLANT])
+        self.rc = uints([ctrl.vr(n) for n in RECORDED_CTRL])
+        self.meas, self.cur = doubles([0.0] * 4), doubles([0.0] * 2)
+        self.vp = doubles([0.0] * len(RECORDED_PLANT))
+        self.vc = doubles([0.0] * len(RECORDED_CTRL))
+
+    def exchange(self) -> None:
+        pc, cc = self.p.c, self.c.c
+        assert self.pl.fmi2GetReal(pc, self.mp, 4, self.meas) <= WARNING
+        assert self.cl.fmi2SetReal(cc, self.mc, 4, self.meas) <= WARNING
+        assert self.cl.fmi2GetReal(cc, self.ic, 2, self.cur) <= WARNING
+        assert self.pl.fmi2SetReal(pc, self.ip, 2, self.cur) <= WARNING
+
+    def record(self) -> bytes:
+        assert self.pl.fmi2GetReal(self.p.c, self.rp, len(RECORDED_PLANT), self.vp) <= WARNING
+        assert self.cl.fmi2GetReal(self.c.c, self.rc, len(RECORDED_CTRL), self.vc) <= WARNING
+        return bytes(self.vp) + bytes(self.vc)
+
+    def start(self, plant_params: dict | None = None, ctrl_params: dict | None = None) -> None:
+        for inst, values in ((self.p, plant_params), (self.c, ctrl_params)):
+            assert inst.setup() == OK
+            assert inst.set_values(values or {}) == OK, inst.errors()
+            assert inst.lib.fmi2EnterInitializationMode(inst.c) == OK
+        self.exchange()
+        assert self.pl.fmi2ExitInitializationMode(self.p.c) <= WARNING, self.p.errors()
+        assert self.cl.fmi2ExitInitializationMode(self.c.c) <= WARNING, self.c.errors()
+
+    def run(self, k0: int, k1: int, h: float = 1e-3) -> list[bytes]:
+        """Steps k0 .. k1 - 1; the record at each t_k (after the exchange), and at t_k1."""
+        rows = []
+        for k in range(k0, k1):
+            self.exchange()
+            rows.append(self.record())
+            assert self.pl.fmi2DoStep(self.p.c, k * h, h, 1) <= WARNING, self.p.errors()
+            assert self.cl.fmi2DoStep(self.c.c, k * h, h, 1) <= WARNING, self.c.errors()
+        self.exchange()
+        rows.append(self.record())
+        return rows
+
+    def free(self) -> None:
+        self.p.free()
+        self.c.free()

@@ -1,0 +1,268 @@
+/*
+ * fmu_check.c - drives the two FMU binaries through a closed loop under a native C master,
+ * for valgrind memcheck (`make valgrind`) and the sanitizer build (`make sanitize`).
+ *
+ * usage: fmu_check PLANT.so PLANT_GUID CTRL.so CTRL_GUID
+ *        VR_MEAS_PLANT(4, comma) VR_I_PLANT(2) VR_MEAS_CTRL(4) VR_I_CTRL(2) [SECONDS]
+ *
+ * What it does, with the master's ordering (plant outputs -> controller inputs ->
+ * controller outputs -> plant inputs, then fmi2DoStep of both; h = 1 ms):
+ *   1. the closed loop over SECONDS (default 10) simulated seconds; at half time it saves
+ *      both FMU states (fmi2GetFMUstate) and a serialized copy (fmi2SerializeFMUstate);
+ *   2. restores the deserialized copies and runs the second half again: the end state must
+ *      be bit-identical;
+ *   3. a few illegal calls (step size -1, an unknown value reference, a NaN input, a call
+ *      in the wrong state): each must return fmi2Error and log a message;
+ *   4. fmi2Reset and 0.1 s again: bit-identical to the first 0.1 s;
+ *   5. frees the FMU states and the instances, and checks with a counting allocator that
+ *      every byte the FMUs allocated was given back, then dlcloses both libraries.
+ * Exit status 0 when every check holds; it prints one summary line.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <dlfcn.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+typedef struct {
+    void *lib;
+    fmi2InstantiateTYPE *instantiate;
+    fmi2FreeInstanceTYPE *free_instance;
+    fmi2SetupExperimentTYPE *setup;
+    fmi2EnterInitializationModeTYPE *enter_init;
+    fmi2ExitInitializationModeTYPE *exit_init;
+    fmi2ResetTYPE *reset;
+    fmi2GetRealTYPE *get_real;
+    fmi2SetRealTYPE *set_real;
+    fmi2DoStepTYPE *do_step;
+    fmi2GetFMUstateTYPE *get_state;
+    fmi2SetFMUstateTYPE *set_state;
+    fmi2FreeFMUstateTYPE *free_state;
+    fmi2SerializedFMUstateSizeTYPE *serial_size;
+    fmi2SerializeFMUstateTYPE *serialize;
+    fmi2DeSerializeFMUstateTYPE *deserialize;
+} fmu_api;
+
+static long n_alloc, n_outstanding, n_errors_logged, n_warnings_logged;
+
+/* Allocations are counted: every block the FMUs take must come back. */
+static void *counting_calloc(size_t n, size_t size)
+{
+    void *p = calloc(n, size);
+    if (p) {
+        n_alloc++;
+        n_outstanding++;
+    }
+    return p;
+}
+
+static void counting_free(void *p)
+{
+    if (p)
+        n_outstanding--;
+    free(p);
+}
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...)
+{
+    (void)env;
+    (void)name;
+    (void)category;
+    if (status >= fmi2Error)
+        n_errors_logged++;
+    else if (status == fmi2Warning)
+        n_warnings_logged++;
+    if (getenv("FMU_CHECK_VERBOSE"))
+        fprintf(stderr, "[%d] %s: %s\n", (int)status, name, message);
+}
+
+static void *symbol(void *lib, const char *name)
+{
+    void *s = dlsym(lib, name);
+    if (!s) {
+        fprintf(stderr, "missing symbol %s\n", name);
+        exit(1);
+    }
+    return s;
+}
+
+#define SYM(field, name) *(void **)&a.field = symbol(a.lib, name)
+
+static fmu_api load(const char *path)
+{
+    fmu_api a;
+    a.lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!a.lib) {
+        fprintf(stderr, "cannot load %s: %s\n", path, dlerror());
+        exit(1);
+    }
+    SYM(instantiate, "fmi2Instantiate");
+    SYM(free_instance, "fmi2FreeInstance");
+    SYM(setup, "fmi2SetupExperiment");
+    SYM(enter_init, "fmi2EnterInitializationMode");
+    SYM(exit_init, "fmi2ExitInitializationMode");
+    SYM(reset, "fmi2Reset");
+    SYM(get_real, "fmi2GetReal");
+    SYM(set_real, "fmi2SetReal");
+    SYM(do_step, "fmi2DoStep");
+    SYM(get_state, "fmi2GetFMUstate");
+    SYM(set_state, "fmi2SetFMUstate");
+    SYM(free_state, "fmi2FreeFMUstate");
+    SYM(serial_size, "fmi2SerializedFMUstateSize");
+    SYM(serialize, "fmi2SerializeFMUstate");
+    SYM(deserialize, "fmi2DeSerializeFMUstate");
+    return a;
+}
+
+static int failures;
+
+#define CHECK(cond, ...)                                                                   \
+    do {                                                                                   \
+        if (!(cond)) {                                                                     \
+            fprintf(stderr, "FAILED (line %d): ", __LINE__);                               \
+            fprintf(stderr, __VA_ARGS__);                                                  \
+            fprintf(stderr, "\n");                                                         \
+            failures++;                                                                    \
+        }                                                                                  \
+    } while (0)
+
+typedef struct {
+    fmu_api *P, *C;
+    fmi2Component p, c;
+    fmi2ValueReference mp[4], ip[2], mc[4], ic[2];
+} loop;
+
+static int exchange(loop *L, double meas[4])
+{
+    double cur[2];
+    if (L->P->get_real(L->p, L->mp, 4, meas) > fmi2Warning ||
+        L->C->set_real(L->c, L->mc, 4, meas) > fmi2Warning ||
+        L->C->get_real(L->c, L->ic, 2, cur) > fmi2Warning ||
+        L->P->set_real(L->p, L->ip, 2, cur) > fmi2Warning)
+        return 1;
+    return 0;
+}
+
+static int initialize(loop *L)
+{
+    double meas[4];
+    if (L->P->setup(L->p, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK ||
+        L->C->setup(L->c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK ||
+        L->P->enter_init(L->p) != fmi2OK || L->C->enter_init(L->c) != fmi2OK ||
+        exchange(L, meas))
+        return 1;
+    if (L->P->exit_init(L->p) > fmi2Warning || L->C->exit_init(L->c) > fmi2Warning)
+        return 1;
+    return 0;
+}
+
+/* Steps k0 .. k1 - 1 of size h; meas holds the plant's outputs at k1 afterwards. */
+static int run(loop *L, long k0, long k1, double h, double meas[4])
+{
+    for (long k = k0; k < k1; ++k) {
+        if (exchange(L, meas))
+            return 1;
+        if (L->P->do_step(L->p, (double)k * h, h, fmi2True) > fmi2Warning ||
+            L->C->do_step(L->c, (double)k * h, h, fmi2True) > fmi2Warning)
+            return 1;
+    }
+    return exchange(L, meas);
+}
+
+/* A copy of an FMU state through its serialized bytes. */
+static fmi2FMUstate round_trip(fmu_api *A, fmi2Component c, fmi2FMUstate s)
+{
+    size_t n = 0;
+    fmi2FMUstate out = NULL;
+    if (A->serial_size(c, s, &n) != fmi2OK)
+        return NULL;
+    fmi2Byte *buf = malloc(n);
+    if (!buf)
+        return NULL;
+    if (A->serialize(c, s, buf, n) != fmi2OK || A->deserialize(c, buf, n, &out) != fmi2OK)
+        out = NULL;
+    free(buf);
+    return out;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 9) {
+        fprintf(stderr, "usage: %s PLANT.so PLANT_GUID CTRL.so CTRL_GUID VR_MEAS_PLANT(4) "
+                "VR_I_PLANT(2) VR_MEAS_CTRL(4) VR_I_CTRL(2) [SECONDS]\n", argv[0]);
+        return 2;
+    }
+    fmu_api P = load(argv[1]), C = load(argv[3]);
+    loop L = {&P, &C, NULL, NULL, {0}, {0}, {0}, {0}};
+    if (sscanf(argv[5], "%u,%u,%u,%u", &L.mp[0], &L.mp[1], &L.mp[2], &L.mp[3]) != 4 ||
+        sscanf(argv[6], "%u,%u", &L.ip[0], &L.ip[1]) != 2 ||
+        sscanf(argv[7], "%u,%u,%u,%u", &L.mc[0], &L.mc[1], &L.mc[2], &L.mc[3]) != 4 ||
+        sscanf(argv[8], "%u,%u", &L.ic[0], &L.ic[1]) != 2) {
+        fprintf(stderr, "bad value references\n");
+        return 2;
+    }
+    const double seconds = argc > 9 ? atof(argv[9]) : 10.0;
+    const double h = 1e-3;
+    const long n = (long)(seconds / h + 0.5), half = n / 2, early = n < 100 ? n : 100;
+    const fmi2CallbackFunctions cb = {logger, counting_calloc, counting_free, NULL, NULL};
+
+    L.p = P.instantiate("plant", fmi2CoSimulation, argv[2], "", &cb, fmi2False, fmi2False);
+    L.c = C.instantiate("controller", fmi2CoSimulation, argv[4], "", &cb, fmi2False,
+                        fmi2False);
+    if (!L.p || !L.c || initialize(&L)) {
+        fprintf(stderr, "instantiation or initialization failed\n");
+        return 1;
+    }
+    /* 1. The closed loop, with both states saved at half time. */
+    double m_early[4], m_half[4], m_end[4], m_again[4], m_reset[4];
+    CHECK(run(&L, 0, early, h, m_early) == 0, "closed loop failed before t = %g", early * h);
+    CHECK(run(&L, early, half, h, m_half) == 0, "closed loop failed before half time");
+    fmi2FMUstate sp = NULL, sc = NULL;
+    CHECK(P.get_state(L.p, &sp) == fmi2OK && C.get_state(L.c, &sc) == fmi2OK,
+          "fmi2GetFMUstate failed");
+    fmi2FMUstate dp = round_trip(&P, L.p, sp), dc = round_trip(&C, L.c, sc);
+    CHECK(dp && dc, "serialize/deserialize failed");
+    CHECK(run(&L, half, n, h, m_end) == 0, "closed loop failed after half time");
+    /* 2. Again from the deserialized states: bit-identical. */
+    CHECK(P.set_state(L.p, dp) == fmi2OK && C.set_state(L.c, dc) == fmi2OK,
+          "fmi2SetFMUstate failed");
+    CHECK(run(&L, half, n, h, m_again) == 0, "rerun from the restored state failed");
+    CHECK(memcmp(m_end, m_again, sizeof m_end) == 0,
+          "restored run differs: theta11 %.17g against %.17g", m_again[0], m_end[0]);
+    /* 3. Illegal calls: fmi2Error and a logged message each, the instance unchanged. */
+    const fmi2ValueReference bad_vr = 100000;
+    const double nan_value[2] = {NAN, NAN};
+    double dummy = 0.0;
+    long errors_before = n_errors_logged;
+    CHECK(P.do_step(L.p, n * h, -1.0, fmi2True) == fmi2Error, "negative step accepted");
+    CHECK(C.do_step(L.c, 0.5 * n * h, h, fmi2True) == fmi2Error, "wrong time accepted");
+    CHECK(P.get_real(L.p, &bad_vr, 1, &dummy) == fmi2Error, "unknown vr accepted");
+    CHECK(P.set_real(L.p, L.ip, 2, nan_value) == fmi2Error, "NaN input accepted");
+    CHECK(C.enter_init(L.c) == fmi2Error, "fmi2EnterInitializationMode accepted");
+    CHECK(n_errors_logged - errors_before == 5, "%ld error messages for 5 illegal calls",
+          n_errors_logged - errors_before);
+    /* 4. Reset: the same first 0.1 s as a fresh instance. */
+    CHECK(P.reset(L.p) == fmi2OK && C.reset(L.c) == fmi2OK, "fmi2Reset failed");
+    CHECK(initialize(&L) == 0, "initialization after fmi2Reset failed");
+    CHECK(run(&L, 0, early, h, m_reset) == 0, "closed loop after reset failed");
+    CHECK(memcmp(m_early, m_reset, sizeof m_early) == 0,
+          "after fmi2Reset theta11 %.17g, fresh %.17g", m_reset[0], m_early[0]);
+    /* 5. Free everything; every allocation must have been returned. */
+    CHECK(P.free_state(L.p, &sp) == fmi2OK && P.free_state(L.p, &dp) == fmi2OK &&
+          C.free_state(L.c, &sc) == fmi2OK && C.free_state(L.c, &dc) == fmi2OK,
+          "fmi2FreeFMUstate failed");
+    P.free_instance(L.p);
+    C.free_instance(L.c);
+    CHECK(n_outstanding == 0, "%ld blocks allocated by the FMUs were not freed",
+          n_outstanding);
+    dlclose(P.lib);
+    dlclose(C.lib);
+    printf("steps %ld theta11 %.17g allocations %ld outstanding %ld errors_logged %ld "
+           "warnings_logged %ld failures %d\n", n, m_end[0], n_alloc, n_outstanding,
+           n_errors_logged, n_warnings_logged, failures);
+    return failures ? 1 : 0;
+}

@@ -1,0 +1,675 @@
+"""Fuzzed FMI call sequences (issue 8, item 2), on each FMU's shared library through ctypes.
+
+Hypothesis draws sequences of fmi2* calls with random arguments: calls in the wrong state,
+repeated calls, NULL pointers, unknown and wrong-type value references, counts that do not
+match the arrays, zero / negative / NaN / infinite step sizes, wrong communication points,
+setup with bad start and stop times, out-of-range and non-finite values, fmi2Get/Set/Free/
+Serialize/DeSerializeFMUstate (also of corrupted bytes and of the other FMU) at every stage,
+fmi2Reset at every stage and fmi2FreeInstance at any point.  A reference model of the FMI 2.0
+co-simulation state machine (below) says for each call whether it is legal.
+
+Invariants, checked after every call:
+* no crash and no hang (the calls run in this process; a watchdog kills a hung run);
+* an illegal call returns fmi2Error, a message naming the cause reaches the logger, and the
+  instance's whole state (its serialized FMU state) is unchanged;
+* a legal call returns fmi2OK or fmi2Warning, or, where the model decides (initialization,
+  a step, outputs computed on demand), fmi2Error with a logged message, after which the
+  instance is in the Error state;
+* fmi2FreeInstance gives back every byte the instance was given through the callbacks;
+* after fmi2Reset, a random legal sequence gives bit-identical outputs and FMU state to the
+  same sequence on a fresh instance.
+
+FUZZ_EXAMPLES sets the number of sequences per FMU (200 in CI; ``make fuzz`` runs 20000).
+"""
+
+from __future__ import annotations
+
+import ctypes as ct
+import faulthandler
+import math
+import os
+import time
+from collections import Counter
+
+import pytest
+from fmi2ctypes import ERROR, OK, WARNING, Instance, Library, doubles, ints, library, uints
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from orchestration.samples import table4
+
+EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "200"))
+MAX_CALLS = 40
+CALL_SECONDS = 20.0  # no single call may take longer (a hang)
+
+ALIVE = {"instantiated", "init", "stepComplete", "terminated", "error"}
+READABLE = {"init", "stepComplete", "terminated", "error"}
+STATUS_KINDS = (0, 1, 2, 3, 7)  # fmi2DoStepStatus .. fmi2Terminated, and an invalid one
+LAST_SUCCESSFUL_TIME, TERMINATED = 2, 3
+
+SETTINGS = settings(max_examples=EXAMPLES, deadline=None, database=None,
+                    suppress_health_check=list(HealthCheck), print_blob=True)
+
+COUNTS: dict[str, list[int]] = {}  # FMU -> [sequences, calls]
+CALLS: Counter = Counter()  # (FMU, function, expectation, state) -> calls
+
+
+class Model:
+    """The reference state machine: FMI state, time and stop time of the instance."""
+
+    def __init__(self):
+        self.state, self.time, self.stop = "instantiated", 0.0, None
+
+    def copy(self) -> Model:
+        m = Model()
+        m.state, m.time, m.stop = self.state, self.time, self.stop
+        return m
+
+
+def tolerance(t: float) -> float:
+    return 1e-9 * max(1.0, abs(t))
+
+
+class Fuzzer:
+    def __init__(self, lib: Library, other: Library, data, foreign_state: ct.c_void_p):
+        self.lib, self.other, self.data = lib, other, data
+        self.inst = Instance(lib, "fuzzed")
+        assert self.inst.c, self.inst.messages
+        self.m = Model()
+        self.states: list[list] = []  # [pointer, Model at the time it was saved]
+        self.blobs: list[tuple[bytes, Model]] = []
+        self.foreign_state = foreign_state  # a valid state of the other FMU
+        self.calls = 0
+        self.freed = False
+        self.log: list[str] = []  # the calls made, for the failure report
+        self.params = [v for v in lib.md.modelVariables if v.causality == "parameter"]
+        self.inputs = [v for v in lib.md.modelVariables if v.causality == "input"]
+        self.reals = [v for v in lib.md.modelVariables if v.type == "Real"]
+        self.integers = [v for v in lib.md.modelVariables if v.type == "Integer"]
+
+    # ---------------------------------------------------------------- drawing helpers
+    def draw(self, strategy, label=""):
+        return self.data.draw(strategy, label=label)
+
+    def choice(self, options, label=""):
+        return self.draw(st.sampled_from(options), label)
+
+    def any_vr(self, wanted_type: str | None) -> int:
+        kind = self.choice(["right", "right", "right", "any", "unknown", "huge"])
+        if kind == "unknown":
+            return self.lib.nvars + self.draw(st.integers(0, 3))
+        if kind == "huge":
+            return 2**32 - 1
+        pool = list(self.lib.md.modelVariables)
+        if kind == "right" and wanted_type:
+            pool = [v for v in pool if v.type == wanted_type] or pool
+        return self.choice(pool).valueReference
+
+    def value_for(self, vr: int) -> float:
+        v = self.lib.by_vr.get(vr)
+        start = float(v.start) if v is not None and v.start is not None else 0.0
+        lo = float(v.min) if v is not None and v.min is not None else None
+        hi = float(v.max) if v is not None and v.max is not None else None
+        options = [start, start, start * 1.05, start * 0.95, 0.0, -1.0, 1.0, 1e300, -1e300,
+                   math.nan, math.inf, -math.inf]
+        if lo is not None:
+            options += [lo, lo - 1.0]
+        if hi is not None:
+            options += [hi, hi * 2 + 1]
+        return self.choice(options, "value")
+
+    # ------------------------------------------------------------------- legality
+    def var(self, vr: int):
+        return self.lib.by_vr.get(vr)
+
+    def set_legal(self, vrs, values, type_: str) -> bool:
+        if self.m.state not in ("instantiated", "init", "stepComplete"):
+            return False
+        for vr, x in zip(vrs, values, strict=True):
+            v = self.var(vr)
+            if v is None or v.type != type_:
+                return False
+            if v.causality == "input":
+                pass
+            elif v.causality == "parameter":
+                if self.m.state not in ("instantiated", "init"):
+                    return False
+            else:
+                return False
+            if not math.isfinite(x):
+                return False
+            if v.min is not None and x < float(v.min):
+                return False
+            if v.max is not None and x > float(v.max):
+                return False
+        return True
+
+    def get_legal(self, vrs, type_: str) -> bool:
+        if self.m.state not in READABLE:
+            return False
+        return all(self.var(vr) is not None and self.var(vr).type == type_ for vr in vrs)
+
+    # ------------------------------------------------------------------- checking
+    def call(self, name: str, expect: str, fn, *args):
+        """Make one call; expect is 'ok' (OK or Warning), 'maybe' (also Error, then the
+        instance is in Error), 'illegal' (Error, logged, nothing changed) or 'error'
+        (an unsupported function: Error, logged)."""
+        self.calls += 1
+        CALLS[self.lib.identifier, name, expect, self.m.state] += 1
+        self.log.append(f"{name}{args!r} expect {expect} in {self.m.state}")
+        before = self.inst.snapshot() if expect == "illegal" else None
+        n_msgs = len(self.inst.messages)
+        t0 = time.perf_counter()
+        status = fn(self.inst.c, *args)
+        elapsed = time.perf_counter() - t0
+        assert elapsed < CALL_SECONDS, f"{name} took {elapsed:.1f} s"
+        new = self.inst.messages[n_msgs:]
+        context = "\n".join(self.log[-12:]) + f"\nstatus {status}, messages {new}"
+        if expect in ("illegal", "error"):
+            assert status == ERROR, f"illegal call not refused:\n{context}"
+            assert any(s >= ERROR and m for s, _, m in new), f"no message:\n{context}"
+            if before is not None:
+                after = self.inst.snapshot()
+                assert after == before, f"an illegal call changed the instance:\n{context}"
+        elif expect == "ok":
+            assert status in (OK, WARNING), f"legal call failed:\n{context}"
+        else:
+            assert status in (OK, WARNING, ERROR), f"unexpected status:\n{context}"
+            if status == ERROR:
+                assert any(s >= ERROR and m for s, _, m in new), f"no message:\n{context}"
+                self.m.state = "error"
+        if status == WARNING:
+            assert any(s == WARNING and m for s, _, m in new), f"warning unlogged:\n{context}"
+        return status
+
+    # ------------------------------------------------------------------ operations
+    def op_setup(self):
+        start = self.choice([0.0, 0.0, 0.25, -1.0, 1e300, math.nan, math.inf], "start")
+        defined = self.draw(st.booleans(), "stop defined")
+        stop = self.choice([start + 1.0, start + 0.01, start, start - 1.0, math.nan, math.inf],
+                           "stop")
+        legal = (self.m.state == "instantiated" and math.isfinite(start) and
+                 (not defined or (math.isfinite(stop) and stop >= start)))
+        st_ = self.call("fmi2SetupExperiment", "ok" if legal else "illegal",
+                        self.lib.fmi2SetupExperiment, 0, 0.0, start, int(defined), stop)
+        if legal and st_ <= WARNING:
+            self.m.time, self.m.stop = start, (stop if defined else None)
+
+    def op_enter(self):
+        legal = self.m.state == "instantiated"
+        if self.call("fmi2EnterInitializationMode", "ok" if legal else "illegal",
+                     self.lib.fmi2EnterInitializationMode) <= WARNING and legal:
+            self.m.state = "init"
+
+    def op_exit(self):
+        legal = self.m.state == "init"
+        if self.call("fmi2ExitInitializationMode", "maybe" if legal else "illegal",
+                     self.lib.fmi2ExitInitializationMode) <= WARNING and legal:
+            self.m.state = "stepComplete"
+
+    def op_terminate(self):
+        legal = self.m.state == "stepComplete"
+        if self.call("fmi2Terminate", "ok" if legal else "illegal",
+                     self.lib.fmi2Terminate) <= WARNING and legal:
+            self.m.state = "terminated"
+
+    def op_reset(self):
+        self.call("fmi2Reset", "ok", self.lib.fmi2Reset)
+        self.m = Model()
+
+    def op_step(self):
+        kind = self.choice(["now", "now", "now", "now", "near", "ahead", "behind", "nan", "inf"])
+        t = {"now": self.m.time, "near": self.m.time + 0.5 * tolerance(self.m.time),
+             "ahead": self.m.time + 1e-3, "behind": self.m.time - 2e-3, "nan": math.nan,
+             "inf": math.inf}[kind]
+        h = self.choice([1e-3, 1e-3, 1e-3, 2.5e-3, 1e-2, 1e-5, 0.0, -1e-3, math.nan, math.inf,
+                         -math.inf], "h")
+        legal = (self.m.state == "stepComplete" and math.isfinite(h) and h > 0 and
+                 math.isfinite(t) and abs(t - self.m.time) <= tolerance(self.m.time) and
+                 (self.m.stop is None or t + h <= self.m.stop + tolerance(self.m.stop)))
+        if self.call("fmi2DoStep", "maybe" if legal else "illegal", self.lib.fmi2DoStep,
+                     t, h, 1) <= WARNING and legal:
+            self.m.time = t + h
+
+    def _vr_args(self, type_: str):
+        """(vrs the FMU will see, vr array, value array length, nvr, legal-shape flag)"""
+        n = self.draw(st.integers(0, 4), "n")
+        vrs = [self.any_vr(type_) for _ in range(n)]
+        shape = self.choice(["exact", "exact", "exact", "zero", "more", "null_vr",
+                             "null_values"])
+        return n, vrs, shape
+
+    def op_set(self, type_: str):
+        n, vrs, shape = self._vr_args(type_)
+        values = [self.value_for(vr) for vr in vrs]
+        if type_ == "Integer":
+            values = [int(max(-2**31, min(2**31 - 1, x))) if math.isfinite(x) else 0
+                      for x in values]
+        nvr = {"zero": 0, "more": n + 1}.get(shape, n)
+        seen_vrs, seen_values = list(vrs), list(values)
+        if shape == "more":  # the count says one more than the caller meant
+            extra = self.any_vr(type_)
+            seen_vrs.append(extra)
+            seen_values.append(self.value_for(extra) if type_ == "Real" else 1)
+        vr_arr = None if shape == "null_vr" else uints(seen_vrs)
+        make = doubles if type_ == "Real" else ints
+        val_arr = None if shape == "null_values" else make(seen_values)
+        seen_vrs, seen_values = seen_vrs[:nvr], seen_values[:nvr]
+        if nvr == 0:
+            legal = self.m.state in ("instantiated", "init", "stepComplete")
+        elif shape in ("null_vr", "null_values"):
+            legal = False
+        else:
+            legal = self.set_legal(seen_vrs, seen_values, type_)
+        expect = "ok" if legal else "illegal"
+        if legal and self.m.state == "stepComplete" and nvr:
+            expect = "maybe"  # outputs with direct feedthrough are computed at once
+        fn = self.lib.fmi2SetReal if type_ == "Real" else self.lib.fmi2SetInteger
+        self.call(f"fmi2Set{type_}", expect, fn, vr_arr, nvr, val_arr)
+
+    def op_set_one(self):
+        """One parameter or input, by far the most common legal set."""
+        v = self.choice(self.params + self.inputs, "variable")
+        x = self.value_for(v.valueReference)
+        if v.type == "Integer":
+            x = int(max(-2**31, min(2**31 - 1, x))) if math.isfinite(x) else 0
+        legal = self.set_legal([v.valueReference], [x], v.type)
+        expect = ("maybe" if self.m.state == "stepComplete" else "ok") if legal else "illegal"
+        if v.type == "Real":
+            self.call("fmi2SetReal", expect, self.lib.fmi2SetReal, uints([v.valueReference]), 1,
+                      doubles([x]))
+        else:
+            self.call("fmi2SetInteger", expect, self.lib.fmi2SetInteger,
+                      uints([v.valueReference]), 1, ints([x]))
+
+    def op_get(self, type_: str):
+        n, vrs, shape = self._vr_args(type_)
+        nvr = {"zero": 0, "more": n + 1}.get(shape, n)
+        seen = list(vrs) + ([self.any_vr(type_)] if shape == "more" else [])
+        vr_arr = None if shape == "null_vr" else uints(seen)
+        out = None if shape == "null_values" else (
+            doubles([0.0] * len(seen)) if type_ == "Real" else ints([0] * len(seen)))
+        seen = seen[:nvr]
+        if nvr == 0:
+            legal = self.m.state in READABLE
+        elif shape in ("null_vr", "null_values"):
+            legal = False
+        else:
+            legal = self.get_legal(seen, type_)
+        expect = "illegal"
+        if legal:
+            only_parameters = all(self.var(vr).causality == "parameter" for vr in seen)
+            expect = "ok" if (self.m.state == "error" or only_parameters or nvr == 0) \
+                else "maybe"
+        fn = self.lib.fmi2GetReal if type_ == "Real" else self.lib.fmi2GetInteger
+        self.call(f"fmi2Get{type_}", expect, fn, vr_arr, nvr, out)
+
+    def op_bool_string(self):
+        fn = self.choice(["fmi2GetBoolean", "fmi2SetBoolean", "fmi2GetString",
+                          "fmi2SetString"])
+        n = self.choice([0, 0, 1, 3])
+        null = self.draw(st.booleans(), "null")
+        vr_arr = None if null else uints([0, 1, 2])
+        if "Boolean" in fn:
+            val = None if null else ints([0, 0, 0])
+        else:
+            val = None if null else (ct.c_char_p * 3)(b"a", b"b", b"c")
+        legal = n == 0 and self.m.state in ALIVE
+        self.call(fn, "ok" if legal else "illegal", getattr(self.lib, fn), vr_arr, n, val)
+
+    def op_logging(self):
+        on = self.draw(st.booleans(), "on")
+        cats = self.choice([[], ["logAll"], ["logEvents", "logStatusError"],
+                            ["logStatusWarning"], ["bogus"], [None], "null"])
+        if cats == "null":
+            n, arr, legal = 2, None, False
+        else:
+            n = len(cats)
+            arr = (ct.c_char_p * max(1, n))(*[c.encode() if c else None for c in cats])
+            legal = all(c in ("logAll", "logEvents", "logStatusError", "logStatusWarning")
+                        for c in cats)
+        self.call("fmi2SetDebugLogging", "ok" if legal else "illegal",
+                  self.lib.fmi2SetDebugLogging, int(on), n, arr)
+
+    def op_get_state(self):
+        target = self.choice(["new", "new", "reuse", "null"])
+        if target == "null":
+            self.call("fmi2GetFMUstate", "illegal", self.lib.fmi2GetFMUstate, None)
+            return
+        if target == "reuse" and self.states:
+            entry = self.choice(self.states)
+            self.call("fmi2GetFMUstate", "ok", self.lib.fmi2GetFMUstate, ct.byref(entry[0]))
+            entry[1] = self.m.copy()
+            return
+        p = ct.c_void_p()
+        if self.call("fmi2GetFMUstate", "ok", self.lib.fmi2GetFMUstate, ct.byref(p)) == OK:
+            assert p.value
+            self.states.append([p, self.m.copy()])
+
+    def op_set_state(self):
+        which = self.choice(["saved", "saved", "saved", "null", "garbage", "foreign"])
+        if which == "saved" and self.states:
+            p, model = self.choice(self.states)
+            if self.call("fmi2SetFMUstate", "ok", self.lib.fmi2SetFMUstate, p) == OK:
+                self.m = model.copy()
+            return
+        arg = {"null": None, "foreign": self.foreign_state}.get(which)
+        if which == "garbage":
+            self._garbage = ct.create_string_buffer(4096)  # zeros: no valid header
+            arg = ct.cast(self._garbage, ct.c_void_p)
+        self.call("fmi2SetFMUstate", "illegal", self.lib.fmi2SetFMUstate, arg)
+
+    def op_free_state(self):
+        which = self.choice(["saved", "saved", "null_ptr", "null_arg"])
+        if which == "saved" and self.states:
+            entry = self.choice(self.states)
+            self.call("fmi2FreeFMUstate", "ok", self.lib.fmi2FreeFMUstate, ct.byref(entry[0]))
+            assert entry[0].value is None
+            self.states.remove(entry)
+        elif which == "null_ptr":
+            self.call("fmi2FreeFMUstate", "ok", self.lib.fmi2FreeFMUstate,
+                      ct.byref(ct.c_void_p()))
+        else:
+            self.call("fmi2FreeFMUstate", "illegal", self.lib.fmi2FreeFMUstate, None)
+
+    def op_serialize(self):
+        if not self.states:
+            self.call("fmi2SerializedFMUstateSize", "illegal",
+                      self.lib.fmi2SerializedFMUstateSize, None, ct.byref(ct.c_size_t()))
+            return
+        p, model = self.choice(self.states)
+        n = ct.c_size_t()
+        self.call("fmi2SerializedFMUstateSize", "ok", self.lib.fmi2SerializedFMUstateSize,
+                  p, ct.byref(n))
+        self.call("fmi2SerializedFMUstateSize", "illegal",
+                  self.lib.fmi2SerializedFMUstateSize, p, None)
+        size = self.choice(["exact", "exact", "short", "long", "null"])
+        buf = ct.create_string_buffer(n.value + 16)
+        if size == "null":
+            self.call("fmi2SerializeFMUstate", "illegal", self.lib.fmi2SerializeFMUstate, p,
+                      None, n.value)
+            return
+        given_size = {"exact": n.value, "short": n.value - 1, "long": n.value + 16}[size]
+        st_ = self.call("fmi2SerializeFMUstate", "illegal" if size == "short" else "ok",
+                        self.lib.fmi2SerializeFMUstate, p, buf, given_size)
+        if st_ == OK:
+            self.blobs.append((buf.raw[:n.value], model.copy()))
+
+    def op_deserialize(self):
+        if not self.blobs:
+            self.call("fmi2DeSerializeFMUstate", "illegal", self.lib.fmi2DeSerializeFMUstate,
+                      b"\0" * 64, 64, ct.byref(ct.c_void_p()))
+            return
+        blob, model = self.choice(self.blobs)
+        how = self.choice(["intact", "intact", "truncated", "longer", "flip", "null_out"])
+        data = blob
+        if how == "truncated":
+            data = blob[:self.draw(st.integers(0, len(blob) - 1), "cut")]
+        elif how == "longer":
+            data = blob + b"\0"
+        elif how == "flip":
+            i = self.draw(st.integers(0, len(blob) - 1), "byte")
+            data = blob[:i] + bytes([blob[i] ^ (1 << self.draw(st.integers(0, 7)))]) + \
+                blob[i + 1:]
+        if how == "null_out":
+            self.call("fmi2DeSerializeFMUstate", "illegal", self.lib.fmi2DeSerializeFMUstate,
+                      blob, len(blob), None)
+            return
+        reuse = self.states and self.draw(st.booleans(), "reuse")
+        entry = self.choice(self.states) if reuse else [ct.c_void_p(), None]
+        expect = "ok" if how == "intact" else "illegal"
+        if how == "flip":
+            expect = "flip"
+        self.calls += 1
+        n_msgs = len(self.inst.messages)
+        status = self.lib.fmi2DeSerializeFMUstate(self.inst.c, data, len(data),
+                                                  ct.byref(entry[0]))
+        new = self.inst.messages[n_msgs:]
+        self.log.append(f"fmi2DeSerializeFMUstate({how}) -> {status} {new}")
+        if expect == "ok" or (expect == "flip" and status == OK):
+            assert status == OK, self.log[-12:]
+            assert expect == "ok", f"a corrupted serialized state was accepted: {self.log[-3:]}"
+            entry[1] = model.copy()
+            if not reuse:
+                self.states.append(entry)
+        else:
+            assert status == ERROR and any(s >= ERROR for s, _, _ in new), self.log[-12:]
+
+    def op_status(self):
+        fn = self.choice(["fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus",
+                          "fmi2GetBooleanStatus", "fmi2GetStringStatus"])
+        kind = self.choice(STATUS_KINDS)
+        null = self.choice([False, False, False, True])
+        ctype = {"fmi2GetRealStatus": ct.c_double, "fmi2GetStringStatus": ct.c_char_p}.get(
+            fn, ct.c_int)
+        out = ctype()
+        legal = (not null and ((fn == "fmi2GetRealStatus" and kind == LAST_SUCCESSFUL_TIME) or
+                               (fn == "fmi2GetBooleanStatus" and kind == TERMINATED)))
+        st_ = self.call(fn, "ok" if legal else "error", getattr(self.lib, fn), kind,
+                        None if null else ct.byref(out))
+        if legal and st_ == OK and fn == "fmi2GetRealStatus":
+            assert out.value == self.m.time, (out.value, self.m.time)
+
+    def op_unsupported(self):
+        which = self.choice(["cancel", "dirder", "inder0", "inder", "outder0", "outder"])
+        if which == "cancel":
+            self.call("fmi2CancelStep", "error", self.lib.fmi2CancelStep)
+        elif which == "dirder":
+            self.call("fmi2GetDirectionalDerivative", "error",
+                      self.lib.fmi2GetDirectionalDerivative, uints([0]), 1, uints([0]), 1,
+                      doubles([1.0]), doubles([0.0]))
+        else:
+            fn = self.lib.fmi2SetRealInputDerivatives if which.startswith("in") else \
+                self.lib.fmi2GetRealOutputDerivatives
+            n = 0 if which.endswith("0") else 1
+            self.call(fn.__name__, "ok" if n == 0 else "error", fn, uints([0]), n, ints([1]),
+                      doubles([0.0]))
+
+    def op_progress(self):
+        """The next legal call toward stepping, so that sequences reach every state."""
+        s = self.m.state
+        if s == "instantiated":
+            self.choice([self.op_setup, self.op_enter, self.op_enter])()
+        elif s == "init":
+            if self.draw(st.booleans(), "set first"):
+                self.op_set_one()
+            self.op_exit()
+        elif s == "stepComplete":
+            self.op_step()
+        else:
+            self.op_reset()
+
+    # -------------------------------------------------------------------- the run
+    def run(self):
+        ops = ([self.op_progress] * 8 + [self.op_setup, self.op_enter, self.op_exit,
+               self.op_terminate, self.op_reset, self.op_step, self.op_step,
+               lambda: self.op_set("Real"), self.op_set_one, self.op_set_one, self.op_set_one,
+               lambda: self.op_get("Real"), lambda: self.op_get("Real"),
+               lambda: self.op_set("Integer"), lambda: self.op_get("Integer"),
+               self.op_bool_string, self.op_logging, self.op_get_state, self.op_get_state,
+               self.op_set_state, self.op_set_state, self.op_free_state, self.op_serialize,
+               self.op_deserialize, self.op_status, self.op_unsupported, "free"])
+        n = self.draw(st.integers(1, MAX_CALLS), "calls")
+        for _ in range(n):
+            op = self.choice(ops)
+            if op == "free":
+                self.free()
+                return
+            op()
+
+    def free(self):
+        """fmi2FreeInstance at any point: every block given to the instance comes back,
+        FMU states included (fmi2FreeInstance frees all memory of the instance)."""
+        self.inst.free()
+        self.freed = True
+        for entry in self.states:
+            entry[0] = ct.c_void_p()
+        assert not self.inst.outstanding, \
+            f"{len(self.inst.outstanding)} blocks not freed by fmi2FreeInstance"
+
+    def close(self):
+        if self.freed:
+            return
+        for entry in list(self.states):
+            assert self.lib.fmi2FreeFMUstate(self.inst.c, ct.byref(entry[0])) == OK
+        self.states.clear()
+        self.free()
+
+
+# ------------------------------------------------------------------- legal sequences
+def legal_sequence(data, lib: Library) -> dict:
+    """A random legal run: parameters (a Table 4 sample, or the defaults), inputs per step,
+    step sizes and a number of steps."""
+    params = {}
+    if lib.identifier == "FiveBarPlant":
+        sample = data.draw(st.sampled_from([None] + list(range(13))), "sample")
+        if sample is not None:
+            params.update(table4()[sample])
+        params["vx_start"] = data.draw(st.sampled_from([-math.pi / 10, 0.0, 0.1]))
+        inputs = ["i1", "i2"]
+        bound = 2.0
+    else:
+        params["outer_loop"] = data.draw(st.sampled_from([0, 1, 2]))
+        params["model_source"] = data.draw(st.sampled_from([1, 2]))
+        params["f_ref"] = data.draw(st.sampled_from([0.5, 1.0, 2.0]))
+        params["ff_nodes"] = 64
+        inputs = ["theta11", "theta21", "omega11", "omega21"]
+        bound = 0.02
+    n = data.draw(st.integers(1, 15), "steps")
+    h = data.draw(st.sampled_from([1e-3, 5e-4, 2e-3]), "h")
+    offsets = data.draw(st.lists(st.lists(st.floats(-bound, bound), min_size=len(inputs),
+                                          max_size=len(inputs)), min_size=n, max_size=n))
+    return {"params": params, "inputs": inputs, "h": h, "offsets": offsets}
+
+
+def play(inst: Instance, seq: dict) -> tuple[list, bytes]:
+    lib = inst.lib
+    assert inst.initialize(seq["params"]) <= WARNING, inst.errors()
+    outputs = [v.valueReference for v in lib.md.modelVariables if v.causality == "output"
+               and v.type == "Real"]
+    start = {n: float(lib.variables[n].start) if lib.variables[n].start is not None else 0.0
+             for n in seq["inputs"]}
+    if lib.identifier == "FiveBarController":
+        start = dict(zip(seq["inputs"], [0.5375391526183004, 0.5375391526183004, 0.0, 0.0],
+                         strict=True))
+    rows, t = [], 0.0
+    for offs in seq["offsets"]:
+        inst.set_real({n: start[n] + o for n, o in zip(seq["inputs"], offs, strict=True)})
+        rows.append(inst.get_real(outputs))
+        rows.append(inst.do_step(t, seq["h"]))
+        t += seq["h"]
+    rows.append(inst.get_real(outputs))
+    return rows, inst.snapshot()
+
+
+@pytest.fixture(scope="module")
+def libs(plant_fmu, controller_fmu):
+    return {"plant": library(str(plant_fmu)), "controller": library(str(controller_fmu))}
+
+
+@pytest.fixture(scope="module")
+def foreign_states(libs):
+    """A valid FMU state of each FMU, to be offered to the other one."""
+    out, keep = {}, []
+    for name, lib in libs.items():
+        inst = Instance(lib, "foreign")
+        st_, s = inst.get_state()
+        assert st_ == OK
+        out[name] = s
+        keep.append(inst)
+    yield out
+    for inst, s in zip(keep, out.values(), strict=True):
+        inst.lib.fmi2FreeFMUstate(inst.c, ct.byref(s))
+        inst.free()
+
+
+@pytest.fixture(autouse=True)
+def watchdog():
+    """A hang kills the run with a traceback rather than stalling CI."""
+    faulthandler.dump_traceback_later(max(600, EXAMPLES * 0.5), exit=True)
+    yield
+    faulthandler.cancel_dump_traceback_later()
+
+
+def fuzz_one(libs, foreign_states, which: str, data) -> None:
+    lib = libs[which]
+    other = "controller" if which == "plant" else "plant"
+    fz = Fuzzer(lib, libs[other], data, foreign_states[other])
+    try:
+        fz.run()
+        counts = COUNTS.setdefault(which, [0, 0])
+        counts[0] += 1
+        counts[1] += fz.calls
+        if fz.freed:
+            return
+        # After fmi2Reset, a legal sequence is bit for bit that of a fresh instance.
+        assert lib.fmi2Reset(fz.inst.c) == OK, fz.inst.errors()
+        seq = legal_sequence(data, lib)
+        reused = play(fz.inst, seq)
+        fresh_inst = Instance(lib, "fresh")
+        try:
+            fresh = play(fresh_inst, seq)
+        finally:
+            fresh_inst.free()
+        assert reused[0] == fresh[0], "outputs after fmi2Reset differ from a fresh instance"
+        assert reused[1] == fresh[1], "FMU state after fmi2Reset differs from a fresh instance"
+    finally:
+        fz.close()
+
+
+@SETTINGS
+@given(data=st.data())
+def test_fuzzed_call_sequences_plant(libs, foreign_states, data):
+    fuzz_one(libs, foreign_states, "plant", data)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_fuzzed_call_sequences_controller(libs, foreign_states, data):
+    fuzz_one(libs, foreign_states, "controller", data)
+
+
+def test_report_counts():
+    """Prints the numbers of sequences and calls fuzzed in this run (run with -s)."""
+    for which, (sequences, calls) in COUNTS.items():
+        print(f"\nfuzzed {which}: {sequences} sequences, {calls} calls")
+    if os.environ.get("FUZZ_STATS"):
+        for key, n in sorted(CALLS.items()):
+            print(" ".join(map(str, key)), n)
+
+
+# ------------------------------------------------ regressions found by the fuzzer
+def test_free_instance_frees_the_fmu_states_it_allocated(libs):
+    """fmi2GetFMUstate, then fmi2FreeInstance without fmi2FreeFMUstate: the state's memory
+    came back (it leaked before: FMI 2.0 says fmi2FreeInstance frees all the instance's
+    memory)."""
+    for lib in libs.values():
+        inst = Instance(lib, "leak")
+        assert inst.initialize() == OK
+        for _ in range(3):
+            st_, s = inst.get_state()
+            assert st_ == OK
+            blob = inst.serialize(s)
+            t = ct.c_void_p()
+            assert lib.fmi2DeSerializeFMUstate(inst.c, blob, len(blob), ct.byref(t)) == OK
+        inst.free()
+        assert not inst.outstanding, inst.outstanding
+
+
+def test_corrupted_serialized_state_is_refused(libs):
+    """One changed byte anywhere in a serialized state is refused (before, only the header
+    was checked: a plant state with its integrator dimension changed from 12 to 2**20 was
+    accepted, and the next fmi2DoStep wrote past a stack array in ode.c)."""
+    for lib in libs.values():
+        inst = Instance(lib, "corrupt")
+        assert inst.initialize() == OK
+        st_, s = inst.get_state()
+        blob = inst.serialize(s)
+        for i in list(range(0, len(blob), max(1, len(blob) // 97))) + [len(blob) - 1]:
+            bad = blob[:i] + bytes([blob[i] ^ 0x10]) + blob[i + 1:]
+            t = ct.c_void_p()
+            n = len(inst.messages)
+            assert lib.fmi2DeSerializeFMUstate(inst.c, bad, len(bad), ct.byref(t)) == ERROR, i
+            assert t.value is None and len(inst.messages) == n + 1
+        assert lib.fmi2FreeFMUstate(inst.c, ct.byref(s)) == OK
+        inst.free()
