@@ -152,7 +152,7 @@ $(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h $(COM
 $(BUILD)/bench_controller_step: bench/controller_step.c bench/bench_util.h $(COMMON_SRC) $(FiveBarController_SRC) $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -O3 bench/controller_step.c $(COMMON_SRC) $(FiveBarController_SRC) $(LDLIBS) -o $@
 
-$(BUILD)/bench_closed_loop: bench/closed_loop.c $(HEADERS)
+$(BUILD)/bench_closed_loop: bench/closed_loop.c bench/fmu_dlopen.h $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -O2 bench/closed_loop.c -ldl $(LDLIBS) -o $@
 
 bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_controller_step $(BUILD)/bench_closed_loop
@@ -177,8 +177,8 @@ distclean: clean
 # --- hardening (issue 8): sanitizers, valgrind, fuzzing, soak -------------------------
 # The native check harness (tests/native/fmu_check.c): a closed loop over the FMU binaries,
 # FMU-state round trips, illegal calls, reset, and a count of the FMUs' allocations.
-$(BUILD)/fmu_check: tests/native/fmu_check.c $(BUILD)/fmi-headers/.stamp
-	$(CC) $(ALL_CFLAGS) tests/native/fmu_check.c -ldl $(LDLIBS) -o $@
+$(BUILD)/fmu_check: tests/native/fmu_check.c bench/fmu_dlopen.h $(BUILD)/fmi-headers/.stamp
+	$(CC) $(ALL_CFLAGS) -Ibench tests/native/fmu_check.c -ldl $(LDLIBS) -o $@
 
 # make sanitize: both FMUs built from the same sources with AddressSanitizer and
 # UndefinedBehaviorSanitizer into build/sanitize/ (FMUs in build/sanitize/fmus/), and the FMU
@@ -213,9 +213,9 @@ endef
 $(eval $(call san_rules,FiveBarPlant))
 $(eval $(call san_rules,FiveBarController))
 
-$(SAN_BUILD)/fmu_check: tests/native/fmu_check.c $(BUILD)/fmi-headers/.stamp
+$(SAN_BUILD)/fmu_check: tests/native/fmu_check.c bench/fmu_dlopen.h $(BUILD)/fmi-headers/.stamp
 	mkdir -p $(dir $@)
-	$(CC) $(SAN_CFLAGS) tests/native/fmu_check.c -ldl $(LDLIBS) -o $@
+	$(CC) $(SAN_CFLAGS) -Ibench tests/native/fmu_check.c -ldl $(LDLIBS) -o $@
 
 sanitize-fmus: $(SAN_BUILD)/fmus/FiveBarPlant.fmu $(SAN_BUILD)/fmus/FiveBarController.fmu \
 	$(SAN_BUILD)/fmu_check

@@ -8,7 +8,6 @@
  * prints: "<microseconds per communication step> <theta11 at the end>"
  */
 #define _POSIX_C_SOURCE 199309L
-#include <dlfcn.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -17,17 +16,7 @@
 
 #include "fmi2Functions.h"
 
-typedef struct {
-    void *lib;
-    fmi2InstantiateTYPE *instantiate;
-    fmi2FreeInstanceTYPE *free_instance;
-    fmi2SetupExperimentTYPE *setup;
-    fmi2EnterInitializationModeTYPE *enter_init;
-    fmi2ExitInitializationModeTYPE *exit_init;
-    fmi2GetRealTYPE *get_real;
-    fmi2SetRealTYPE *set_real;
-    fmi2DoStepTYPE *do_step;
-} fmu_api;
+#include "fmu_dlopen.h"
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                    fmi2String category, fmi2String message, ...)
@@ -37,35 +26,6 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     (void)category;
     if (status > fmi2Warning)
         fprintf(stderr, "FMU error: %s\n", message);
-}
-
-static void *symbol(void *lib, const char *name)
-{
-    void *s = dlsym(lib, name);
-    if (!s) {
-        fprintf(stderr, "missing symbol %s\n", name);
-        exit(1);
-    }
-    return s;
-}
-
-static fmu_api load(const char *path)
-{
-    fmu_api a;
-    a.lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!a.lib) {
-        fprintf(stderr, "cannot load %s: %s\n", path, dlerror());
-        exit(1);
-    }
-    *(void **)&a.instantiate = symbol(a.lib, "fmi2Instantiate");
-    *(void **)&a.free_instance = symbol(a.lib, "fmi2FreeInstance");
-    *(void **)&a.setup = symbol(a.lib, "fmi2SetupExperiment");
-    *(void **)&a.enter_init = symbol(a.lib, "fmi2EnterInitializationMode");
-    *(void **)&a.exit_init = symbol(a.lib, "fmi2ExitInitializationMode");
-    *(void **)&a.get_real = symbol(a.lib, "fmi2GetReal");
-    *(void **)&a.set_real = symbol(a.lib, "fmi2SetReal");
-    *(void **)&a.do_step = symbol(a.lib, "fmi2DoStep");
-    return a;
 }
 
 static double now(void)
@@ -94,7 +54,7 @@ int main(int argc, char **argv)
         return 2;
     }
     const int repeats = argc > 9 ? atoi(argv[9]) : 10;
-    fmu_api P = load(argv[1]), C = load(argv[3]);
+    fmu_api P = fmu_load(argv[1]), C = fmu_load(argv[3]);
     const fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     const int steps = 2000;
     const double h = 1e-3;

@@ -30,11 +30,12 @@ T_SIM = 2.0
 H = 1e-3
 
 
-def native_closed_loop() -> float:
-    """Microseconds per step of the native C master over the shipped binaries."""
-    args = [str(require(BUILD_DIR / "bench_closed_loop"))]
-    vr = {}
-    for fmu in (PLANT_FMU, CONTROLLER_FMU):
+def native_host_args(plant_fmu: Path = PLANT_FMU,
+                     controller_fmu: Path = CONTROLLER_FMU) -> list[str]:
+    """The arguments of the native C hosts (bench/closed_loop.c, tests/native/fmu_check.c):
+    both binaries, their GUIDs and the value references of the exchanged variables."""
+    args, vr = [], {}
+    for fmu in (plant_fmu, controller_fmu):
         directory, md, _ = _unpacked(str(require(fmu)))
         ident = md.coSimulation.modelIdentifier
         args += [str(Path(directory) / "binaries" / "linux64" / f"{ident}.so"), md.guid]
@@ -42,6 +43,12 @@ def native_closed_loop() -> float:
     for ident in ("FiveBarPlant", "FiveBarController"):
         args.append(",".join(str(vr[ident][n]) for n in MEASURED))
         args.append(",".join(str(vr[ident][n]) for n in ("i1", "i2")))
+    return args
+
+
+def native_closed_loop() -> float:
+    """Microseconds per step of the native C master over the shipped binaries."""
+    args = [str(require(BUILD_DIR / "bench_closed_loop"))] + native_host_args()
     out = subprocess.run(args + ["20"], capture_output=True, text=True, check=True).stdout
     return float(out.split()[0])
 

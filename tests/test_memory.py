@@ -17,11 +17,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from harness import unpacked
 
+from orchestration.bench import native_host_args
 from orchestration.paths import BUILD_DIR, RESULTS_DIR, require
 
-MEASURED = ("theta11", "theta21", "omega11", "omega21")
 SANITIZED = "libasan" in os.environ.get("LD_PRELOAD", "")
 
 
@@ -30,17 +29,8 @@ def check_binary() -> Path:
 
 
 def harness_args(plant_fmu, controller_fmu) -> list[str]:
-    """The binaries, GUIDs and value references, as bench/closed_loop.c takes them."""
-    args, vrs = [], {}
-    for fmu in (plant_fmu, controller_fmu):
-        directory, md = unpacked(str(fmu))
-        ident = md.coSimulation.modelIdentifier
-        args += [str(Path(directory) / "binaries" / "linux64" / f"{ident}.so"), md.guid]
-        vrs[ident] = {v.name: v.valueReference for v in md.modelVariables}
-    for ident in ("FiveBarPlant", "FiveBarController"):
-        args.append(",".join(str(vrs[ident][n]) for n in MEASURED))
-        args.append(",".join(str(vrs[ident][n]) for n in ("i1", "i2")))
-    return args
+    """The binaries, GUIDs and value references, as the native hosts take them."""
+    return native_host_args(plant_fmu, controller_fmu)
 
 
 def test_native_harness_checks_pass(plant_fmu, controller_fmu):

@@ -19,7 +19,6 @@
  * Exit status 0 when every check holds; it prints one summary line.
  */
 #define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -27,24 +26,7 @@
 
 #include "fmi2Functions.h"
 
-typedef struct {
-    void *lib;
-    fmi2InstantiateTYPE *instantiate;
-    fmi2FreeInstanceTYPE *free_instance;
-    fmi2SetupExperimentTYPE *setup;
-    fmi2EnterInitializationModeTYPE *enter_init;
-    fmi2ExitInitializationModeTYPE *exit_init;
-    fmi2ResetTYPE *reset;
-    fmi2GetRealTYPE *get_real;
-    fmi2SetRealTYPE *set_real;
-    fmi2DoStepTYPE *do_step;
-    fmi2GetFMUstateTYPE *get_state;
-    fmi2SetFMUstateTYPE *set_state;
-    fmi2FreeFMUstateTYPE *free_state;
-    fmi2SerializedFMUstateSizeTYPE *serial_size;
-    fmi2SerializeFMUstateTYPE *serialize;
-    fmi2DeSerializeFMUstateTYPE *deserialize;
-} fmu_api;
+#include "fmu_dlopen.h"
 
 static long n_alloc, n_outstanding, n_errors_logged, n_warnings_logged;
 
@@ -78,44 +60,6 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
         n_warnings_logged++;
     if (getenv("FMU_CHECK_VERBOSE"))
         fprintf(stderr, "[%d] %s: %s\n", (int)status, name, message);
-}
-
-static void *symbol(void *lib, const char *name)
-{
-    void *s = dlsym(lib, name);
-    if (!s) {
-        fprintf(stderr, "missing symbol %s\n", name);
-        exit(1);
-    }
-    return s;
-}
-
-#define SYM(field, name) *(void **)&a.field = symbol(a.lib, name)
-
-static fmu_api load(const char *path)
-{
-    fmu_api a;
-    a.lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!a.lib) {
-        fprintf(stderr, "cannot load %s: %s\n", path, dlerror());
-        exit(1);
-    }
-    SYM(instantiate, "fmi2Instantiate");
-    SYM(free_instance, "fmi2FreeInstance");
-    SYM(setup, "fmi2SetupExperiment");
-    SYM(enter_init, "fmi2EnterInitializationMode");
-    SYM(exit_init, "fmi2ExitInitializationMode");
-    SYM(reset, "fmi2Reset");
-    SYM(get_real, "fmi2GetReal");
-    SYM(set_real, "fmi2SetReal");
-    SYM(do_step, "fmi2DoStep");
-    SYM(get_state, "fmi2GetFMUstate");
-    SYM(set_state, "fmi2SetFMUstate");
-    SYM(free_state, "fmi2FreeFMUstate");
-    SYM(serial_size, "fmi2SerializedFMUstateSize");
-    SYM(serialize, "fmi2SerializeFMUstate");
-    SYM(deserialize, "fmi2DeSerializeFMUstate");
-    return a;
 }
 
 static int failures;
@@ -196,7 +140,7 @@ int main(int argc, char **argv)
                 "VR_I_PLANT(2) VR_MEAS_CTRL(4) VR_I_CTRL(2) [SECONDS]\n", argv[0]);
         return 2;
     }
-    fmu_api P = load(argv[1]), C = load(argv[3]);
+    fmu_api P = fmu_load(argv[1]), C = fmu_load(argv[3]);
     loop L = {&P, &C, NULL, NULL, {0}, {0}, {0}, {0}};
     if (sscanf(argv[5], "%u,%u,%u,%u", &L.mp[0], &L.mp[1], &L.mp[2], &L.mp[3]) != 4 ||
         sscanf(argv[6], "%u,%u", &L.ip[0], &L.ip[1]) != 2 ||
