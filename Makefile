@@ -146,13 +146,13 @@ update-reference: fmus
 	$(PY) -m orchestration.reference update
 
 # --- benchmarks --------------------------------------------------------------
-$(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h $(COMMON_SRC) $(FiveBarPlant_SRC) $(HEADERS)
+$(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h bench/host_util.h $(COMMON_SRC) $(FiveBarPlant_SRC) $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -O3 bench/plant_freeswing.c $(COMMON_SRC) $(FiveBarPlant_SRC) $(LDLIBS) -o $@
 
-$(BUILD)/bench_controller_step: bench/controller_step.c bench/bench_util.h $(COMMON_SRC) $(FiveBarController_SRC) $(HEADERS)
+$(BUILD)/bench_controller_step: bench/controller_step.c bench/bench_util.h bench/host_util.h $(COMMON_SRC) $(FiveBarController_SRC) $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -O3 bench/controller_step.c $(COMMON_SRC) $(FiveBarController_SRC) $(LDLIBS) -o $@
 
-$(BUILD)/bench_closed_loop: bench/closed_loop.c bench/fmu_dlopen.h $(HEADERS)
+$(BUILD)/bench_closed_loop: bench/closed_loop.c bench/fmu_dlopen.h bench/host_util.h $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -O2 bench/closed_loop.c -ldl $(LDLIBS) -o $@
 
 bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_controller_step $(BUILD)/bench_closed_loop

@@ -10,23 +10,7 @@
 
 #include "fmi2Functions.h"
 #include "fmu.h"
-
-static void bench_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                         fmi2String category, fmi2String message, ...)
-{
-    (void)env;
-    (void)name;
-    (void)category;
-    if (status > fmi2Warning)
-        fprintf(stderr, "FMU error: %s\n", message);
-}
-
-static double bench_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+#include "host_util.h"
 
 static fmi2ValueReference bench_vr(const char *name)
 {

@@ -17,23 +17,7 @@
 #include "fmi2Functions.h"
 
 #include "fmu_dlopen.h"
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...)
-{
-    (void)env;
-    (void)name;
-    (void)category;
-    if (status > fmi2Warning)
-        fprintf(stderr, "FMU error: %s\n", message);
-}
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+#include "host_util.h"
 
 /* The value references come from the command line (orchestration.bench reads them from
  * the FMUs' modelDescription.xml). */
@@ -55,7 +39,7 @@ int main(int argc, char **argv)
     }
     const int repeats = argc > 9 ? atoi(argv[9]) : 10;
     fmu_api P = fmu_load(argv[1]), C = fmu_load(argv[3]);
-    const fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    const fmi2CallbackFunctions cb = {bench_logger, calloc, free, NULL, NULL};
     const int steps = 2000;
     const double h = 1e-3;
     double best = 1e300;
@@ -72,7 +56,7 @@ int main(int argc, char **argv)
         P.set_real(p, ip, 2, cur);
         if (P.exit_init(p) > fmi2Warning || C.exit_init(c) > fmi2Warning)
             return 1;
-        const double t0 = now();
+        const double t0 = bench_now();
         for (int k = 0; k < steps; ++k) {
             P.get_real(p, mp, 4, meas);
             C.set_real(c, mc, 4, meas);
@@ -82,7 +66,7 @@ int main(int argc, char **argv)
                 C.do_step(c, k * h, h, fmi2True) > fmi2Warning)
                 return 1;
         }
-        const double dt = now() - t0;
+        const double dt = bench_now() - t0;
         best = fmin(best, dt);
         P.get_real(p, mp, 4, meas);
         P.free_instance(p);
