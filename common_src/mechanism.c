@@ -1,6 +1,8 @@
 /* mechanism.c - five-bar kinematics and dynamics; see mechanism.h. */
 #include "mechanism.h"
 
+#include "linalg.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -153,59 +155,6 @@ void fb_Adot(const fb_params *p, const double q[6], const double dq[6], double A
     Ad[3 * 6 + Q22] = l2 * s212 * w22;
 }
 
-fb_status fb_solve(int n, double *M, double *b, int nrhs, double tol)
-{
-    double scale = 0.0;
-    for (int i = 0; i < n * n; ++i) {
-        if (!isfinite(M[i]))
-            return FB_NOT_FINITE;
-        if (fabs(M[i]) > scale)
-            scale = fabs(M[i]);
-    }
-    if (scale == 0.0)
-        return FB_SINGULAR;
-    for (int k = 0; k < n; ++k) {
-        int piv = k;
-        for (int i = k + 1; i < n; ++i)
-            if (fabs(M[i * n + k]) > fabs(M[piv * n + k]))
-                piv = i;
-        if (!(fabs(M[piv * n + k]) > tol * scale))
-            return FB_SINGULAR;
-        if (piv != k) {
-            for (int j = 0; j < n; ++j) {
-                double t = M[k * n + j];
-                M[k * n + j] = M[piv * n + j];
-                M[piv * n + j] = t;
-            }
-            for (int j = 0; j < nrhs; ++j) {
-                double t = b[k * nrhs + j];
-                b[k * nrhs + j] = b[piv * nrhs + j];
-                b[piv * nrhs + j] = t;
-            }
-        }
-        for (int i = k + 1; i < n; ++i) {
-            const double f = M[i * n + k] / M[k * n + k];
-            if (f == 0.0)
-                continue;
-            for (int j = k; j < n; ++j)
-                M[i * n + j] -= f * M[k * n + j];
-            for (int j = 0; j < nrhs; ++j)
-                b[i * nrhs + j] -= f * b[k * nrhs + j];
-        }
-    }
-    for (int k = n - 1; k >= 0; --k)
-        for (int j = 0; j < nrhs; ++j) {
-            double s = b[k * nrhs + j];
-            for (int i = k + 1; i < n; ++i)
-                s -= M[k * n + i] * b[i * nrhs + j];
-            b[k * nrhs + j] = s / M[k * n + k];
-        }
-    for (int i = 0; i < n * nrhs; ++i)
-        if (!isfinite(b[i]))
-            return FB_NOT_FINITE;
-    return FB_OK;
-}
-
 /* Relative pivot tolerance of the small solves: below it a matrix is
  * treated as singular. */
 #define FB_PIVOT_TOL 1.0e-13
@@ -217,12 +166,17 @@ static void extract_AQp(const double A[24], double AQp[16])
             AQp[r * 4 + c] = A[r * 6 + kPassive[c]];
 }
 
+static fb_status solve_status(la_status st)
+{
+    return st == LA_OK ? FB_OK : st == LA_SINGULAR ? FB_SINGULAR : FB_NOT_FINITE;
+}
+
 /* Solves (A Qp) Z = B for a 4x2 right-hand side B (overwritten by Z). */
 static fb_status solve_AQp(const double A[24], double B[8])
 {
     double AQp[16];
     extract_AQp(A, AQp);
-    return fb_solve(4, AQp, B, 2, FB_PIVOT_TOL);
+    return solve_status(la_solve(4, AQp, B, 2, FB_PIVOT_TOL));
 }
 
 fb_status fb_C(const fb_params *p, const double q[6], double C[12])
@@ -290,7 +244,7 @@ double fb_cond_AQp(const fb_params *p, const double q[6])
     }
     for (int i = 0; i < 4; ++i)
         inv[i * 4 + i] = 1.0;
-    if (fb_solve(4, AQp, inv, 4, 1e-15) != FB_OK)
+    if (la_solve(4, AQp, inv, 4, 1e-15) != LA_OK)
         return INFINITY;
     double norm_inv = 0.0;
     for (int c = 0; c < 4; ++c) {

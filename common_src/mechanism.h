@@ -141,11 +141,6 @@ fb_status fb_inverse_dynamics(const fb_params *p, const double q[6], const doubl
 void fb_energy(const fb_params *p, const double q[6], const double dq[6], double *kinetic,
                double *potential);
 
-/* Small dense solver used by the model: solves the n x n system M x = b in
- * place by LU with partial pivoting (M and b are overwritten, x in b).
- * Returns FB_SINGULAR when a pivot is below tol * max|M|. n <= 8. */
-fb_status fb_solve(int n, double *M, double *b, int nrhs, double tol);
-
 #if defined(__GNUC__) && !defined(FIVEBAR_EXPORT_INTERNALS)
 #pragma GCC visibility pop
 #endif
