@@ -21,11 +21,16 @@ CFLAGS  ?= -O2 -g
 ALL_CFLAGS := -std=c11 $(WARN) $(CFLAGS) -Icommon_src -I$(BUILD)/fmi-headers
 LDLIBS  := -lm
 
-COMMON_SRC := common_src/fmu.c common_src/mechanism.c common_src/ode.c
+# The shared sources each FMU is compiled from: the FMI layer, the mechanism model, the
+# integrator (plants), the outer loop (controllers) and the small solver.
+FiveBarPlant_COMMON        := fmu.c mechanism.c linalg.c ode.c
+FiveBarController_COMMON   := fmu.c mechanism.c linalg.c outer_loop.c
+RRRSerialPlant_COMMON      := fmu.c rrr.c ode.c
+RRRSerialController_COMMON := fmu.c rrr.c linalg.c outer_loop.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing timedomain sweep design reproduce update-reference test lint bench clean distclean venv
+.PHONY: all fmus freeswing timedomain sweep design rrr reproduce update-reference test lint bench clean distclean venv
 
 all: reproduce
 
@@ -46,27 +51,27 @@ $(BUILD)/fmi-headers/.stamp: $(VENV_STAMP)
 HEADERS := $(BUILD)/fmi-headers/.stamp $(COMMON_HDR)
 
 # --- the FMUs: one rule set per model ------------------------------------------
-# $(call fmu_rules,MODEL_IDENTIFIER,SOURCE_DIR)
+# $(call fmu_rules,MODEL_IDENTIFIER,SOURCE_DIR); MODEL_IDENTIFIER_COMMON lists its shared sources.
 # The FMU holds modelDescription.xml (with the <SourceFiles> list), the binary, sources/
 # (every .c and .h it is compiled from, flat, for `fmpy compile` and other importers),
 # documentation/index.html (md_gen --html, with SOURCE_DIR/about.html) and model.png.
 define fmu_rules
 $(1)_DIR := $(BUILD)/$(1)
 $(1)_BIN := $$($(1)_DIR)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB)
-$(1)_SRC := $(wildcard $(2)/*.c)
+$(1)_SRC := $(addprefix common_src/,$($(1)_COMMON)) $(wildcard $(2)/*.c)
 $(1)_PACKAGED := $$($(1)_DIR)/modelDescription.xml $$($(1)_DIR)/documentation/index.html \
 	$$($(1)_DIR)/model.png $$($(1)_DIR)/sources.stamp
 
-$$($(1)_BIN): $(COMMON_SRC) $$($(1)_SRC) $(HEADERS)
+$$($(1)_BIN): $$($(1)_SRC) $(HEADERS)
 	mkdir -p $$(dir $$@)
-	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared $(COMMON_SRC) $$($(1)_SRC) $(LDLIBS) -o $$@
+	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared $$($(1)_SRC) $(LDLIBS) -o $$@
 
-$(BUILD)/md_gen_$(1): common_src/md_gen.c $(COMMON_SRC) $$($(1)_SRC) $(HEADERS)
-	$(CC) $(ALL_CFLAGS) common_src/md_gen.c $(COMMON_SRC) $$($(1)_SRC) $(LDLIBS) -o $$@
+$(BUILD)/md_gen_$(1): common_src/md_gen.c $$($(1)_SRC) $(HEADERS)
+	$(CC) $(ALL_CFLAGS) common_src/md_gen.c $$($(1)_SRC) $(LDLIBS) -o $$@
 
 $$($(1)_DIR)/modelDescription.xml: $(BUILD)/md_gen_$(1)
 	mkdir -p $$(dir $$@)
-	$(BUILD)/md_gen_$(1) $$(notdir $(COMMON_SRC) $$($(1)_SRC)) > $$@.tmp && mv $$@.tmp $$@
+	$(BUILD)/md_gen_$(1) $$(notdir $$($(1)_SRC)) > $$@.tmp && mv $$@.tmp $$@
 
 $$($(1)_DIR)/documentation/index.html: $(BUILD)/md_gen_$(1) $(2)/about.html
 	mkdir -p $$(dir $$@)
@@ -76,7 +81,7 @@ $$($(1)_DIR)/model.png: tools/fmu_icon.py $(VENV_STAMP)
 	mkdir -p $$(dir $$@)
 	$(PY) tools/fmu_icon.py $(1) $$@
 
-$$($(1)_DIR)/sources.stamp: $(COMMON_SRC) $(COMMON_HDR) $$($(1)_SRC) $(wildcard $(2)/*.h)
+$$($(1)_DIR)/sources.stamp: $(COMMON_HDR) $$($(1)_SRC) $(wildcard $(2)/*.h)
 	rm -rf $$($(1)_DIR)/sources
 	mkdir -p $$($(1)_DIR)/sources
 	cp $$^ $$($(1)_DIR)/sources/
@@ -91,6 +96,10 @@ endef
 
 $(eval $(call fmu_rules,FiveBarPlant,plant_src))
 $(eval $(call fmu_rules,FiveBarController,controller_src))
+$(eval $(call fmu_rules,RRRSerialPlant,rrr_plant_src))
+$(eval $(call fmu_rules,RRRSerialController,rrr_controller_src))
+FMUS := fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu fmus/RRRSerialPlant.fmu \
+	fmus/RRRSerialController.fmu
 
 # The closed loop as one SSP 1.0 file: both FMUs, the six connections, the thesis scenario.
 fmus/FiveBarClosedLoop.ssp: fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu tools/make_ssp.py \
@@ -104,9 +113,16 @@ fmus/FiveBarClosedLoop.fmu: fmus/FiveBarClosedLoop.ssp tools/make_container.py
 # --- the mechanism model as a plain library, for tests and analyses ---------
 MECH_LIB := $(BUILD)/libfivebar_mechanism.$(SHLIB)
 
-$(MECH_LIB): common_src/mechanism.c common_src/mechanism.h
+$(MECH_LIB): common_src/mechanism.c common_src/linalg.c common_src/mechanism.h common_src/linalg.h
 	mkdir -p $(BUILD)
-	$(CC) $(ALL_CFLAGS) -DFIVEBAR_EXPORT_INTERNALS -fPIC -shared common_src/mechanism.c $(LDLIBS) -o $@
+	$(CC) $(ALL_CFLAGS) -DFIVEBAR_EXPORT_INTERNALS -fPIC -shared common_src/mechanism.c \
+		common_src/linalg.c $(LDLIBS) -o $@
+
+RRR_LIB := $(BUILD)/librrr_mechanism.$(SHLIB)
+
+$(RRR_LIB): common_src/rrr.c common_src/rrr.h
+	mkdir -p $(BUILD)
+	$(CC) $(ALL_CFLAGS) -DFIVEBAR_EXPORT_INTERNALS -fPIC -shared common_src/rrr.c $(LDLIBS) -o $@
 
 # --- the master's native inner loop (loaded with ctypes by orchestration.master) ---
 COSIM_LIB := $(BUILD)/libfivebar_cosim.$(SHLIB)
@@ -115,8 +131,7 @@ $(COSIM_LIB): master_src/cosim_loop.c $(BUILD)/fmi-headers/.stamp
 	mkdir -p $(BUILD)
 	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared master_src/cosim_loop.c $(LDLIBS) -o $@
 
-fmus: fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu fmus/FiveBarClosedLoop.ssp $(MECH_LIB) \
-	$(COSIM_LIB)
+fmus: $(FMUS) fmus/FiveBarClosedLoop.ssp $(MECH_LIB) $(RRR_LIB) $(COSIM_LIB)
 
 # --- scenarios ---------------------------------------------------------------
 freeswing: fmus
@@ -137,6 +152,10 @@ sweep: fmus
 design: fmus
 	$(PY) -m orchestration design $(if $(JOBS),--jobs $(JOBS))
 
+# The RRR arm of section 4.1 (Figs 11-12): results/rrr/.  Options: make rrr FREQS=0.5,1,2
+rrr: fmus
+	$(PY) -m orchestration rrr $(if $(FREQS),--freqs $(FREQS))
+
 # The whole study and its report (results/report/index.html); QUICK=1 for a first look.
 reproduce: fmus
 	$(PY) -m orchestration reproduce $(if $(QUICK),--quick) $(if $(JOBS),--jobs $(JOBS))
@@ -146,11 +165,11 @@ update-reference: fmus
 	$(PY) -m orchestration.reference update
 
 # --- benchmarks --------------------------------------------------------------
-$(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h bench/host_util.h $(COMMON_SRC) $(FiveBarPlant_SRC) $(HEADERS)
-	$(CC) $(ALL_CFLAGS) -O3 bench/plant_freeswing.c $(COMMON_SRC) $(FiveBarPlant_SRC) $(LDLIBS) -o $@
+$(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h bench/host_util.h $(FiveBarPlant_SRC) $(HEADERS)
+	$(CC) $(ALL_CFLAGS) -O3 bench/plant_freeswing.c $(FiveBarPlant_SRC) $(LDLIBS) -o $@
 
-$(BUILD)/bench_controller_step: bench/controller_step.c bench/bench_util.h bench/host_util.h $(COMMON_SRC) $(FiveBarController_SRC) $(HEADERS)
-	$(CC) $(ALL_CFLAGS) -O3 bench/controller_step.c $(COMMON_SRC) $(FiveBarController_SRC) $(LDLIBS) -o $@
+$(BUILD)/bench_controller_step: bench/controller_step.c bench/bench_util.h bench/host_util.h $(FiveBarController_SRC) $(HEADERS)
+	$(CC) $(ALL_CFLAGS) -O3 bench/controller_step.c $(FiveBarController_SRC) $(LDLIBS) -o $@
 
 $(BUILD)/bench_closed_loop: bench/closed_loop.c bench/fmu_dlopen.h bench/host_util.h $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -O2 bench/closed_loop.c -ldl $(LDLIBS) -o $@
@@ -194,12 +213,12 @@ SAN_ENV     = LD_PRELOAD="$$($(CC) -print-file-name=libasan.so) $$($(CC) -print-
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 FIVEBAR_FMU_DIR=$(abspath $(SAN_BUILD)/fmus)
 SAN_TESTS  := tests/test_plant_fmu.py tests/test_controller_fmu.py tests/test_fuzz.py \
 	tests/test_bad_inputs.py tests/test_concurrency.py tests/test_determinism.py \
-	tests/test_memory.py
+	tests/test_memory.py tests/test_rrr_plant.py
 
 define san_rules
-$(SAN_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB): $(COMMON_SRC) $$($(1)_SRC) $(HEADERS)
+$(SAN_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB): $$($(1)_SRC) $(HEADERS)
 	mkdir -p $$(dir $$@)
-	$(CC) $(SAN_CFLAGS) -fPIC -fvisibility=hidden -shared $(COMMON_SRC) $$($(1)_SRC) $(LDLIBS) -o $$@
+	$(CC) $(SAN_CFLAGS) -fPIC -fvisibility=hidden -shared $$($(1)_SRC) $(LDLIBS) -o $$@
 
 $(SAN_BUILD)/fmus/$(1).fmu: $(SAN_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB) $$($(1)_PACKAGED)
 	mkdir -p $$(dir $$@)
@@ -212,13 +231,14 @@ endef
 
 $(eval $(call san_rules,FiveBarPlant))
 $(eval $(call san_rules,FiveBarController))
+$(eval $(call san_rules,RRRSerialPlant))
+$(eval $(call san_rules,RRRSerialController))
 
 $(SAN_BUILD)/fmu_check: tests/native/fmu_check.c bench/fmu_dlopen.h $(BUILD)/fmi-headers/.stamp
 	mkdir -p $(dir $@)
 	$(CC) $(SAN_CFLAGS) -Ibench tests/native/fmu_check.c -ldl $(LDLIBS) -o $@
 
-sanitize-fmus: $(SAN_BUILD)/fmus/FiveBarPlant.fmu $(SAN_BUILD)/fmus/FiveBarController.fmu \
-	$(SAN_BUILD)/fmu_check
+sanitize-fmus: $(addprefix $(SAN_BUILD)/,$(FMUS)) $(SAN_BUILD)/fmu_check
 
 sanitize: fmus sanitize-fmus
 	$(SAN_ENV) FIVEBAR_FMU_CHECK=$(abspath $(SAN_BUILD)/fmu_check) \

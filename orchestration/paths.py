@@ -15,9 +15,12 @@ RESULTS_DIR = ROOT / "results"
 
 PLANT_FMU = FMU_DIR / "FiveBarPlant.fmu"
 CONTROLLER_FMU = FMU_DIR / "FiveBarController.fmu"
+RRR_PLANT_FMU = FMU_DIR / "RRRSerialPlant.fmu"
+RRR_CONTROLLER_FMU = FMU_DIR / "RRRSerialController.fmu"
 
 _SHLIB = "dylib" if sys.platform == "darwin" else "so"
 MECHANISM_LIB = BUILD_DIR / f"libfivebar_mechanism.{_SHLIB}"
+RRR_LIB = BUILD_DIR / f"librrr_mechanism.{_SHLIB}"
 COSIM_LIB = BUILD_DIR / f"libfivebar_cosim.{_SHLIB}"
 
 

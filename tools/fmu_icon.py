@@ -1,10 +1,13 @@
 """Writes an FMU's model.png (128 x 128 RGBA) at build time: no binary in the repository.
 
-usage: python tools/fmu_icon.py FiveBarPlant|FiveBarController OUT.png
+usage: python tools/fmu_icon.py MODEL OUT.png
+  MODEL: FiveBarPlant, FiveBarController, RRRSerialPlant or RRRSerialController
 
 The plant's icon is the five-bar linkage at its start pose (Table 3 lengths, end effector at
 (0, 0.108) m, elbows out); the controller's is the reference circle of eq. 4.12 with the
-linkage drawn faint inside it.  Standard library only; the output is the same byte for byte
+linkage drawn faint inside it.  The RRR arm's icons are the arm seen from the side at the start
+of its reference, q = [0, 0.3, -0.5] rad (Table 2 lengths), the controller's drawn faint with the
+tip ringed.  Standard library only; the output is the same byte for byte
 on every run.
 """
 
@@ -70,8 +73,37 @@ def shapes(model: str):
     return out
 
 
+RRR_Q = (0.3, -0.5)  # shoulder and elbow at the start of the RRR reference [rad]
+RRR_SCALE = SIZE / 2.8  # pixels per metre: a 2.8 m square
+
+
+def rrr_shapes(model: str):
+    """The RRR arm from the side (x0 to the right, z0 up): column, upper arm, forearm."""
+    def px(x: float, z: float) -> tuple[float, float]:
+        return (SIZE / 2 + (x - 0.9) * RRR_SCALE, SIZE / 2 - (z - 0.7) * RRR_SCALE)
+
+    q2, q3 = RRR_Q
+    base, shoulder = (0.0, 0.0), (0.0, 1.0)
+    elbow_ = (math.cos(q2), 1.0 + math.sin(q2))
+    tip = (elbow_[0] + math.cos(q2 + q3), elbow_[1] + math.sin(q2 + q3))
+    controller = model == "RRRSerialController"
+    link = (190, 190, 200) if controller else (40, 70, 140)
+    joint = (200, 200, 205) if controller else (220, 90, 40)
+    out = [("segment", (px(-0.5, -0.05), px(0.5, -0.05)), 2.0, (90, 90, 90))]
+    pts = [px(*p) for p in (base, shoulder, elbow_, tip)]
+    for a, b in zip(pts, pts[1:], strict=False):
+        out.append(("segment", (a, b), 3.5, link))
+    out.append(("disc", (pts[0], 6.0), 0.0, (60, 60, 60)))
+    for p in pts[1:3]:
+        out.append(("disc", (p, 4.5), 0.0, joint))
+    if controller:
+        out.append(("ring", (pts[3], 0.25 * RRR_SCALE), 3.0, (30, 110, 200)))
+        out.append(("disc", (pts[3], 6.0), 0.0, (220, 90, 40)))
+    return out
+
+
 def render(model: str) -> bytes:
-    items = shapes(model)
+    items = rrr_shapes(model) if model.startswith("RRR") else shapes(model)
     rows = bytearray()
     for j in range(SIZE):
         rows.append(0)  # filter: none
@@ -108,7 +140,8 @@ def png(raw: bytes) -> bytes:
 
 
 def main(argv: list[str]) -> int:
-    if len(argv) != 3 or argv[1] not in ("FiveBarPlant", "FiveBarController"):
+    if len(argv) != 3 or argv[1] not in ("FiveBarPlant", "FiveBarController",
+                                            "RRRSerialPlant", "RRRSerialController"):
         print(__doc__.split("\n\n")[1], file=sys.stderr)
         return 2
     with open(argv[2], "wb") as f:

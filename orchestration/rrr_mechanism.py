@@ -1,0 +1,190 @@
+"""Python access to the C model of the 3-DOF RRR spatial serial arm (``common_src/rrr.c``).
+
+The formulas live in C only, in the library the RRR FMUs are compiled from; this
+module is a thin ``ctypes`` binding of ``build/librrr_mechanism.so`` for tests and
+analyses, in the manner of :mod:`orchestration.mechanism`.
+
+Conventions (SPEC section 6): standard Denavit-Hartenberg parameters of the thesis's
+Table 1, ``q = [q1, q2, q3]`` (column, shoulder, elbow relative to link 2), gravity along
+``-z0``.  ``M`` and ``C`` are 3x3, the Christoffel symbols ``D[i, j, k]`` (0-based) are
+``D_(i+1)(j+1)(k+1)`` of eq. 4.3.
+"""
+
+from __future__ import annotations
+
+import ctypes as ct
+from dataclasses import asdict, dataclass, fields
+from functools import lru_cache
+
+import numpy as np
+
+from .mechanism import MechanismError, _check, _ptr, _vec
+from .paths import RRR_LIB, require
+
+__all__ = ["RRRParams", "RRRArm", "MechanismError"]
+
+_D = ct.c_double
+_PD = ct.POINTER(ct.c_double)
+
+
+@dataclass(frozen=True)
+class RRRParams:
+    """Parameters of the RRR arm: Table 2 of the thesis, with ``g = 9.8`` (SPEC section 6).
+
+    Masses in kg, lengths in m, inertias about the centres of mass in the DH frame-i axes
+    in kg.m2, ``g`` in m/s2.  ``Jy1 = 1.6667`` (a rod's transverse moment) is kept for
+    the vertical axis as the thesis does (SPEC section 6, erratum 7).
+    """
+
+    m1: float = 20.0
+    m2: float = 20.0
+    m3: float = 5.0
+    l1: float = 1.0
+    l2: float = 1.0
+    l3: float = 1.0
+    lg1: float = 0.75
+    lg2: float = 0.75
+    lg3: float = 0.5
+    Jx1: float = 1.6667
+    Jy1: float = 1.6667
+    Jz1: float = 0.0
+    Jx2: float = 0.0
+    Jy2: float = 1.6667
+    Jz2: float = 1.6667
+    Jx3: float = 0.0
+    Jy3: float = 0.4167
+    Jz3: float = 0.4167
+    g: float = 9.8
+
+    def _c(self) -> _RRRParams:
+        return _RRRParams(**asdict(self))
+
+
+# The C struct has the fields of RRRParams in the same order.
+class _RRRParams(ct.Structure):
+    _fields_ = [(f.name, _D) for f in fields(RRRParams)]
+
+
+_PP = ct.POINTER(_RRRParams)
+
+
+@lru_cache(maxsize=1)
+def _lib() -> ct.CDLL:
+    lib = ct.CDLL(str(require(RRR_LIB)))
+    sig = {
+        "rrr_params_nominal": (None, [_PP]),
+        "rrr_params_check": (ct.c_int, [_PP, ct.c_char_p, ct.c_size_t]),
+        "rrr_mass_matrix": (None, [_PP, _PD, _PD]),
+        "rrr_christoffel": (None, [_PP, _PD, _PD]),
+        "rrr_coriolis_matrix": (None, [_PP, _PD, _PD, _PD]),
+        "rrr_coriolis": (None, [_PP, _PD, _PD, _PD]),
+        "rrr_gravity": (None, [_PP, _PD, _PD]),
+        "rrr_model_terms": (None, [_PP, _PD, _PD, _PD, _PD]),
+        "rrr_forward_dynamics": (ct.c_int, [_PP, _PD, _PD, _PD, _PD]),
+        "rrr_inverse_dynamics": (None, [_PP, _PD, _PD, _PD, _PD]),
+        "rrr_energy": (None, [_PP, _PD, _PD, _PD, _PD]),
+        "rrr_tip": (None, [_PP, _PD, _PD]),
+    }
+    for name, (res, args) in sig.items():
+        f = getattr(lib, name)
+        f.restype = res
+        f.argtypes = args
+    return lib
+
+
+def nominal_params_from_c() -> RRRParams:
+    """The nominal parameters as the C library defines them (``rrr_params_nominal``)."""
+    p = _RRRParams()
+    _lib().rrr_params_nominal(ct.byref(p))
+    return RRRParams(**{f.name: getattr(p, f.name) for f in fields(RRRParams)})
+
+
+def check_params(params: RRRParams) -> str:
+    """Run ``rrr_params_check``; returns ``""`` when the parameters are physical, else the
+    C library's message (naming the parameter or the condition)."""
+    buf = ct.create_string_buffer(512)
+    status = _lib().rrr_params_check(ct.byref(params._c()), buf, len(buf))
+    return "" if status == 0 else buf.value.decode()
+
+
+class RRRArm:
+    """The RRR arm model for one parameter set.
+
+    Parameters
+    ----------
+    params
+        The parameters (default: Table 2).  Non-physical parameters raise
+        :class:`MechanismError` with the message of ``rrr_params_check``.
+    """
+
+    def __init__(self, params: RRRParams | None = None):
+        self.params = params or RRRParams()
+        self._p = self.params._c()
+        buf = ct.create_string_buffer(512)
+        status = _lib().rrr_params_check(ct.byref(self._p), buf, len(buf))
+        _check("RRRParams", status, buf.value.decode())
+
+    def _call(self, name: str, *arrays: np.ndarray) -> int:
+        return getattr(_lib(), name)(ct.byref(self._p), *(_ptr(a) for a in arrays))
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """Inertia matrix ``M(q)`` (eq. 4.2), 3x3."""
+        out = np.empty(9)
+        self._call("rrr_mass_matrix", _vec(q, 3), out)
+        return out.reshape(3, 3)
+
+    def christoffel(self, q) -> np.ndarray:
+        """Christoffel symbols of the first kind ``D[i, j, k]`` (eq. 4.7 corrected), 3x3x3."""
+        out = np.empty(27)
+        self._call("rrr_christoffel", _vec(q, 3), out)
+        return out.reshape(3, 3, 3)
+
+    def coriolis_matrix(self, q, dq) -> np.ndarray:
+        """``C(q, dq)`` with ``C_ij = sum_k D_ijk dq_k``: ``V = C dq``, ``dM/dt - 2C`` skew."""
+        out = np.empty(9)
+        self._call("rrr_coriolis_matrix", _vec(q, 3), _vec(dq, 3), out)
+        return out.reshape(3, 3)
+
+    def coriolis(self, q, dq) -> np.ndarray:
+        """Centrifugal and Coriolis vector ``V(q, dq)`` (eq. 4.3)."""
+        out = np.empty(3)
+        self._call("rrr_coriolis", _vec(q, 3), _vec(dq, 3), out)
+        return out
+
+    def gravity(self, q) -> np.ndarray:
+        """Gravity vector ``G(q)`` (eq. 4.4)."""
+        out = np.empty(3)
+        self._call("rrr_gravity", _vec(q, 3), out)
+        return out
+
+    def model_terms(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
+        """``(M, h)`` with ``h = V + G``: the terms of ``tau = M v + h``."""
+        M, h = np.empty(9), np.empty(3)
+        self._call("rrr_model_terms", _vec(q, 3), _vec(dq, 3), M, h)
+        return M.reshape(3, 3), h
+
+    def forward_dynamics(self, q, dq, tau) -> np.ndarray:
+        """Joint accelerations ``ddq = M^-1 (tau - V - G)``; raises on non-finite data."""
+        out = np.empty(3)
+        status = self._call("rrr_forward_dynamics", _vec(q, 3), _vec(dq, 3), _vec(tau, 3), out)
+        _check("forward_dynamics", status)
+        return out
+
+    def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
+        """Joint torques ``tau = M ddq + V + G`` [N.m]."""
+        out = np.empty(3)
+        self._call("rrr_inverse_dynamics", _vec(q, 3), _vec(dq, 3), _vec(ddq, 3), out)
+        return out
+
+    def energy(self, q, dq) -> tuple[float, float]:
+        """``(kinetic, potential)`` energy [J]; potential zero at ``z0 = 0``."""
+        k, p = _D(), _D()
+        _lib().rrr_energy(ct.byref(self._p), _ptr(_vec(q, 3)), _ptr(_vec(dq, 3)),
+                          ct.byref(k), ct.byref(p))
+        return k.value, p.value
+
+    def tip(self, q) -> np.ndarray:
+        """Tip position (end of link 3) in the base frame [m]."""
+        out = np.empty(3)
+        self._call("rrr_tip", _vec(q, 3), out)
+        return out
