@@ -27,9 +27,12 @@ typedef struct {
     fmi2Component component;
 } cosim_fmu;
 
+#define COSIM_MAX_EXCHANGED 16
+
 typedef struct {
-    const fmi2ValueReference *meas_plant, *meas_ctrl; /* 4 each */
-    const fmi2ValueReference *cur_ctrl, *cur_plant;   /* 2 each */
+    const fmi2ValueReference *meas_plant, *meas_ctrl; /* n_meas each: plant -> controller */
+    const fmi2ValueReference *cur_ctrl, *cur_plant;   /* n_cmd each: controller -> plant */
+    size_t n_meas, n_cmd;                             /* <= COSIM_MAX_EXCHANGED */
     const fmi2ValueReference *rec_plant, *rec_ctrl;
     size_t n_rec_plant, n_rec_ctrl;
     const int *col_plant, *col_ctrl; /* column of each recorded value in a row */
@@ -37,10 +40,10 @@ typedef struct {
 } cosim_vrs;
 
 /* Where and why the loop stopped. */
-enum { COSIM_OK = 0, COSIM_STATUS = 1, COSIM_NOT_FINITE = 2 };
+enum { COSIM_OK = 0, COSIM_STATUS = 1, COSIM_NOT_FINITE = 2, COSIM_BAD_ARGUMENT = 3 };
 
 typedef struct {
-    int code;       /* COSIM_OK, COSIM_STATUS or COSIM_NOT_FINITE */
+    int code;       /* COSIM_OK, COSIM_STATUS, COSIM_NOT_FINITE or COSIM_BAD_ARGUMENT */
     int fmu;        /* 0 plant, 1 controller */
     int call;       /* 0 fmi2GetReal, 1 fmi2SetReal, 2 fmi2DoStep */
     int status;     /* the fmi2Status returned */
@@ -69,35 +72,47 @@ COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const 
                            double h, long n, long every, double *times, double *rows,
                            double *rec_plant, double *rec_ctrl, cosim_result *res);
 
+static int all_finite(const fmi2Real *x, size_t n)
+{
+    for (size_t i = 0; i < n; ++i)
+        if (!isfinite(x[i]))
+            return 0;
+    return 1;
+}
+
 /* Runs communication steps k = 0..n (the exchange of k = 0 is already made), recording
  * row r = k / every into rows[r * n_cols ...] and times[r]. */
 COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const cosim_vrs *v,
                            double h, long n, long every, double *times, double *rows,
                            double *rec_plant, double *rec_ctrl, cosim_result *res)
 {
-    fmi2Real meas[4], cur[2];
+    fmi2Real meas[COSIM_MAX_EXCHANGED], cur[COSIM_MAX_EXCHANGED];
     res->code = COSIM_OK;
     res->rows = 0;
     res->warnings[0] = res->warnings[1] = 0;
+    if (v->n_meas > COSIM_MAX_EXCHANGED || v->n_cmd > COSIM_MAX_EXCHANGED) {
+        res->code = COSIM_BAD_ARGUMENT;
+        return res->code;
+    }
     for (long k = 0; k <= n; ++k) {
         const double t = (double)k * h;
         if (k > 0) {
-            CALL(0, 0, plant->get_real(plant->component, v->meas_plant, 4, meas));
-            if (!isfinite(meas[0] + meas[1] + meas[2] + meas[3])) {
+            CALL(0, 0, plant->get_real(plant->component, v->meas_plant, v->n_meas, meas));
+            if (!all_finite(meas, v->n_meas)) {
                 res->code = COSIM_NOT_FINITE;
                 res->fmu = 0;
                 res->step = k;
                 return res->code;
             }
-            CALL(1, 1, ctrl->set_real(ctrl->component, v->meas_ctrl, 4, meas));
-            CALL(1, 0, ctrl->get_real(ctrl->component, v->cur_ctrl, 2, cur));
-            if (!isfinite(cur[0] + cur[1])) {
+            CALL(1, 1, ctrl->set_real(ctrl->component, v->meas_ctrl, v->n_meas, meas));
+            CALL(1, 0, ctrl->get_real(ctrl->component, v->cur_ctrl, v->n_cmd, cur));
+            if (!all_finite(cur, v->n_cmd)) {
                 res->code = COSIM_NOT_FINITE;
                 res->fmu = 1;
                 res->step = k;
                 return res->code;
             }
-            CALL(0, 1, plant->set_real(plant->component, v->cur_plant, 2, cur));
+            CALL(0, 1, plant->set_real(plant->component, v->cur_plant, v->n_cmd, cur));
         }
         if (k % every == 0) {
             CALL(0, 0, plant->get_real(plant->component, v->rec_plant, v->n_rec_plant,

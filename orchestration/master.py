@@ -1,4 +1,8 @@
-"""Co-simulation master: steps FiveBarPlant and FiveBarController together.
+"""Co-simulation master: steps a plant FMU and its controller FMU together.
+
+The wiring (which plant outputs the controller measures, which controller outputs drive the
+plant) is that of the plant's model: :data:`WIRINGS` holds the five-bar (FiveBarPlant and
+FiveBarController) and the RRR arm (RRRSerialPlant and RRRSerialController).
 
 Ordering at each communication point t_k (no one-step delay): read the plant's measured
 outputs at t_k, set them as the controller's inputs, read the controller's currents for
@@ -59,6 +63,27 @@ DEFAULT_RECORD = (
 )
 
 
+@dataclass(frozen=True)
+class Wiring:
+    """The connections of a plant and its controller, by variable name (the same name on
+    both sides): ``measured`` plant outputs -> controller inputs, ``commands`` controller
+    outputs -> plant inputs; ``record`` is what a run records by default."""
+
+    measured: tuple[str, ...]
+    commands: tuple[str, ...]
+    record: tuple[str, ...]
+
+
+FIVEBAR = Wiring(MEASURED, CURRENTS, DEFAULT_RECORD)
+RRR = Wiring(
+    ("q1", "q2", "q3", "qd1", "qd2", "qd3"), ("tau1", "tau2", "tau3"),
+    ("plant.q1", "plant.q2", "plant.q3", "controller.q1_ref", "controller.q2_ref",
+     "controller.q3_ref", "controller.tau1", "controller.tau2", "controller.tau3"),
+)
+# By the plant's modelIdentifier.
+WIRINGS = {"FiveBarPlant": FIVEBAR, "RRRSerialPlant": RRR}
+
+
 class _CosimFmu(ct.Structure):
     _fields_ = [("get_real", ct.c_void_p), ("set_real", ct.c_void_p),
                 ("do_step", ct.c_void_p), ("component", ct.c_void_p)]
@@ -68,9 +93,13 @@ class _CosimVrs(ct.Structure):
     _PU = ct.POINTER(ct.c_uint)
     _PI = ct.POINTER(ct.c_int)
     _fields_ = [("meas_plant", _PU), ("meas_ctrl", _PU), ("cur_ctrl", _PU),
-                ("cur_plant", _PU), ("rec_plant", _PU), ("rec_ctrl", _PU),
+                ("cur_plant", _PU), ("n_meas", ct.c_size_t), ("n_cmd", ct.c_size_t),
+                ("rec_plant", _PU), ("rec_ctrl", _PU),
                 ("n_rec_plant", ct.c_size_t), ("n_rec_ctrl", ct.c_size_t),
                 ("col_plant", _PI), ("col_ctrl", _PI), ("n_cols", ct.c_size_t)]
+
+
+_NATIVE_MAX_EXCHANGED = 16  # COSIM_MAX_EXCHANGED of cosim_loop.c
 
 
 class _CosimResult(ct.Structure):
@@ -219,11 +248,19 @@ class Master:
     """Steps one plant and one controller instance; call :meth:`run` any number of times."""
 
     def __init__(self, plant_fmu: Path = PLANT_FMU, controller_fmu: Path = CONTROLLER_FMU,
-                 fast: bool | None = None):
+                 fast: bool | None = None, wiring: Wiring | None = None):
         """``fast``: step with the native inner loop (default, unless the environment sets
-        FIVEBAR_PYTHON_LOOP=1); both loops give bit-identical records."""
+        FIVEBAR_PYTHON_LOOP=1); both loops give bit-identical records.  ``wiring``: the
+        connections, by default those of the plant's model (:data:`WIRINGS`)."""
         self.plant = LoadedFMU(plant_fmu, "plant")
         self.controller = LoadedFMU(controller_fmu, "controller")
+        if wiring is None:
+            ident = self.plant.md.coSimulation.modelIdentifier
+            if ident not in WIRINGS:
+                self.close()
+                raise ValueError(f"no wiring known for the plant {ident!r}: pass wiring=")
+            wiring = WIRINGS[ident]
+        self.wiring = wiring
         if fast is None:
             fast = os.environ.get("FIVEBAR_PYTHON_LOOP", "") != "1"
         self.fast = fast and _native_loop() is not None
@@ -233,17 +270,18 @@ class Master:
         self.controller.close()
 
     def run(self, t_end: float, h: float = 1e-3, plant_params: Mapping | None = None,
-            controller_params: Mapping | None = None, record: Iterable[str] = DEFAULT_RECORD,
+            controller_params: Mapping | None = None, record: Iterable[str] | None = None,
             output_interval: float | None = None) -> Result:
         """Simulate [0, t_end] at the communication step h; record every
-        ``output_interval`` (a multiple of h; default every step)."""
+        ``output_interval`` (a multiple of h; default every step) the names of ``record``
+        (default: the wiring's)."""
         if not (h > 0 and math.isfinite(h)) or not (t_end >= 0 and math.isfinite(t_end)):
             raise ValueError(f"need h > 0 and t_end >= 0, got h = {h}, t_end = {t_end}")
         n = int(round(t_end / h))
         every = 1 if output_interval is None else int(round(output_interval / h))
         if every < 1 or abs(every * h - (output_interval or h)) > 1e-9 * h:
             raise ValueError(f"output_interval {output_interval} is not a multiple of h = {h}")
-        spec = _split(record)
+        spec = _split(self.wiring.record if record is None else record)
         names = [f"{f}.{v}" for f, v in spec]
         p, c = self.plant, self.controller
         rec_p = [v for f, v in spec if f == "plant"]
@@ -252,9 +290,11 @@ class Master:
         rp_val, rc_val = (ct.c_double * len(rec_p))(), (ct.c_double * len(rec_c))()
         col_p = [i for i, (f, _) in enumerate(spec) if f == "plant"]
         col_c = [i for i, (f, _) in enumerate(spec) if f == "controller"]
-        m_p, m_c = p.vrs(MEASURED), c.vrs(MEASURED)
-        i_c, i_p = c.vrs(CURRENTS), p.vrs(CURRENTS)
-        meas, cur = (ct.c_double * 4)(), (ct.c_double * 2)()
+        measured, commands = self.wiring.measured, self.wiring.commands
+        n_m, n_u = len(measured), len(commands)
+        m_p, m_c = p.vrs(measured), c.vrs(measured)
+        i_c, i_p = c.vrs(commands), p.vrs(commands)
+        meas, cur = (ct.c_double * n_m)(), (ct.c_double * n_u)()
         n_rec = n // every + 1
         times = np.empty(n_rec)
         rows = np.empty((n_rec, len(spec)))
@@ -262,6 +302,7 @@ class Master:
         pget, pset, pstep = p.slave.fmi2GetReal, p.slave.fmi2SetReal, p.slave.fmi2DoStep
         cget, cset, cstep = c.slave.fmi2GetReal, c.slave.fmi2SetReal, c.slave.fmi2DoStep
         who, t, r = p, 0.0, 0
+        command_name = "currents" if commands == CURRENTS else "commands"
 
         def partial(cause: str, status: str) -> SimulationError:
             result = Result(times[:r].copy(), {nm: rows[:r, i].copy() for i, nm in
@@ -275,16 +316,16 @@ class Master:
             """Plant outputs -> controller inputs -> controller outputs -> plant inputs."""
             nonlocal who
             who = p
-            pget(pc, m_p, 4, meas)
-            if not math.isfinite(meas[0] + meas[1] + meas[2] + meas[3]):
+            pget(pc, m_p, n_m, meas)
+            if not all(map(math.isfinite, meas)):
                 raise partial(f"non-finite measured state {list(meas)}", "non-finite")
             who = c
-            cset(cc, m_c, 4, meas)
-            cget(cc, i_c, 2, cur)
-            if not math.isfinite(cur[0] + cur[1]):
-                raise partial(f"non-finite currents {list(cur)}", "non-finite")
+            cset(cc, m_c, n_m, meas)
+            cget(cc, i_c, n_u, cur)
+            if not all(map(math.isfinite, cur)):
+                raise partial(f"non-finite {command_name} {list(cur)}", "non-finite")
             who = p
-            pset(pc, i_p, 2, cur)
+            pset(pc, i_p, n_u, cur)
 
         try:
             who = p
@@ -296,8 +337,9 @@ class Master:
             p.slave.exitInitializationMode()
             who = c
             c.slave.exitInitializationMode()
-            if self.fast:
-                vrs = _CosimVrs(m_p, m_c, i_c, i_p, rp_vr, rc_vr, len(rec_p), len(rec_c),
+            if self.fast and max(n_m, n_u) <= _NATIVE_MAX_EXCHANGED:
+                vrs = _CosimVrs(m_p, m_c, i_c, i_p, n_m, n_u, rp_vr, rc_vr, len(rec_p),
+                                len(rec_c),
                                 (ct.c_int * len(col_p))(*col_p),
                                 (ct.c_int * len(col_c))(*col_c), len(spec))
                 res = _CosimResult()
@@ -313,7 +355,7 @@ class Master:
                     t = res.step * h
                     if res.code == 2:
                         raise partial("non-finite " + ("measured state" if res.fmu == 0
-                                                       else "currents"), "non-finite")
+                                                       else command_name), "non-finite")
                     raise partial(f"{CALL_NAMES[res.call]} returned "
                                   f"{STATUS_NAMES[res.status]}", STATUS_NAMES[res.status])
                 n = -1  # done: skip the Python loop
