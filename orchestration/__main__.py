@@ -77,7 +77,8 @@ def _main(argv: list[str] | None = None) -> int:
     td.add_argument("--samples-csv", type=Path, help="parameter set (default: Table 4)")
     td.add_argument("--freqs", type=_floats, default=[1.0, 2.0, 4.0], help="e.g. 1,2,4")
     td.add_argument("--loops", type=_ints, default=[0, 1, 2],
-                    help="outer-loop modes: 0 FL only, 1 unity feedback, 2 robust K")
+                    help="outer-loop modes: 0 FL only, 1 unity feedback, 2 robust K, 3 robust K "
+                    "with feedforward, 4 FL with feedforward")
     td.add_argument("--model-source", type=int, default=2, choices=(1, 2))
     td.add_argument("--t-end", type=float, default=2.0, help="simulated time per run [s]")
     td.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
@@ -129,6 +130,17 @@ def _main(argv: list[str] | None = None) -> int:
                     help="coarse grid (1, 2, 4, 8, 16 Hz) and samples 0, 1, 4, 11, 12")
     rp.add_argument("--jobs", type=int, default=None, help="worker processes")
 
+    rr = sub.add_parser("rrr", help="the RRR arm of section 4.1: FL against FL + K, nominal "
+                        "and uncertain (Figs 11-12)")
+    rr.add_argument("--out", type=Path, default=RESULTS_DIR / "rrr")
+    rr.add_argument("--freqs", type=_floats, default=[0.5, 1.0, 2.0], help="e.g. 0.5,1,2")
+    rr.add_argument("--samples", type=int, default=10, help="Latin-hypercube samples")
+    rr.add_argument("--seed", type=int, default=0)
+    rr.add_argument("--inertial-tol", type=float, default=0.20, help="masses and inertias")
+    rr.add_argument("--length-tol", type=float, default=0.05, help="lengths")
+    rr.add_argument("--t-end", type=float, default=2.0, help="simulated time per run [s]")
+    rr.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
+
     lhs = sub.add_parser("samples", help="generate a Latin-hypercube parameter set (CSV)")
     lhs.add_argument("--out", type=Path, default=RESULTS_DIR / "samples.csv")
     lhs.add_argument("--n", type=int, default=10, help="Latin-hypercube samples")
@@ -137,7 +149,7 @@ def _main(argv: list[str] | None = None) -> int:
     lhs.add_argument("--length-tol", type=float, default=0.05, help="lengths")
     lhs.add_argument("--candidates", type=int, default=5, help="best of N by maximin")
 
-    for p in (td, sw, ds, rp):
+    for p in (td, sw, ds, rp, rr):
         p.add_argument("--python-loop", action="store_true",
                        help="step with the readable Python loop instead of the native inner "
                        "loop (same results, bit for bit; slower)")
@@ -186,6 +198,14 @@ def _main(argv: list[str] | None = None) -> int:
         from . import report
 
         report.run(args.out, args.quick, args.jobs)
+    elif args.scenario == "rrr":
+        from . import rrr
+
+        r = rrr.run(args.out, args.freqs, args.samples, args.seed, args.t_end, args.step,
+                    args.inertial_tol, args.length_tol)
+        print((args.out / "table.md").read_text())
+        print(f"{r['runs']} runs, {r['failed']} failed; wrote {args.out}/table.md, rmse.csv, "
+              "improvement.csv, samples.csv, fig11_*.png, fig12_*.png, summary.json")
     elif args.scenario == "samples":
         from . import samples
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import design, robust, sweep, timedomain
+from . import design, robust, rrr, sweep, timedomain
 from .paths import RESULTS_DIR
 from .provenance import provenance
 from .samples import table4
@@ -274,7 +274,7 @@ def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> No
     rows, worst = [], 0.0
     for r in td:
         f, loop = float(r["f"]), int(r["outer_loop"])
-        ref = thesis7.get(f)
+        ref = thesis7.get(f) if loop in timedomain.THESIS_LOOPS else None
         th = (ref[2], ref[3]) if ref and loop == 2 else (ref[0], ref[1]) if ref else ("", "")
         if ref and loop == 1:
             worst = max(worst, abs(float(r["rmse_theta11"]) / th[0] - 1),
@@ -288,9 +288,50 @@ def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> No
                 f"reading of SPEC section 2 item 9: within {100 * worst:.0f} % of it. With K "
                 "our RMSE is lower at 1 and 2 Hz; the thesis does not state its run length "
                 "(ours: 2 s from the start pose of eq. 4.13).")
+    by = {(float(r["f"]), int(r["outer_loop"])): r for r in td}
+    if (2.0, 2) in by and (2.0, 3) in by:
+        k, kf = by[(2.0, 2)], by[(2.0, 3)]
+        rep.p("Outer loop 3 (uR = qref + K e with the reference's velocity and acceleration "
+              "fed forward, the structure of the RRR arm in section 4.1) is not in the thesis: "
+              f"at 2 Hz it takes the RMSE from {float(k['rmse_theta11']):.4f} / "
+              f"{float(k['rmse_theta21']):.4f} rad (mode 2) to "
+              f"{float(kf['rmse_theta11']):.4f} / {float(kf['rmse_theta21']):.4f} rad, the "
+              f"peak current from {float(k['i_peak']):.3g} A to {float(kf['i_peak']):.3g} A.")
     for f in (1, 2, 4):
         rep.figure(results_dir / "timedomain" / f"f{f}Hz_loop2.png",
                    f"Figure {29 + f if f < 4 else 32}: {f} Hz, robust K")
+
+    rep.h(2, "Section 4.1, Figures 11-12: the RRR spatial serial arm")
+    rr = results_dir / "rrr"
+    summary = json.loads((rr / "summary.json").read_text())["results"]
+    rep.p("The thesis validated its design first on a 3-DOF RRR arm (Table 2, eq. 4.1-4.10, "
+          "the errata of SPEC section 6 corrected): feedback linearization with lambda = 100 "
+          "rad/s alone (FL) against FL with the loop-shaping K(s) of eq. 4.9 (FL+K), both with "
+          "the reference's velocity and acceleration fed forward, on the nominal arm and on "
+          "10 Latin-hypercube samples (+/-20 % inertial, +/-5 % lengths). The reference "
+          "q_ref = [0, 0.3, -0.5] + 0.5 sin(2 pi f t) rad is ours: the thesis does not give it.")
+    text = (rr / "table.md").read_text().split("\n\n")
+    for block in text:
+        lines = [ln for ln in block.strip().splitlines() if ln.startswith("|")]
+        if len(lines) > 2:
+            header = [c.strip() for c in lines[0].strip("|").split("|")]
+            rep.table(header, [[c.strip() for c in ln.strip("|").split("|")]
+                               for ln in lines[2:]])
+    med = summary["improvement_median"]
+    pred = summary["improvement_predicted"]
+    rep.verdict(min(med.values()) >= 0.8 * summary["thesis_factor"],
+                "FL+K improves the uncertain tracking by a median factor of "
+                + ", ".join(f"{v:.3g} at {f} Hz" for f, v in med.items())
+                + " (worst sample " + f"{summary['improvement_min']:.3g}); the thesis: "
+                "\"almost ten times\". The factor follows the linear prediction "
+                + ", ".join(f"{v:.3g}" for v in pred.values())
+                + ", |1 + K| in effect: it depends on the reference's frequency, which the "
+                "thesis does not give. Peak torque of FL+K over that of FL: "
+                + " to ".join(f"{v:.4f}" for v in summary["tau_peak_ratio_range"])
+                + " (Fig. 12: near-equal torques).")
+    for f in summary["improvement_median"]:
+        rep.figure(rr / f"fig11_{f}Hz.png", f"Figure 11: nominal arm, {f} Hz")
+        rep.figure(rr / f"fig12_{f}Hz.png", f"Figure 12: uncertain samples, {f} Hz")
 
     rep.h(2, "How this was made")
     prov = provenance({"quick": quick})
@@ -316,7 +357,10 @@ def run(out: Path = RESULTS_DIR / "report", quick: bool = False, workers: int | 
     plan.append(("design", lambda: design.run(results_dir / "design", sw / "fl_feedforward",
                                               workers=workers, progress=False,
                                               verify_freqs=freqs, verify_samples=samples)))
-    plan.append(("timedomain", lambda: timedomain.run(results_dir / "timedomain")))
+    plan.append(("timedomain", lambda: timedomain.run(results_dir / "timedomain",
+                                                      loops=(0, 1, 2, 3, 4))))
+    plan.append(("rrr", lambda: rrr.run(results_dir / "rrr",
+                                        freqs=(1.0,) if quick else (0.5, 1.0, 2.0))))
     total = time.perf_counter()
     for i, (name, stage) in enumerate(plan, 1):
         print(f"[{i}/{len(plan) + 1}] {name} ...", flush=True)

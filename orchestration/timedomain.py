@@ -5,7 +5,9 @@ a few frequencies, for each outer-loop mode of the controller.  Per run: RMSE of
 theta21 against their references (rad, over the whole run at the output grid, SPEC section
 5), peak and RMS current, the fraction of time a current exceeds 8 A (the drives' limit the
 thesis names), a CSV of the time series and a figure like Figures 30-32.  The table puts
-our RMSE beside the thesis's Table 7.
+our RMSE beside the thesis's Table 7.  Modes 3 and 4 (the reference's velocity and
+acceleration fed forward, SPEC section 6's structure) are not in the thesis's table; they are
+run beside it to show what the feedforward does to the RMSE and to the peak current.
 """
 
 from __future__ import annotations
@@ -22,7 +24,10 @@ from .master import Master, Result, SimulationError
 from .provenance import write_summary
 from .samples import table4
 
-LOOPS = {0: "FL only (uR = qref)", 1: "unity feedback (uR = e)", 2: "robust K (uR = K e)"}
+LOOPS = {0: "FL only (uR = qref)", 1: "unity feedback (uR = e)", 2: "robust K (uR = K e)",
+         3: "robust K, feedforward (uR = qref + K e)", 4: "FL, feedforward (uR = qref)"}
+#: The outer loops the thesis's Table 7 has: 0 and 1 are readings of "without", 2 is "with".
+THESIS_LOOPS = (0, 1, 2)
 CURRENT_LIMIT = 8.0  # A, the drives' saturation threshold of the thesis (section 4.4)
 
 
@@ -102,7 +107,7 @@ def table_markdown(rows: list[RunMetrics]) -> str:
              "|---|---|---|---|---|---|---|---|---|---|"]
     for m in rows:
         ref = thesis.get(m.f)
-        if ref is None:
+        if ref is None or m.outer_loop not in THESIS_LOOPS:
             th = ("", "")
         elif m.outer_loop == 2:
             th = (f"{ref[2]:.4f}", f"{ref[3]:.4f}")

@@ -1,0 +1,291 @@
+"""The RRR arm scenario (thesis section 4.1, Figs 11-12): FL alone against FL + K.
+
+The closed loop of RRRSerialPlant and RRRSerialController tracks the joint reference of SPEC
+section 6, ``q_ref = [0, 0.3, -0.5] + 0.5 sin(2 pi f t)`` rad, at a few frequencies, on the
+nominal arm (Table 2) and on Latin-hypercube samples of it (+/-20 % on masses and inertias,
++/-5 % on lengths including the centres of mass; the controller keeps the nominal model).
+Two controllers per run, both with the reference's velocity and acceleration fed forward:
+
+* ``FL``: feedback linearization alone, ``uR = q_ref`` (controller ``outer_loop`` 4);
+* ``FL+K``: with the loop-shaping K(s) of eq. 4.9, ``uR = q_ref + K(s) e`` (``outer_loop`` 3).
+
+Per run: RMSE of each joint against its reference over the whole run at the output grid, the
+combined RMSE ``sqrt(mean over joints of RMSE^2)``, peak and RMS torque per joint.  Per sample
+and frequency: the improvement factor ``RMSE(FL) / RMSE(FL+K)`` (combined and per joint),
+against the thesis's "almost ten times" (section 4.1, Fig. 12).  The plant starts on the
+reference (its start angles and rates set from the reference at t = 0).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .master import Master, Result, SimulationError
+from .paths import RRR_CONTROLLER_FMU, RRR_PLANT_FMU
+from .provenance import write_summary
+from .samples import latin_hypercube
+
+JOINTS = (1, 2, 3)
+
+#: Table 2 (kg, m, kg.m^2).
+NOMINAL: dict[str, float] = {
+    "m1": 20.0, "m2": 20.0, "m3": 5.0, "l1": 1.0, "l2": 1.0, "l3": 1.0,
+    "lg1": 0.75, "lg2": 0.75, "lg3": 0.5,
+    "Jx1": 1.6667, "Jy1": 1.6667, "Jz1": 0.0, "Jx2": 0.0, "Jy2": 1.6667, "Jz2": 1.6667,
+    "Jx3": 0.0, "Jy3": 0.4167, "Jz3": 0.4167,
+}
+INERTIAL = ("m1", "m2", "m3", "Jx1", "Jy1", "Jz1", "Jx2", "Jy2", "Jz2", "Jx3", "Jy3", "Jz3")
+LENGTHS = ("l1", "l2", "l3", "lg1", "lg2", "lg3")
+
+#: The reference of SPEC section 6 (the controller's defaults).
+OFFSET = (0.0, 0.3, -0.5)
+AMPLITUDE = (0.5, 0.5, 0.5)
+
+#: The two controllers compared, by the controller's outer_loop mode.
+CONTROLLERS = {"FL": 4, "FL+K": 3}
+THESIS_FACTOR = 10.0  # "almost ten times better" (section 4.1)
+
+RECORD = tuple(f"plant.q{j}" for j in JOINTS) + tuple(
+    f"controller.q{j}_ref" for j in JOINTS) + tuple(f"controller.tau{j}" for j in JOINTS)
+
+
+def uncertain_samples(n: int = 10, seed: int = 0, inertial_tol: float = 0.20,
+                      length_tol: float = 0.05, candidates: int = 5,
+                      nominal: Mapping[str, float] = NOMINAL) -> list[dict[str, float]]:
+    """Sample 0 is ``nominal``; samples 1..n a maximin Latin hypercube (the same generator as
+    the five-bar's, :func:`orchestration.samples.latin_hypercube`) mapped onto
+    ``nominal * (1 +/- tol)``: ``inertial_tol`` on masses and inertias, ``length_tol`` on
+    lengths.  Parameters that are zero in ``nominal`` (Jz1, Jx2, Jx3 of Table 2) stay zero."""
+    for name, tol in (("inertial_tol", inertial_tol), ("length_tol", length_tol)):
+        if not 0.0 <= tol < 1.0:
+            raise ValueError(f"{name} = {tol} is outside [0, 1)")
+    varied = [p for p in (*INERTIAL, *LENGTHS) if nominal[p] != 0.0]
+    tol = np.array([inertial_tol if p in INERTIAL else length_tol for p in varied])
+    nom = np.array([nominal[p] for p in varied])
+    u = latin_hypercube(n, seed=seed, candidates=candidates, dims=len(varied))
+    values = nom * (1.0 - tol) + u * (2.0 * tol * nom)
+    out = [dict(nominal)]
+    for row in values:
+        out.append(dict(nominal) | {p: float(v) for p, v in zip(varied, row, strict=True)})
+    return out
+
+
+def start_state(f: float) -> dict[str, float]:
+    """Plant start parameters on the reference at t = 0 (angles and rates)."""
+    w = 2.0 * math.pi * f
+    return ({f"q{j}_start": OFFSET[j - 1] for j in JOINTS}
+            | {f"qd{j}_start": AMPLITUDE[j - 1] * w for j in JOINTS})
+
+
+@dataclass
+class RunMetrics:
+    f: float
+    sample: int
+    controller: str
+    completed: bool
+    t_end: float
+    rmse_q1: float
+    rmse_q2: float
+    rmse_q3: float
+    rmse: float
+    tau_peak1: float
+    tau_peak2: float
+    tau_peak3: float
+    tau_rms1: float
+    tau_rms2: float
+    tau_rms3: float
+    error: str = ""
+
+
+def metrics(result: Result, f: float, sample: int, controller: str) -> RunMetrics:
+    """RMSE per joint and combined, peak and RMS torques of one (possibly partial) run."""
+    n = len(result.time)
+
+    def stat(fn, name: str) -> list[float]:
+        return [float(fn(result[name.format(j)])) if n else math.nan for j in JOINTS]
+
+    rmse = [float(np.sqrt(np.mean((result[f"controller.q{j}_ref"] - result[f"plant.q{j}"])
+                                  ** 2))) if n else math.nan for j in JOINTS]
+    peak = stat(lambda x: np.max(np.abs(x)), "controller.tau{}")
+    rms = stat(lambda x: np.sqrt(np.mean(x**2)), "controller.tau{}")
+    return RunMetrics(f, sample, controller, result.completed,
+                      float(result.time[-1]) if n else 0.0, *rmse,
+                      float(np.sqrt(np.mean(np.square(rmse)))), *peak, *rms,
+                      result.error or "")
+
+
+def predicted_factor(f: float, fmu: Path = RRR_CONTROLLER_FMU) -> float:
+    """The linear prediction of the improvement factor at the frequency f: with an exact
+    linearization and a disturbance d at the joint, the error is d / (s + lambda)^2 without K
+    and d / (s^2 + 2 lambda s + lambda^2 (1 + K(s))) with it; their ratio at s = j 2 pi f.
+    lambda and K(s) are the controller FMU's defaults (eq. 4.9)."""
+    from fmpy import read_model_description
+
+    start = {v.name: float(v.start) for v in read_model_description(str(fmu)).modelVariables
+             if v.start is not None and (v.name.startswith("K.") or v.name == "lambda")}
+    b = np.array([start[f"K.b[{i}]"] for i in range(9)])
+    a = np.array([start[f"K.a[{i}]"] for i in range(9)])
+    lam, s = start["lambda"], 2j * math.pi * f
+    k = np.polyval(b, s) / np.polyval(a, s)
+    return float(abs(s * s + 2 * lam * s + lam**2 * (1 + k)) / abs((s + lam) ** 2))
+
+
+def improvement(rows: Sequence[RunMetrics]) -> list[dict[str, float]]:
+    """Per (frequency, sample): RMSE(FL) / RMSE(FL+K), combined and per joint."""
+    by = {(m.f, m.sample, m.controller): m for m in rows}
+    out = []
+    for (f, s, c), fl in by.items():
+        if c != "FL" or (f, s, "FL+K") not in by:
+            continue
+        k = by[(f, s, "FL+K")]
+        out.append({"f": f, "sample": s, "factor": fl.rmse / k.rmse,
+                    **{f"factor_q{j}": getattr(fl, f"rmse_q{j}") / getattr(k, f"rmse_q{j}")
+                       for j in JOINTS},
+                    "tau_peak_ratio": max(k.tau_peak1, k.tau_peak2, k.tau_peak3)
+                    / max(fl.tau_peak1, fl.tau_peak2, fl.tau_peak3)})
+    return out
+
+
+def _plot(results: dict[tuple[str, int], Result], samples: Sequence[int], f: float,
+          title: str, path: Path) -> None:
+    """Figs 11-12: torques of FL+K (a) and of FL (b), tracking errors of both (c)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    colours = ("C0", "C1", "C2")
+    for i, name in enumerate(("FL+K", "FL")):
+        for s in samples:
+            r = results[(name, s)]
+            for j, c in zip(JOINTS, colours, strict=True):
+                ax[i].plot(r.time, r[f"controller.tau{j}"], c, lw=0.8, alpha=0.7,
+                           label=f"tau{j}" if s == samples[0] else None)
+        ax[i].set(ylabel="[N.m]", title=f"({'ab'[i]}) torques, {name}")
+        ax[i].legend(loc="upper right")
+    for name, ls in (("FL", ":"), ("FL+K", "-")):
+        for s in samples:
+            r = results[(name, s)]
+            e = np.sqrt(sum((r[f"controller.q{j}_ref"] - r[f"plant.q{j}"]) ** 2
+                            for j in JOINTS))
+            ax[2].semilogy(r.time, np.maximum(e, 1e-9), ls, color="C3" if name == "FL"
+                           else "C0", lw=0.8, label=name if s == samples[0] else None)
+    ax[2].set(xlabel="t [s]", ylabel="|q_ref - q| [rad]", title="(c) tracking error")
+    ax[2].legend(loc="upper right")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def table_markdown(rows: Sequence[RunMetrics], factors: Sequence[dict]) -> str:
+    """RMSE per frequency and controller (nominal; uncertain mean and worst) and the
+    improvement factors per sample."""
+    lines = ["| f [Hz] | controller | nominal RMSE q1 / q2 / q3 [rad] | uncertain: mean RMSE "
+             "| worst RMSE | peak torque (worst) [N.m] |", "|---|---|---|---|---|---|"]
+    for f in sorted({m.f for m in rows}):
+        for c in CONTROLLERS:
+            nom = [m for m in rows if m.f == f and m.controller == c and m.sample == 0]
+            unc = [m for m in rows if m.f == f and m.controller == c and m.sample > 0]
+            nom_s = (" / ".join(f"{getattr(nom[0], f'rmse_q{j}'):.3g}" for j in JOINTS)
+                     if nom else "")
+            mean = np.mean([m.rmse for m in unc]) if unc else math.nan
+            worst = max((m.rmse for m in unc), default=math.nan)
+            peak = max((max(m.tau_peak1, m.tau_peak2, m.tau_peak3) for m in rows
+                        if m.f == f and m.controller == c), default=math.nan)
+            lines.append(f"| {f:g} | {c} | {nom_s} | {mean:.3g} | {worst:.3g} | {peak:.4g} |")
+    lines += ["", "Improvement factor RMSE(FL) / RMSE(FL+K) per sample (combined RMSE; the "
+              "thesis: \"almost ten times\"):", ""]
+    freqs = sorted({r["f"] for r in factors})
+    samples = sorted({r["sample"] for r in factors})
+    lines.append("| sample | " + " | ".join(f"{f:g} Hz" for f in freqs) + " |")
+    lines.append("|---|" + "---|" * len(freqs))
+    by = {(r["f"], r["sample"]): r["factor"] for r in factors}
+    for s in samples:
+        name = "nominal" if s == 0 else str(s)
+        lines.append(f"| {name} | " + " | ".join(
+            f"{by[(f, s)]:.3g}" if (f, s) in by else "" for f in freqs) + " |")
+    unc = [r for r in factors if r["sample"] > 0]
+    if unc:
+        lines.append("| uncertain (median) | " + " | ".join(
+            f"{np.median([r['factor'] for r in unc if r['f'] == f]):.3g}" for f in freqs) + " |")
+    lines.append("| linear prediction | " + " | ".join(
+        f"{predicted_factor(f):.3g}" for f in freqs) + " |")
+    lines += ["", "Nominal: both controllers track to the level of the sampling (torques held "
+              "over each step), so the nominal factor compares two discretization errors. "
+              "Linear prediction: the ratio of the error responses to a joint disturbance, "
+              "|s^2 + 2 lambda s + lambda^2 (1 + K(s))| / |s + lambda|^2 at s = j 2 pi f."]
+    return "\n".join(lines) + "\n"
+
+
+def run(out: Path, freqs: Sequence[float] = (0.5, 1.0, 2.0), n_samples: int = 10,
+        seed: int = 0, t_end: float = 2.0, h: float = 1e-3, inertial_tol: float = 0.20,
+        length_tol: float = 0.05, master: Master | None = None) -> dict:
+    """Every (frequency, sample, controller); writes rmse.csv, improvement.csv, table.md,
+    samples.csv, the figures fig11_<f>Hz.png and fig12_<f>Hz.png, and summary.json.
+    Returns the summary's results."""
+    samples = uncertain_samples(n_samples, seed, inertial_tol, length_tol)
+    own = master is None
+    master = master or Master(RRR_PLANT_FMU, RRR_CONTROLLER_FMU)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[RunMetrics] = []
+    try:
+        for f in freqs:
+            results: dict[tuple[str, int], Result] = {}
+            for s, params in enumerate(samples):
+                for name, mode in CONTROLLERS.items():
+                    try:
+                        r = master.run(t_end, h, params | start_state(f),
+                                       {"f_ref": f, "outer_loop": mode}, record=RECORD)
+                    except SimulationError as e:
+                        r = e.partial
+                    results[(name, s)] = r
+                    rows.append(metrics(r, f, s, name))
+            _plot(results, [0], f, f"RRR arm, nominal model, {f:g} Hz (Fig. 11)",
+                  out / f"fig11_{f:g}Hz.png")
+            _plot(results, list(range(1, len(samples))), f,
+                  f"RRR arm, {len(samples) - 1} uncertain samples, {f:g} Hz (Fig. 12)",
+                  out / f"fig12_{f:g}Hz.png")
+            for name in CONTROLLERS:
+                results[(name, 0)].write_csv(out / f"nominal_{f:g}Hz_{name}.csv")
+    finally:
+        if own:
+            master.close()
+    factors = improvement(rows)
+    _write_csv(out / "rmse.csv", [asdict(m) for m in rows])
+    _write_csv(out / "improvement.csv", factors)
+    _write_csv(out / "samples.csv", [{"sample": i} | s for i, s in enumerate(samples)])
+    (out / "table.md").write_text(table_markdown(rows, factors))
+    unc = [r["factor"] for r in factors if r["sample"] > 0]
+    results_summary = {
+        "runs": len(rows), "failed": sum(not m.completed for m in rows),
+        "improvement_median": {f"{f:g}": float(np.median([r["factor"] for r in factors
+                                                          if r["f"] == f and r["sample"] > 0]))
+                               for f in freqs},
+        "improvement_min": float(min(unc)) if unc else math.nan,
+        "improvement_nominal": {f"{r['f']:g}": r["factor"] for r in factors if r["sample"] == 0},
+        "improvement_predicted": {f"{f:g}": predicted_factor(f) for f in freqs},
+        "tau_peak_ratio_range": [float(min(r["tau_peak_ratio"] for r in factors)),
+                                 float(max(r["tau_peak_ratio"] for r in factors))],
+        "thesis_factor": THESIS_FACTOR,
+    }
+    write_summary(out / "summary.json",
+                  {"scenario": "rrr", "freqs_Hz": list(freqs), "n_samples": n_samples,
+                   "seed": seed, "inertial_tol": inertial_tol, "length_tol": length_tol,
+                   "t_end_s": t_end, "step_s": h, "controllers": CONTROLLERS},
+                  results_summary, fmus=(RRR_PLANT_FMU, RRR_CONTROLLER_FMU))
+    return results_summary
+
+
+def _write_csv(path: Path, rows: Sequence[Mapping]) -> None:
+    with open(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
