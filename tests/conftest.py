@@ -13,3 +13,11 @@ def controller_fmu():
     from orchestration.paths import CONTROLLER_FMU
 
     return require(CONTROLLER_FMU)
+
+
+@pytest.fixture(scope="session")
+def rrr_plant_fmu():
+    """RRRSerialPlant.fmu of FMU_DIR (FIVEBAR_FMU_DIR selects e.g. the sanitizer build)."""
+    from orchestration.paths import RRR_PLANT_FMU
+
+    return require(RRR_PLANT_FMU)

@@ -529,7 +529,7 @@ def legal_sequence(data, lib: Library) -> dict:
         inputs = ["i1", "i2"]
         bound = 2.0
     else:
-        params["outer_loop"] = data.draw(st.sampled_from([0, 1, 2]))
+        params["outer_loop"] = data.draw(st.sampled_from([0, 1, 2, 3, 4]))
         params["model_source"] = data.draw(st.sampled_from([1, 2]))
         params["f_ref"] = data.draw(st.sampled_from([0.5, 1.0, 2.0]))
         params["ff_nodes"] = 64

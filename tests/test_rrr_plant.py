@@ -1,0 +1,370 @@
+"""RRRSerialPlant.fmu through its FMI interface: physics, numerics, FMU behaviour.
+
+The reference for the physics is the C model of the arm through its own binding
+(``orchestration.rrr_mechanism``, itself pinned against an independent derivation in
+``tests/test_rrr_mechanism.py``) and scipy's integrators.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+from harness import FMICallException, FmuUnderTest, fmi2Error, fmi2OK, rejected
+from scipy.integrate import solve_ivp
+
+from orchestration.rrr_mechanism import RRRArm, RRRParams
+
+Q = ["q1", "q2", "q3"]
+QD = ["qd1", "qd2", "qd3"]
+STATE = Q + QD
+TAU = ["tau1", "tau2", "tau3"]
+# The reference of SPEC section 6 at f = 1 Hz: q_ref = Q0 + 0.5 sin(2 pi t) on every joint.
+Q0 = np.array([0.0, 0.3, -0.5])
+A_REF, W_REF = 0.5, 2 * math.pi
+# A start with every joint moving, away from the default one.
+MOVING = dict(q1_start=0.2, q2_start=0.7, q3_start=1.1, qd1_start=2.0, qd2_start=-1.5,
+              qd3_start=3.0)
+# A +/-20 % / +/-5 % sample of Table 2 (masses and inertias, lengths incl. lg).
+SAMPLE = dict(m1=22.0, m2=17.0, m3=5.8, l1=1.03, l2=0.96, l3=1.04, lg1=0.74, lg2=0.78,
+              lg3=0.48, Jy1=1.9, Jy2=1.4, Jz2=1.95, Jy3=0.36, Jz3=0.47)
+
+
+def make(fmu, name: str = "rrr", **values) -> FmuUnderTest:
+    inst = FmuUnderTest(fmu, name)
+    inst.initialize(**values)
+    return inst
+
+
+def q_ref(t: float):
+    """The reference and its first two derivatives (analytic)."""
+    s, c = math.sin(W_REF * t), math.cos(W_REF * t)
+    ones = np.ones(3)
+    return Q0 + A_REF * s, A_REF * W_REF * c * ones, -A_REF * W_REF ** 2 * s * ones
+
+
+# -------------------------------------------------------------------- interface
+def test_fmpy_validate_reports_no_problem(rrr_plant_fmu):
+    assert validate_fmu(str(rrr_plant_fmu)) == []
+
+
+def test_interface_names_units_defaults(rrr_plant_fmu):
+    md = FmuUnderTest(rrr_plant_fmu).md
+    v = {x.name: x for x in md.modelVariables}
+    assert md.coSimulation.modelIdentifier == "RRRSerialPlant"
+    expected = {n: ("input", "N.m") for n in TAU}
+    expected.update({n: ("output", "rad") for n in Q})
+    expected.update({n: ("output", "rad/s") for n in QD})
+    expected.update({"energy": ("output", "J"), "x_tip": ("output", "m"),
+                     "y_tip": ("output", "m"), "z_tip": ("output", "m"),
+                     "E_kin": ("local", "J"), "E_pot": ("local", "J")})
+    table2 = {f.name: ("parameter", None) for f in dataclasses.fields(RRRParams)}
+    expected.update(table2)
+    expected.update({f"q{i}_start": ("parameter", "rad") for i in (1, 2, 3)})
+    expected.update({f"qd{i}_start": ("parameter", "rad/s") for i in (1, 2, 3)})
+    for name, (causality, unit) in expected.items():
+        assert name in v, name
+        assert v[name].causality == causality, name
+        if unit:
+            assert v[name].unit == unit, name
+        assert v[name].description, name
+    for name in v:
+        assert v[name].description, name
+        if name not in ("rtol", "atol", "n_rhs", "n_steps", "n_rejected"):
+            assert v[name].unit, name
+    units = {"m": "kg", "l": "m", "J": "kg.m2", "g": "m/s2"}
+    for f in dataclasses.fields(RRRParams):
+        assert v[f.name].unit == units[f.name[0]], f.name
+        assert float(v[f.name].start) == getattr(RRRParams(), f.name), f.name
+    assert float(v["g"].start) == 9.8
+    assert [float(v[f"q{i}_start"].start) for i in (1, 2, 3)] == [0.0, 0.3, -0.5]
+    assert [float(v[f"qd{i}_start"].start) for i in (1, 2, 3)] == [math.pi] * 3
+    assert float(v["rtol"].start) == 1e-9 and float(v["atol"].start) == 1e-12
+    # No output depends directly on the torques (they act through the dynamics).
+    for u in md.outputs:
+        assert u.dependencies == [], u.variable.name
+
+
+def test_default_start_is_on_the_reference(rrr_plant_fmu):
+    """q(0) = q_ref(0), dq(0) = dq_ref(0) = pi rad/s on each joint."""
+    p = make(rrr_plant_fmu)
+    q0, dq0, _ = q_ref(0.0)
+    assert np.array_equal(p.get(*Q), q0)
+    assert np.allclose(p.get(*QD), dq0, rtol=1e-15)
+
+
+def test_outputs_agree_with_the_library(rrr_plant_fmu):
+    """Tip, energy and its parts at the FMU's own state equal the library's."""
+    arm = RRRArm(RRRParams(**SAMPLE))
+    p = make(rrr_plant_fmu, **SAMPLE, **MOVING)
+    p.set(tau1=5.0, tau2=-40.0, tau3=12.0)
+    names = STATE + ["x_tip", "y_tip", "z_tip", "energy", "E_kin", "E_pot"]
+    _, rows = p.run(0.2, 0.01, names)
+    for row in rows:
+        q, dq = row[:3], row[3:6]
+        ek, ep = arm.energy(q, dq)
+        assert np.allclose(row[6:9], arm.tip(q), rtol=1e-15, atol=1e-15)
+        assert row[10] == pytest.approx(ek, rel=1e-15) and row[11] == pytest.approx(ep, rel=1e-15)
+        assert row[9] == pytest.approx(ek + ep, rel=1e-15)
+    # and the start is the one asked for
+    assert np.array_equal(rows[0, :6], [MOVING[k] for k in ("q1_start", "q2_start", "q3_start",
+                                                            "qd1_start", "qd2_start",
+                                                            "qd3_start")])
+
+
+# ----------------------------------------------------------------- numerics
+@pytest.mark.parametrize("h", [1e-3, 0.05])
+def test_free_arm_conserves_energy(rrr_plant_fmu, h):
+    """Zero torque, gravity, all joints moving: E constant to 1e-8 relative over 2 s.
+
+    With 1 ms communication steps each step is one DOPRI5 step (the communication step is
+    the limit; measured drift 1.1e-13 of E(0)); with 50 ms the error control chooses the
+    steps (257 accepted, 11 rejected, 1609 right-hand sides; measured 3.5e-10 of E(0),
+    5.6e-10 of the kinetic energy's swing).  E(0) contains the constant
+    g (m1 lg1 + (m2 + m3) l1) = 392 J, so the drift is also held against the energy that
+    is actually exchanged.  The torques do not change, so the first-same-as-last stage is
+    reused across communication steps: exactly 6 evaluations per attempted step, plus one.
+    """
+    p = make(rrr_plant_fmu, **MOVING)
+    _, rows = p.run(2.0, h, ["energy", "E_kin", "E_pot", "n_rhs", "n_steps", "q2",
+                             "n_rejected"])
+    energy, ek = rows[:, 0], rows[:, 1]
+    drift = np.max(np.abs(energy - energy[0]))
+    swing = np.ptp(ek)
+    assert swing > 100.0 and np.ptp(rows[:, 5]) > 1.0  # a real motion, not a rest
+    assert drift / abs(energy[0]) < 1e-8, f"relative drift {drift / abs(energy[0]):.3g}"
+    assert drift / swing < 1e-8, f"drift {drift / swing:.3g} of the kinetic swing"
+    n_rhs, n_steps, n_rejected = rows[-1, 3], rows[-1, 4], rows[-1, 6]
+    assert n_rhs == 6 * (n_steps + n_rejected) + 1
+    assert n_steps >= 2.0 / h
+
+
+def test_kinetic_energy_conserved_without_gravity_and_q1_momentum(rrr_plant_fmu):
+    """g = 0: E_kin constant, and the angular momentum about z0, M11 dq1, too (q1 cyclic)."""
+    arm = RRRArm(RRRParams(g=0.0))
+    p = make(rrr_plant_fmu, g=0.0, **MOVING)
+    _, rows = p.run(1.0, 0.02, STATE + ["E_kin", "E_pot"])
+    ek = rows[:, 6]
+    assert np.max(np.abs(ek - ek[0])) / ek[0] < 1e-8
+    assert np.all(rows[:, 7] == 0.0)
+    momentum = np.array([arm.mass_matrix(r[:3])[0, 0] * r[3] for r in rows])
+    assert np.max(np.abs(momentum - momentum[0])) / abs(momentum[0]) < 1e-8
+
+
+def test_fmu_matches_an_independent_integration_under_piecewise_constant_torque(
+        rrr_plant_fmu):
+    """The FMU's motion equals scipy's DOP853 at 1e-12 on the library's dynamics, the
+    torques switching at t = 0.25 s (the integrator must drop its stored derivative)."""
+    taus = (np.array([3.0, 150.0, 20.0]), np.array([-8.0, 260.0, -15.0]))
+    p = make(rrr_plant_fmu, **SAMPLE, **MOVING)
+    arm = RRRArm(RRRParams(**SAMPLE))
+    rows_all, y0 = [], None
+    for tau in taus:
+        p.set(**dict(zip(TAU, tau, strict=True)))
+        t, rows = p.run(p.time + 0.25, 0.01, STATE)
+        y0 = rows[0] if y0 is None else y0
+
+        def rhs(_t, y, tau=tau):
+            return np.concatenate([y[3:], arm.forward_dynamics(y[:3], y[3:], tau)])
+
+        ref = solve_ivp(rhs, (t[0], t[-1]), y0, method="DOP853", rtol=1e-12, atol=1e-14,
+                        t_eval=t)
+        y0 = ref.y[:, -1]
+        rows_all.append(rows - ref.y.T)
+    err = np.max(np.abs(np.concatenate(rows_all)[:, :3]))
+    assert err < 1e-7, f"max angle difference {err:.3g} rad"
+
+
+def _replay(fmu, h: float, t_end: float, sample: float) -> float:
+    """Drive the FMU by inverse-dynamics torques of q_ref, held over each step and sampled
+    at t_k + sample * h; returns the largest angle error against q_ref [rad]."""
+    arm = RRRArm()
+    p = make(fmu, f"replay{h}")
+    err = 0.0
+    for k in range(int(round(t_end / h))):
+        tau = arm.inverse_dynamics(*q_ref((k + sample) * h))
+        p.set(**dict(zip(TAU, tau, strict=True)))
+        p.step(h)
+        err = max(err, float(np.max(np.abs(p.get(*Q) - q_ref((k + 1) * h)[0]))))
+    return err
+
+
+def test_inverse_dynamics_torques_drive_the_fmu_along_the_reference(rrr_plant_fmu):
+    """Open loop, from the default start (on the reference), 1 s.
+
+    The torque is held over each 1 ms step at its value at the step's midpoint, so its
+    error, tau(t) - tau(t_k + h/2), averages to zero over the step to first order; what is
+    left is (h^2 / 24) tau'' per step, an acceleration error of about (h^2 / 24) A W^4 =
+    3e-5 rad/s2, i.e. an O(h^2) angle error of order 1e-5 rad after 1 s (amplified
+    somewhat by the open-loop arm, which is unstable about its raised poses).  Measured:
+    1.1e-5 rad at h = 1 ms, 4.4e-5 at 2 ms (ratio 4.00).  The integration error (rtol
+    1e-9) is far below that.  A left-end sample (a plain zero-order hold) lags by h/2 and
+    is only first order: 4.2e-3 rad at 1 ms, 8.4e-3 at 2 ms.
+    """
+    err_1ms = _replay(rrr_plant_fmu, 1e-3, 1.0, 0.5)
+    err_2ms = _replay(rrr_plant_fmu, 2e-3, 1.0, 0.5)
+    assert err_1ms < 3e-5, f"{err_1ms:.3g} rad"
+    assert 3.5 < err_2ms / err_1ms < 4.5, (err_2ms, err_1ms)
+    left_1ms = _replay(rrr_plant_fmu, 1e-3, 1.0, 0.0)
+    left_2ms = _replay(rrr_plant_fmu, 2e-3, 1.0, 0.0)
+    assert 1.8 < left_2ms / left_1ms < 2.2, (left_2ms, left_1ms)
+    assert left_1ms > 50 * err_1ms
+
+
+def test_fmu_state_round_trips_are_bit_identical(rrr_plant_fmu):
+    p = make(rrr_plant_fmu, **MOVING)
+    p.set(tau1=1.0, tau2=100.0, tau3=-5.0)
+    p.run(0.1, 1e-3, ["q1"])
+    state = p.slave.getFMUstate()
+    t_saved = p.time
+    serialized = p.slave.serializeFMUstate(state)
+    _, first = p.run(0.2, 1e-3, STATE)
+    p.slave.setFMUstate(state)
+    p.time = t_saved
+    _, again = p.run(0.2, 1e-3, STATE)
+    assert np.array_equal(first, again)
+    other = make(rrr_plant_fmu, "other", g=0.0)
+    restored = other.slave.deSerializeFMUstate(serialized)
+    other.slave.setFMUstate(restored)
+    other.time = t_saved
+    _, third = other.run(0.2, 1e-3, STATE)
+    assert np.array_equal(first, third)
+    p.slave.freeFMUstate(state)
+    other.slave.freeFMUstate(restored)
+
+
+def test_reset_gives_the_same_results_as_a_fresh_instance(rrr_plant_fmu):
+    fresh = make(rrr_plant_fmu, "fresh", **SAMPLE)
+    _, a = fresh.run(0.2, 1e-3, STATE)
+    reused = make(rrr_plant_fmu, "reused", g=1.0)
+    reused.run(0.1, 1e-3, STATE)
+    reused.slave.reset()
+    reused.initialize(**SAMPLE)
+    _, b = reused.run(0.2, 1e-3, STATE)
+    assert np.array_equal(a, b)
+
+
+# ---------------------------------------------------------------- bad input
+# (variable, value, stage at which fmi2Error is expected, words the message must contain)
+BAD_PARAMETERS = [
+    ("m2", -1.0, "set", ["m2", "-1", "out of its range [0, 10000]"]),
+    ("Jz3", float("nan"), "set", ["Jz3", "nan", "not a finite number"]),
+    ("l2", 1e300, "set", ["l2", "1e+300", "range"]),
+    ("g", 200.0, "set", ["g", "200", "out of its range [0, 100]"]),
+    ("rtol", 1.0, "set", ["rtol", "out of its range"]),
+    ("qd2_start", float("inf"), "set", ["qd2_start", "inf"]),
+    ("Jy1", 0.0, "exit", ["Jy1 = 0", "must be positive", "(0, 10000]"]),
+    ("lg3", 1.5, "exit", ["lg3 = 1.5", "outside link 3", "l3 = 1"]),
+    ("lg2", 1.2, "exit", ["lg2 = 1.2", "outside link 2"]),
+]
+
+
+@pytest.mark.parametrize("name,value,stage,words", BAD_PARAMETERS,
+                         ids=[f"{n}={v}" for n, v, _, _ in BAD_PARAMETERS])
+def test_bad_parameters_give_an_error_that_names_them(rrr_plant_fmu, name, value, stage,
+                                                      words):
+    p = rejected(rrr_plant_fmu, name, value, stage)
+    assert any(all(w in m for w in words) for m in p.errors()), p.errors()
+    p.slave.reset()  # the process survives and a reset instance works
+    p.initialize()
+    assert p.step(1e-3) == fmi2OK
+
+
+@pytest.mark.parametrize("values,words", [
+    (dict(Jz2=0.0, lg2=0.0, Jz3=0.0), ["not positive definite", "determinant", "= 0"]),
+    (dict(m3=0.0, Jz3=0.0), ["not positive definite", "D33 = Jz3 + m3 lg3^2 = 0"]),
+], ids=["block-determinant", "D33"])
+def test_mass_matrix_not_positive_definite_is_refused(rrr_plant_fmu, values, words):
+    p = FmuUnderTest(rrr_plant_fmu)
+    p.slave.setupExperiment(startTime=0.0)
+    p.set(**values)
+    p.slave.enterInitializationMode()
+    with pytest.raises(FMICallException) as e:
+        p.slave.exitInitializationMode()
+    assert e.value.status == fmi2Error
+    assert all(w in p.errors()[-1] for w in words), p.errors()
+    with pytest.raises(FMICallException):
+        p.step(1e-3)
+    assert "may not be called in state Error" in p.errors()[-1]
+
+
+def test_outputs_in_initialization_mode_follow_the_parameters(rrr_plant_fmu):
+    p = FmuUnderTest(rrr_plant_fmu)
+    p.slave.setupExperiment(startTime=0.0)
+    p.slave.enterInitializationMode()
+    assert p.get1("q2") == 0.3 and p.get1("z_tip") == pytest.approx(
+        1.0 + math.sin(0.3) + math.sin(-0.2), rel=1e-15)
+    p.set(q2_start=0.0, q3_start=0.0)
+    assert p.get1("x_tip") == 2.0
+    p.set(Jy1=0.0)
+    with pytest.raises(FMICallException):
+        p.get("q1")
+    assert "Jy1" in p.errors()[-1]
+    assert p.get1("Jy1") == 0.0  # parameters stay readable
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
+def test_non_finite_torque_is_rejected_with_the_time(rrr_plant_fmu, value):
+    p = make(rrr_plant_fmu)
+    p.run(0.01, 1e-3, ["q1"])
+    before = p.get(*STATE)
+    with pytest.raises(FMICallException) as e:
+        p.set(tau2=value)
+    assert e.value.status == fmi2Error
+    assert "tau2" in p.errors()[-1] and "t = 0.01" in p.errors()[-1]
+    assert "not a finite number" in p.errors()[-1]
+    assert np.array_equal(p.get(*STATE), before)
+    assert p.get1("tau2") == 0.0  # the rejected value was not taken
+    assert p.step(1e-3) == fmi2OK
+
+
+def test_illegal_call_sequences_are_refused_and_logged(rrr_plant_fmu):
+    p = FmuUnderTest(rrr_plant_fmu)
+    do_step = p.slave.fmi2DoStep
+    with pytest.raises(FMICallException):
+        do_step(p.slave.component, 0.0, 1e-3, 1)
+    assert "fmi2DoStep may not be called in state Instantiated" in p.errors()[-1]
+    with pytest.raises(FMICallException):
+        p.slave.exitInitializationMode()
+    assert "fmi2ExitInitializationMode may not be called in state Instantiated" in \
+        p.errors()[-1]
+    with pytest.raises(FMICallException):
+        p.get("q1")
+    p.initialize()
+    with pytest.raises(FMICallException):
+        p.slave.setReal([p.vr("q1")], [1.0])
+    assert "q1 is an output" in p.errors()[-1]
+    with pytest.raises(FMICallException):
+        p.slave.setReal([p.vr("E_kin")], [1.0])
+    assert "internal variable" in p.errors()[-1]
+    with pytest.raises(FMICallException):
+        p.slave.setReal([p.vr("m3")], [6.0])
+    assert "fixed parameter m3 cannot be set" in p.errors()[-1]
+    with pytest.raises(FMICallException):
+        do_step(p.slave.component, 0.5, 1e-3, 1)
+    assert "does not match" in p.errors()[-1]
+    with pytest.raises(FMICallException):
+        p.slave.enterInitializationMode()
+    assert p.step(1e-3) == fmi2OK  # none of these changed the instance
+    p.slave.terminate()
+    with pytest.raises(FMICallException):
+        do_step(p.slave.component, p.time, 1e-3, 1)
+    assert "Terminated" in p.errors()[-1]
+
+
+def test_integration_failure_is_an_error_naming_the_time_and_cause(rrr_plant_fmu):
+    """1e300 N.m overflows the rates within the step: fmi2Error, the last state kept."""
+    p = make(rrr_plant_fmu)
+    p.run(0.002, 1e-3, ["q1"])
+    p.set(tau1=1e300)
+    with pytest.raises(FMICallException) as e:
+        p.step(1e-3)
+    assert e.value.status == fmi2Error
+    msg = p.errors()[-1]
+    assert "integration of [0.002" in msg and "failed at t = 0.002" in msg, msg
+    assert "not finite" in msg and "tau1 = 1e+300" in msg, msg
+    assert np.all(np.isfinite(p.get(*STATE)))
+    assert p.last_successful_time() == pytest.approx(0.002, abs=1e-15)
