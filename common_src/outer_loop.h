@@ -17,7 +17,8 @@
  * right-aligned; at most one pole at s = 0, the others in the open left
  * half-plane, proper).  It is realized in a scaled controllable canonical form
  * and advanced over each communication step [t_k, t_k + h] by the trapezoidal
- * rule (Tustin, any h) with e held at its sample.  Its state starts bumpless:
+ * rule on the samples e_k and e_k+1 (Tustin, any h): fmi2DoStep takes e_k, the next
+ * output evaluation completes the step with e_k+1.  Its state starts bumpless:
  * uR(t0) = qref(t0) (the smallest initial state giving it).
  *
  * The struct is plain data, so it is saved and restored with the FMU state.
@@ -99,7 +100,8 @@ int ol_has_state(const outer_loop *ol);
  * returns 0 when there is none, and the caller computes e from its inputs. */
 int ol_sampled_error(const outer_loop *ol, fmu_instance *inst, double t, double *e);
 
-/* Advances K's state over [t, t + h] with the error e held. */
+/* Advances K's state over [t, t + h] from the error e sampled at t (the half step of
+ * the trapezoidal rule that e_k+1 does not enter). */
 void ol_advance(outer_loop *ol, const double *e, double h);
 
 #if defined(__GNUC__) && !defined(FIVEBAR_EXPORT_INTERNALS)

@@ -12,7 +12,7 @@
  * with Ha, ha (eq. 2.55-2.56) at the measured state (model_source 1, Fig. 3) or
  * looked up in a table computed at initialization along one period of the reference
  * (model_source 2, Fig. 4).  fmi2DoStep(t_k, h) advances K's state over [t_k, t_k + h]
- * (Tustin, e held at its sample); the reference is analytic.
+ * (Tustin on the samples of e); the reference is analytic.
  */
 #include <math.h>
 #include <stdio.h>

@@ -10,7 +10,7 @@
  *            + lambda^2 (uR - q); mode 4 is the same without K ("FL alone")
  *   tau      = M v + V + G (eq. 4.1), M, V, G of the controller's nominal model at the
  *            measured state (model_source 1) or at the reference (model_source 2)
- * fmi2DoStep(t_k, h) advances K's state over [t_k, t_k + h] (Tustin, e held).
+ * fmi2DoStep(t_k, h) advances K's state over [t_k, t_k + h] (Tustin on the samples of e).
  */
 #include <math.h>
 #include <stdio.h>
