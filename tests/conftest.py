@@ -21,3 +21,11 @@ def rrr_plant_fmu():
     from orchestration.paths import RRR_PLANT_FMU
 
     return require(RRR_PLANT_FMU)
+
+
+@pytest.fixture(scope="session")
+def rrr_controller_fmu():
+    """RRRSerialController.fmu of FMU_DIR."""
+    from orchestration.paths import RRR_CONTROLLER_FMU
+
+    return require(RRR_CONTROLLER_FMU)

@@ -22,7 +22,10 @@ from harness import (
     rejected,
 )
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline
+from scipy.signal import lsim
 
+from orchestration.master import Master
 from orchestration.mechanism import Mechanism
 
 LAM = 40.0
@@ -370,3 +373,126 @@ def test_unassemblable_measurement_is_an_error_naming_the_time(controller_fmu):
     c.slave.reset()
     c.initialize()
     assert c.step(1e-3) == fmi2OK
+
+
+# --- outer-loop modes 3 and 4: the reference's velocity and acceleration fed forward -----
+#
+# v = ddqref + 2 lambda (dqref - dqa) + lambda^2 (uR - qa), uR = qref + K(s) e (mode 3) or
+# qref (mode 4, FL alone); i = (Ha v + ha) / Kt as in the other modes.
+
+
+def reference_acceleration(t: float, f: float, r=0.05, xc=0.0, yc=0.158):
+    """Desired state of eq. 4.12 with its joint accelerations, by the C model: (q, dq, ddq)."""
+    w = 2 * math.pi * f
+    q, dq = reference(t, f, r, xc, yc)
+    return q, dq, MECH.ik_acceleration(q, dq, r * w * w * math.sin(w * t),
+                                       r * w * w * math.cos(w * t))
+
+
+@pytest.mark.parametrize("mode", [3, 4])
+@pytest.mark.parametrize("model_source", [1, 2])
+def test_feedforward_modes_command_the_fl_law_at_one_instant(controller_fmu, mode,
+                                                             model_source):
+    """At each instant along a run, off the reference: i = (Ha v + ha) / Kt with Ha, ha of
+    the nominal model at the measured state (model_source 1: passive joints by forward
+    kinematics, dq = C dqa; to 1e-12) or along the reference (2: the table, to its
+    documented 1e-9 interpolation error), v with the reference's joint velocity and
+    acceleration; uR = qref in mode 4 and at the start of mode 3."""
+    f, lam = 1.5, 33.0
+    c = make(controller_fmu, outer_loop=mode, model_source=model_source, f_ref=f,
+             **{"lambda": lam})
+    rng = np.random.default_rng(mode + 10 * model_source)
+    for k in range(6):
+        q, dq, ddq = reference_acceleration(c.time, f)
+        qref, dqref, ddqref = q[[2, 4]], dq[[2, 4]], ddq[[2, 4]]
+        qa, dqa = qref + rng.uniform(-0.02, 0.02, 2), dqref + rng.uniform(-0.5, 0.5, 2)
+        c.set(theta11=qa[0], theta21=qa[1], omega11=dqa[0], omega21=dqa[1])
+        i, uR, e = c.get("i1", "i2"), c.get("uR1", "uR2"), c.get("e1", "e2")
+        assert np.max(np.abs(c.get("theta11_ref", "theta21_ref") - qref)) < 1e-13
+        assert np.max(np.abs(e - (qref - qa))) < 1e-13
+        if mode == 4 or k == 0:
+            assert np.max(np.abs(uR - qref)) < 1e-13, (k, uR, qref)
+        else:
+            assert np.max(np.abs(uR - qref)) > 1e-4  # K e, with e of a few 0.01 rad
+        v = ddqref + 2 * lam * (dqref - dqa) + lam**2 * (uR - qa)
+        if model_source == 1:
+            qm = MECH.fk_actuated(qa[0], qa[1])
+            Ha, ha = MECH.inverse_dynamics(qm, MECH.C(qm) @ dqa)
+            tol = 1e-12 * np.max(np.abs(Ha @ v + ha)) / KT
+        else:
+            Ha, ha = MECH.inverse_dynamics(q, dq)
+            tol = 1e-9 * (np.max(np.abs(Ha)) * np.max(np.abs(v)) + np.max(np.abs(ha))) / KT
+        expected = (Ha @ v + ha) / KT
+        assert np.max(np.abs(i - expected)) <= tol, (k, i, expected)
+        c.step(0.0371)
+
+
+@pytest.fixture(scope="module")
+def fivebar_master(plant_fmu, controller_fmu):
+    m = Master(plant_fmu, controller_fmu)
+    yield m
+    m.close()
+
+
+FF_RECORD = ["controller.e1", "controller.e2", "controller.uR1", "controller.uR2",
+             "controller.theta11_ref", "controller.theta21_ref", "controller.i1",
+             "controller.i2"]
+
+
+def _ff_run(master, mode, h=1e-3):
+    return master.run(2.0, h, controller_params=dict(outer_loop=mode, model_source=2,
+                                                     f_ref=1.0),
+                      record=FF_RECORD, output_interval=1e-3)
+
+
+def _rmse(r) -> float:
+    return float(np.sqrt(np.mean(np.c_[r["controller.e1"], r["controller.e2"]] ** 2)))
+
+
+def _hold_error(t: np.ndarray, h: float) -> np.ndarray:
+    """FL alone with the exact model: the only error left is the currents' hold over each
+    step, the torque short by (t - t_k) dtau/dt, a disturbance (h/2) Ha^-1 dtau/dt on the
+    linearized joints lambda^2/(s + lambda)^2; tau = Ha ddqref + ha along the 1 Hz circle
+    (on a 5 ms grid, spline-interpolated)."""
+    def torque(tk):
+        q, dq, ddq = reference_acceleration(tk, 1.0)
+        Ha, ha = MECH.inverse_dynamics(q, dq)
+        return Ha @ ddq[[2, 4]] + ha, Ha
+
+    grid = np.arange(0.0, 2.0 + 1e-9, 5e-3)
+    rows = [np.linalg.solve(torque(tk)[1], (torque(tk + 1e-5)[0] - torque(tk - 1e-5)[0])
+                            / 2e-5) for tk in grid]
+    u = 0.5 * h * CubicSpline(grid, np.array(rows))(t)
+    return np.column_stack([lsim(([1.0], [1.0, 2 * LAM, LAM**2]), u[:, j], t)[1]
+                            for j in range(2)])
+
+
+def test_feedforward_modes_track_the_1hz_circle(fivebar_master):
+    """Nominal plant from its default start state (on the 1 Hz circle), 1 ms, 2 s,
+    model_source 2: RMSE mode 2 0.049 rad, mode 3 1.1e-5, mode 4 5.3e-5 (asserted: mode 2
+    in [0.045, 0.053], modes 3 and 4 below 2e-5 and 1e-4, and 1/1000, 1/300 of mode 2).
+    Mode 4's error is the hold of the currents over the step: the linear prediction
+    matches it to 6 % (measured 3.1 %) and it shrinks as h (ratio 3.96 for h / 4); K
+    (mode 3) divides it by 5 (asserted 2)."""
+    r2, r3, r4 = (_ff_run(fivebar_master, mode) for mode in (2, 3, 4))
+    e2, e3, e4 = _rmse(r2), _rmse(r3), _rmse(r4)
+    assert 0.045 < e2 < 0.053, e2
+    assert e3 < 2e-5 and e3 < e2 / 1000, (e3, e2)
+    assert e4 < 1e-4 and e4 < e2 / 300, (e4, e2)
+    assert e3 < e4 / 2, (e3, e4)
+    e = np.c_[r4["controller.e1"], r4["controller.e2"]]
+    pred = _hold_error(r4.time, 1e-3)
+    assert np.max(np.abs(e - pred)) <= 0.06 * np.max(np.abs(pred))
+    fine = _rmse(_ff_run(fivebar_master, 4, h=2.5e-4))
+    assert 3.5 < e4 / fine < 4.5, (e4, fine)
+
+
+def test_feedforward_mode_3_starts_bumpless_in_the_closed_loop(fivebar_master):
+    """uR(0) = qref(0) in mode 3: the first currents are those of FL alone (mode 4); then
+    the two runs part (K acts on e)."""
+    r3, r4 = _ff_run(fivebar_master, 3), _ff_run(fivebar_master, 4)
+    for j in "12":
+        assert abs(r3[f"controller.uR{j}"][0] - r3[f"controller.theta{j}1_ref"][0]) < 1e-15
+        assert r3[f"controller.i{j}"][0] == pytest.approx(r4[f"controller.i{j}"][0],
+                                                           rel=1e-12, abs=0)
+    assert np.max(np.abs(r3["controller.uR1"] - r3["controller.theta11_ref"])) > 1e-5

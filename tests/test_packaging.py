@@ -36,7 +36,7 @@ from harness import FmuUnderTest
 
 from orchestration.master import Master
 
-FMUS = ["plant_fmu", "controller_fmu"]
+FMUS = ["plant_fmu", "controller_fmu", "rrr_plant_fmu", "rrr_controller_fmu"]
 LINUX = sys.platform.startswith("linux")
 # What the shipped binary may need: glibc's C and math libraries and its dynamic loader.
 ALLOWED_NEEDED = {"libc.so.6", "libm.so.6", "ld-linux-x86-64.so.2", "ld-linux-aarch64.so.1"}
@@ -70,7 +70,9 @@ def test_sources_hold_exactly_what_the_binary_is_compiled_from(fmu, request):
     shipped = sorted(n[len("sources/"):] for n in _names(path)
                      if n.startswith("sources/") and not n.endswith("/"))
     root = Path(__file__).resolve().parent.parent
-    model_dir = root / {"plant_fmu": "plant_src", "controller_fmu": "controller_src"}[fmu]
+    model_dir = root / {"plant_fmu": "plant_src", "controller_fmu": "controller_src",
+                        "rrr_plant_fmu": "rrr_plant_src",
+                        "rrr_controller_fmu": "rrr_controller_src"}[fmu]
     common = root / "common_src"
     # every .c is compiled (listed once), the generator is not shipped, all the headers are
     assert sorted(listed) == sorted(n for n in shipped if n.endswith(".c"))
@@ -138,7 +140,8 @@ def test_documentation_lists_every_variable_with_unit_default_and_description(fm
     assert page.headings[0] == md.coSimulation.modelIdentifier
     for heading in ("What the model does", "Reference", "Interface", "Variables"):
         assert heading in page.headings
-    assert "thesis" in html and "Table 3" in html and md.guid in html
+    table = "Table 2" if fmu.startswith("rrr") else "Table 3"
+    assert "thesis" in html and table in html and md.guid in html
     # one row per variable (name, value reference, type, unit, variability, [default,
     # min, max | depends on], description) under the table of its causality
     rows = {cells[0]: (heading, cells) for heading, cells in page.rows
@@ -257,12 +260,12 @@ def _fmpy_compile(fmu: Path, out_dir: Path) -> Path:
 
 
 @pytest.fixture(scope="module")
-def rebuilt(plant_fmu, controller_fmu, tmp_path_factory):
-    """Both FMUs rebuilt from their sources (the two builds run side by side)."""
-    dirs = [tmp_path_factory.mktemp(name) for name in ("plant", "controller")]
+def rebuilt(request, tmp_path_factory):
+    """Every FMU rebuilt from its sources (two builds at a time)."""
+    dirs = [tmp_path_factory.mktemp(name) for name in FMUS]
+    paths = [request.getfixturevalue(name) for name in FMUS]
     with ThreadPoolExecutor(2) as pool:
-        plant, ctrl = pool.map(_fmpy_compile, (plant_fmu, controller_fmu), dirs)
-    return {"plant_fmu": plant, "controller_fmu": ctrl}
+        return dict(zip(FMUS, pool.map(_fmpy_compile, paths, dirs), strict=True))
 
 
 @pytest.mark.skipif(not LINUX, reason="ELF symbols: Linux")
@@ -299,6 +302,24 @@ def test_rebuilt_plant_gives_the_shipped_free_swing(plant_fmu, rebuilt):
         assert any("Type-2" in m for m in p.warnings())
         p.free()
     assert np.abs(runs[0] - runs[1]).max() <= REBUILD_TOL
+
+
+def test_rebuilt_rrr_fmus_give_the_shipped_closed_loop(rrr_plant_fmu, rrr_controller_fmu,
+                                                       rebuilt):
+    """200 steps of the RRR arm's FL + K loop (a perturbed arm), both FMUs rebuilt."""
+    record = [f"plant.{n}{j}" for n in ("q", "qd") for j in (1, 2, 3)] + [
+        f"controller.{n}{j}" for n in ("tau", "uR", "e") for j in (1, 2, 3)]
+    shipped = Master(rrr_plant_fmu, rrr_controller_fmu)
+    mine = Master(rebuilt["rrr_plant_fmu"], rebuilt["rrr_controller_fmu"])
+    try:
+        a = shipped.run(0.2, 1e-3, plant_params={"m3": 6.0, "Jz2": 2.0}, record=record)
+        b = mine.run(0.2, 1e-3, plant_params={"m3": 6.0, "Jz2": 2.0}, record=record)
+    finally:
+        shipped.close()
+        mine.close()
+    for name in record:
+        scale = max(1.0, np.abs(a[name]).max())
+        assert np.abs(a[name] - b[name]).max() <= REBUILD_TOL * scale, name
 
 
 def test_rebuilt_fmus_give_the_shipped_closed_loop(plant_fmu, controller_fmu, rebuilt):

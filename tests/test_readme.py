@@ -22,8 +22,10 @@ def _table(section: str) -> dict:
             for name, unit, causality, default in rows}
 
 
-@pytest.mark.parametrize("heading,fmu", [("## The plant FMU", "plant_fmu"),
-                                         ("## The controller FMU", "controller_fmu")])
+@pytest.mark.parametrize("heading,fmu", [
+    ("## The plant FMU", "plant_fmu"), ("## The controller FMU", "controller_fmu"),
+    ("## The RRR arm's plant FMU", "rrr_plant_fmu"),
+    ("## The RRR arm's controller FMU", "rrr_controller_fmu")])
 def test_variable_tables_match_the_model_descriptions(heading, fmu, request):
     text = _readme()
     section = text[text.index(heading):]
