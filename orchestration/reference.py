@@ -1,7 +1,8 @@
 """Reference outputs of the FMUs for CI regression (``tests/reference/``).
 
 The cases: a free swing of the plant; the closed loop in each outer-loop mode at 1 Hz and
-4 Hz for the nominal parameters and Table 4's sample 11; a few sweep points.  Each is kept
+4 Hz for the nominal parameters and Table 4's sample 11; a few sweep points; the RRR arm's
+closed loop, FL + K and FL alone, nominal and on one uncertain sample.  Each is kept
 as a small CSV (fmpy's format) at a 10 ms output grid, with a tolerance per signal.
 
 A fresh build is compared with :func:`compare`, which names the first sample outside
@@ -22,7 +23,7 @@ import numpy as np
 from fmpy.util import read_csv, write_csv
 
 from .master import Master
-from .paths import ROOT
+from .paths import ROOT, RRR_CONTROLLER_FMU, RRR_PLANT_FMU
 from .samples import table4
 
 REFERENCE_DIR = ROOT / "tests" / "reference"
@@ -39,6 +40,9 @@ TOL_POSITION = 1e-8    # m
 TOL_CURRENT = 1e-5     # A
 TOL_RESPONSE = 1e-7    # complex response, per component
 TOL_THD = 1e-4         # dB
+# The RRR arm tracks to 1e-7..1e-4 rad: its angles are held tighter.
+TOL_RRR_ANGLE = 1e-9   # rad
+TOL_TORQUE = 1e-5      # N.m (torques of 100-1000 N.m)
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,12 @@ class Case:
     name: str
     make: Callable[[Master], np.ndarray]
     tolerances: dict[str, float]
+    system: str = "fivebar"  # the Master it runs on: "fivebar" or "rrr" (see masters())
+
+
+def masters() -> dict[str, Master]:
+    """One Master per system of the cases (the caller closes them)."""
+    return {"fivebar": Master(), "rrr": Master(RRR_PLANT_FMU, RRR_CONTROLLER_FMU)}
 
 
 def _structured(time: np.ndarray, columns: dict[str, np.ndarray]) -> np.ndarray:
@@ -81,6 +91,23 @@ def _closed_loop(sample: int, f: float, loop: int) -> Callable[[Master], np.ndar
     return make
 
 
+RRR_SIGNALS = {"plant.q1": TOL_RRR_ANGLE, "plant.q2": TOL_RRR_ANGLE,
+               "plant.q3": TOL_RRR_ANGLE, "plant.qd2": TOL_RATE, "controller.tau1": TOL_TORQUE,
+               "controller.tau2": TOL_TORQUE, "controller.tau3": TOL_TORQUE,
+               "controller.uR2": TOL_RRR_ANGLE}
+
+
+def _rrr_closed_loop(sample: int, loop: int) -> Callable[[Master], np.ndarray]:
+    def make(master: Master) -> np.ndarray:
+        from . import rrr
+
+        params = rrr.uncertain_samples(10, seed=0)[sample] | rrr.start_state(1.0)
+        r = master.run(0.5, STEP, params, {"f_ref": 1.0, "outer_loop": loop},
+                       tuple(RRR_SIGNALS), output_interval=GRID)
+        return _structured(r.time, {n.replace(".", "_"): r[n] for n in RRR_SIGNALS})
+    return make
+
+
 def _sweep_points(master: Master) -> np.ndarray:
     from .sweep import _job
 
@@ -99,13 +126,17 @@ def cases() -> list[Case]:
                  "theta22": TOL_ANGLE, "x": TOL_POSITION, "y": TOL_POSITION})]
     for sample in (0, 11):
         for f in (1.0, 4.0):
-            for loop in (0, 1, 2):
+            for loop in (0, 1, 2, 3, 4):
                 out.append(Case(f"closed_loop_sample{sample}_{f:g}Hz_loop{loop}",
                                 _closed_loop(sample, f, loop),
                                 {n.replace(".", "_"): t for n, t in
                                  CLOSED_LOOP_SIGNALS.items()}))
     out.append(Case("sweep_points_sample11", _sweep_points,
                     {"re": TOL_RESPONSE, "im": TOL_RESPONSE, "thd_db": TOL_THD}))
+    for sample in (0, 1):
+        for loop in (3, 4):
+            out.append(Case(f"rrr_sample{sample}_1Hz_loop{loop}", _rrr_closed_loop(sample, loop),
+                            {n.replace(".", "_"): t for n, t in RRR_SIGNALS.items()}, "rrr"))
     return out
 
 
@@ -131,11 +162,14 @@ def compare(case: Case, got: np.ndarray, directory: Path = REFERENCE_DIR) -> lis
 
 def update(directory: Path = REFERENCE_DIR) -> None:
     directory.mkdir(parents=True, exist_ok=True)
-    master = Master()
-    for case in cases():
-        write_csv(str(directory / f"{case.name}.csv"), case.make(master))
-        print(f"wrote {directory / case.name}.csv")
-    master.close()
+    systems = masters()
+    try:
+        for case in cases():
+            write_csv(str(directory / f"{case.name}.csv"), case.make(systems[case.system]))
+            print(f"wrote {directory / case.name}.csv")
+    finally:
+        for m in systems.values():
+            m.close()
 
 
 if __name__ == "__main__":

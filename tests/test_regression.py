@@ -17,15 +17,22 @@ CASES = reference.cases()
 
 
 @pytest.fixture(scope="module")
-def master(plant_fmu, controller_fmu):
-    m = Master(plant_fmu, controller_fmu)
-    yield m
-    m.close()
+def masters(plant_fmu, controller_fmu, rrr_plant_fmu, rrr_controller_fmu):
+    ms = {"fivebar": Master(plant_fmu, controller_fmu),
+          "rrr": Master(rrr_plant_fmu, rrr_controller_fmu)}
+    yield ms
+    for m in ms.values():
+        m.close()
+
+
+@pytest.fixture(scope="module")
+def master(masters):
+    return masters["fivebar"]
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
-def test_fmu_outputs_match_the_reference(case, master):
-    problems = reference.compare(case, case.make(master))
+def test_fmu_outputs_match_the_reference(case, masters):
+    problems = reference.compare(case, case.make(masters[case.system]))
     assert not problems, "\n".join(problems)
 
 
@@ -46,6 +53,24 @@ def test_a_deliberate_change_is_caught_with_a_readable_diff(master):
     assert problems
     assert any(p.startswith(f"{case.name}: controller_i1 at t = ") and "expected" in p
                and "got" in p and "tolerance 1e-05" in p for p in problems), problems
+
+
+def test_a_small_change_of_the_rrr_arm_is_caught(masters):
+    """+0.1 % on the plant's Jz3 (an inertia the controller's model does not see changed)
+    moves the RRR closed loop out of its tolerances."""
+    case = next(c for c in CASES if c.name == "rrr_sample0_1Hz_loop3")
+    m = masters["rrr"]
+    from orchestration import rrr
+
+    params = rrr.NOMINAL | rrr.start_state(1.0) | {"Jz3": 1.001 * rrr.NOMINAL["Jz3"]}
+    r = m.run(0.5, reference.STEP, params, {"f_ref": 1.0, "outer_loop": 3},
+              tuple(reference.RRR_SIGNALS), output_interval=reference.GRID)
+    got = case.make(m).copy()
+    for n in reference.RRR_SIGNALS:
+        got[n.replace(".", "_")] = r[n]
+    problems = reference.compare(case, got)
+    assert any(p.startswith(f"{case.name}: plant_q3 at t = ") for p in problems), problems
+    assert any(p.startswith(f"{case.name}: controller_tau3 at t = ") for p in problems)
 
 
 def test_tolerances_are_stated_for_every_stored_signal():
