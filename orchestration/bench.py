@@ -10,7 +10,8 @@ Rows of the table (results/bench/bench.md and bench.json):
   native C master (median of 5 pairs), so that machine drift cancels in the ratios;
 * the same loop written with fmpy's plain ``getReal``/``setReal``/``doStep`` helpers;
 * reusing an instance: ``fmi2Reset`` against freeing and instantiating again;
-* the default sweep (``fl_feedforward``: 13 samples x 18 frequencies) with 1 and 2 workers.
+* the default sweep (``fl_feedforward``: 13 samples x 18 frequencies) with 1 and 2 workers;
+* the RRR arm's closed loop (FL + K, default parameters) through the master's native loop.
 """
 
 from __future__ import annotations
@@ -24,7 +25,15 @@ from pathlib import Path
 import numpy as np
 
 from .master import MEASURED, Master, _unpacked
-from .paths import BUILD_DIR, CONTROLLER_FMU, PLANT_FMU, RESULTS_DIR, require
+from .paths import (
+    BUILD_DIR,
+    CONTROLLER_FMU,
+    PLANT_FMU,
+    RESULTS_DIR,
+    RRR_CONTROLLER_FMU,
+    RRR_PLANT_FMU,
+    require,
+)
 
 T_SIM = 2.0
 H = 1e-3
@@ -169,6 +178,13 @@ def main(argv: list[str] | None = None) -> None:
     rows["fmi2FreeInstance + fmi2Instantiate of both [ms]"] = reinst_ms
     fast.close()
     slow.close()
+    rrr = Master(RRR_PLANT_FMU, RRR_CONTROLLER_FMU, fast=True)
+    rows["RRR arm: master, native inner loop, 9 signals every step [us/step]"] = \
+        master_per_step(rrr, None)
+    r = rrr.run(T_SIM, H, record=("plant.n_rhs",))
+    rows["RRR arm: plant right-hand-side evaluations per step"] = \
+        float(r["plant.n_rhs"][-1]) / n_steps
+    rrr.close()
     if not args.no_sweep:
         jobs = len(_default_sweep_jobs())
         rows[f"default sweep ({jobs} runs), 1 worker [s]"] = sweep_wall(1)

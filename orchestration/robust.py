@@ -181,7 +181,25 @@ def fmu_coefficients(K) -> dict[str, float]:
     num = np.trim_zeros(num, "f") if np.any(num) else np.zeros(1)
     if len(den) > 9 or len(num) > len(den):
         raise ValueError(f"K must be proper and of order <= 8: {zpk_string(K)}")
-    num, den = num / den[0], den / den[0]
+    return k_parameters(num / den[0], den / den[0])
+
+
+def k_parameters(num, den) -> dict[str, float]:
+    """The controllers' ``K.b[0..8]``, ``K.a[0..8]`` from the coefficients of K's numerator
+    and denominator (descending powers of s): right-aligned, the other slots zero.
+
+    Parameters
+    ----------
+    num, den : sequence of float
+        At most 9 coefficients each.
+
+    Returns
+    -------
+    dict[str, float]
+        The 18 parameter values.
+    """
+    if len(num) > 9 or len(den) > 9:
+        raise ValueError(f"K.b, K.a hold 9 coefficients: got {len(num)} and {len(den)}")
     out = {f"K.b[{i}]": 0.0 for i in range(9)} | {f"K.a[{i}]": 0.0 for i in range(9)}
     for i, c in enumerate(num):
         out[f"K.b[{9 - len(num) + i}]"] = float(c)

@@ -123,6 +123,29 @@ class FmuUnderTest:
         self.slave.freeInstance()
 
 
+def check_state_round_trip(fmu: FmuUnderTest, other: FmuUnderTest, t_end: float, h: float,
+                           names: list[str]) -> bytes:
+    """Save ``fmu``'s state, run to ``t_end``, restore and run again: bit-identical; the
+    serialized state restored into ``other`` (another instance, other parameters) gives the
+    same run once more.  Frees the states; returns the serialized bytes."""
+    state = fmu.slave.getFMUstate()
+    t_saved = fmu.time
+    serialized = fmu.slave.serializeFMUstate(state)
+    _, first = fmu.run(t_end, h, names)
+    fmu.slave.setFMUstate(state)
+    fmu.time = t_saved
+    _, again = fmu.run(t_end, h, names)
+    assert np.array_equal(first, again)
+    restored = other.slave.deSerializeFMUstate(serialized)
+    other.slave.setFMUstate(restored)
+    other.time = t_saved
+    _, third = other.run(t_end, h, names)
+    assert np.array_equal(first, third)
+    fmu.slave.freeFMUstate(state)
+    other.slave.freeFMUstate(restored)
+    return serialized
+
+
 def rejected(fmu_path: Path, name: str, value: float, stage: str) -> FmuUnderTest:
     """Set ``name = value`` on a new instance and expect fmi2Error, either from the set
     itself (``stage = "set"``) or from fmi2ExitInitializationMode (``"exit"``).

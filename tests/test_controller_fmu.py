@@ -27,6 +27,7 @@ from scipy.signal import lsim
 
 from orchestration.master import Master
 from orchestration.mechanism import Mechanism
+from orchestration.robust import k_parameters
 
 LAM = 40.0
 KT = 0.05632
@@ -49,12 +50,7 @@ def make(fmu, name="ctrl", **values) -> FmuUnderTest:
 
 def k_coefficients(num, den) -> dict:
     """K.b / K.a parameter values, right-aligned in 9 slots (SPEC section 4)."""
-    values = {f"K.b[{i}]": 0.0 for i in range(9)} | {f"K.a[{i}]": 0.0 for i in range(9)}
-    for i, c in enumerate(num):
-        values[f"K.b[{9 - len(num) + i}]"] = c
-    for i, c in enumerate(den):
-        values[f"K.a[{9 - len(den) + i}]"] = c
-    return values
+    return k_parameters(num, den)
 
 
 def test_fmpy_validate_reports_no_problem(controller_fmu):

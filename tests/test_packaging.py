@@ -309,11 +309,17 @@ def test_rebuilt_rrr_fmus_give_the_shipped_closed_loop(rrr_plant_fmu, rrr_contro
     """200 steps of the RRR arm's FL + K loop (a perturbed arm), both FMUs rebuilt."""
     record = [f"plant.{n}{j}" for n in ("q", "qd") for j in (1, 2, 3)] + [
         f"controller.{n}{j}" for n in ("tau", "uR", "e") for j in (1, 2, 3)]
-    shipped = Master(rrr_plant_fmu, rrr_controller_fmu)
-    mine = Master(rebuilt["rrr_plant_fmu"], rebuilt["rrr_controller_fmu"])
+    _same_closed_loop((rrr_plant_fmu, rrr_controller_fmu),
+                      (rebuilt["rrr_plant_fmu"], rebuilt["rrr_controller_fmu"]), record,
+                      plant_params={"m3": 6.0, "Jz2": 2.0})
+
+
+def _same_closed_loop(shipped_fmus, rebuilt_fmus, record, **run) -> None:
+    """0.2 s at 1 ms of each pair in our master: equal to REBUILD_TOL (relative above 1)."""
+    shipped, mine = Master(*shipped_fmus), Master(*rebuilt_fmus)
     try:
-        a = shipped.run(0.2, 1e-3, plant_params={"m3": 6.0, "Jz2": 2.0}, record=record)
-        b = mine.run(0.2, 1e-3, plant_params={"m3": 6.0, "Jz2": 2.0}, record=record)
+        a = shipped.run(0.2, 1e-3, record=record, **run)
+        b = mine.run(0.2, 1e-3, record=record, **run)
     finally:
         shipped.close()
         mine.close()
@@ -327,14 +333,6 @@ def test_rebuilt_fmus_give_the_shipped_closed_loop(plant_fmu, controller_fmu, re
     shipped pair, in our master."""
     record = [f"plant.{n}" for n in PLANT_OUT] + [
         f"controller.{n}" for n in ("i1", "i2", "uR1", "uR2", "e1", "e2", "theta11_ref")]
-    shipped = Master(plant_fmu, controller_fmu)
-    mine = Master(rebuilt["plant_fmu"], rebuilt["controller_fmu"])
-    try:
-        a = shipped.run(0.2, 1e-3, controller_params={"f_ref": 1.0}, record=record)
-        b = mine.run(0.2, 1e-3, controller_params={"f_ref": 1.0}, record=record)
-    finally:
-        shipped.close()
-        mine.close()
-    for name in record:
-        scale = max(1.0, np.abs(a[name]).max())
-        assert np.abs(a[name] - b[name]).max() <= REBUILD_TOL * scale, name
+    _same_closed_loop((plant_fmu, controller_fmu),
+                      (rebuilt["plant_fmu"], rebuilt["controller_fmu"]), record,
+                      controller_params={"f_ref": 1.0})

@@ -7,7 +7,15 @@ import math
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
-from harness import FMICallException, FmuUnderTest, fmi2Error, fmi2OK, fmi2Warning, rejected
+from harness import (
+    FMICallException,
+    FmuUnderTest,
+    check_state_round_trip,
+    fmi2Error,
+    fmi2OK,
+    fmi2Warning,
+    rejected,
+)
 from scipy.integrate import solve_ivp
 
 from orchestration.mechanism import Mechanism, Params
@@ -165,23 +173,8 @@ def test_fmu_state_round_trips_are_bit_identical(plant_fmu):
     p = make(plant_fmu)
     p.set(i1=0.3, i2=0.1)
     p.run(0.2, 1e-3, ["x"])
-    state = p.slave.getFMUstate()
-    t_saved = p.time
-    serialized = p.slave.serializeFMUstate(state)
-    _, first = p.run(0.4, 1e-3, STATE)
-    p.slave.setFMUstate(state)
-    p.time = t_saved
-    _, again = p.run(0.4, 1e-3, STATE)
-    assert np.array_equal(first, again)
-    # Into another instance, via bytes.
-    other = make(plant_fmu, "other", g=0.0)
-    restored = other.slave.deSerializeFMUstate(serialized)
-    other.slave.setFMUstate(restored)
-    other.time = t_saved
-    _, third = other.run(0.4, 1e-3, STATE)
-    assert np.array_equal(first, third)
-    p.slave.freeFMUstate(state)
-    other.slave.freeFMUstate(restored)
+    other = make(plant_fmu, "other", g=0.0)  # restored into it via bytes
+    serialized = check_state_round_trip(p, other, 0.4, 1e-3, STATE)
     with pytest.raises(FMICallException):
         other.slave.deSerializeFMUstate(serialized[:-8])
     assert "not a serialized state" in other.errors()[-1]

@@ -24,6 +24,7 @@ from scipy import signal
 from scipy.interpolate import CubicSpline
 
 from orchestration.master import Master, Result
+from orchestration.robust import k_parameters
 from orchestration.rrr_mechanism import RRRArm, RRRParams
 
 LAM = 100.0
@@ -74,13 +75,8 @@ def get3(c: FmuUnderTest, prefix: str, suffix: str = "") -> np.ndarray:
 
 
 def k_coefficients(num, den) -> dict:
-    """K.b / K.a parameter values, right-aligned in 9 slots."""
-    values = {f"K.b[{i}]": 0.0 for i in range(9)} | {f"K.a[{i}]": 0.0 for i in range(9)}
-    for i, c in enumerate(num):
-        values[f"K.b[{9 - len(num) + i}]"] = float(c)
-    for i, c in enumerate(den):
-        values[f"K.a[{9 - len(den) + i}]"] = float(c)
-    return values
+    """K.b / K.a parameter values, right-aligned in 9 slots (SPEC section 4)."""
+    return k_parameters(num, den)
 
 
 def errors(result: Result) -> np.ndarray:

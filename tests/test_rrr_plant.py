@@ -13,7 +13,14 @@ import math
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
-from harness import FMICallException, FmuUnderTest, fmi2Error, fmi2OK, rejected
+from harness import (
+    FMICallException,
+    FmuUnderTest,
+    check_state_round_trip,
+    fmi2Error,
+    fmi2OK,
+    rejected,
+)
 from scipy.integrate import solve_ivp
 
 from orchestration.rrr_mechanism import RRRArm, RRRParams
@@ -218,22 +225,7 @@ def test_fmu_state_round_trips_are_bit_identical(rrr_plant_fmu):
     p = make(rrr_plant_fmu, **MOVING)
     p.set(tau1=1.0, tau2=100.0, tau3=-5.0)
     p.run(0.1, 1e-3, ["q1"])
-    state = p.slave.getFMUstate()
-    t_saved = p.time
-    serialized = p.slave.serializeFMUstate(state)
-    _, first = p.run(0.2, 1e-3, STATE)
-    p.slave.setFMUstate(state)
-    p.time = t_saved
-    _, again = p.run(0.2, 1e-3, STATE)
-    assert np.array_equal(first, again)
-    other = make(rrr_plant_fmu, "other", g=0.0)
-    restored = other.slave.deSerializeFMUstate(serialized)
-    other.slave.setFMUstate(restored)
-    other.time = t_saved
-    _, third = other.run(0.2, 1e-3, STATE)
-    assert np.array_equal(first, third)
-    p.slave.freeFMUstate(state)
-    other.slave.freeFMUstate(restored)
+    check_state_round_trip(p, make(rrr_plant_fmu, "other", g=0.0), 0.2, 1e-3, STATE)
 
 
 def test_reset_gives_the_same_results_as_a_fresh_instance(rrr_plant_fmu):
