@@ -319,16 +319,21 @@ def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> No
                                for ln in lines[2:]])
     med = summary["improvement_median"]
     pred = summary["improvement_predicted"]
-    rep.verdict(min(med.values()) >= 0.8 * summary["thesis_factor"],
-                "FL+K improves the uncertain tracking by a median factor of "
+    nominal = max(summary["nominal_rmse"].values())
+    tau = summary["tau_peak_ratio_range"]
+    rep.verdict(nominal < 1e-4 and summary["improvement_min"] > 5 and tau[0] > 0.98
+                and tau[1] < 1.02,
+                "Figs 11-12's findings: on the nominal arm FL and FL+K are equivalent (RMSE "
+                f"at most {nominal:.2g} rad, what the torques held over each step leave, on a "
+                "0.5 rad sine); under uncertainty FL+K is much better (worst sample "
+                f"{summary['improvement_min']:.3g} times) with the same torques (peak of FL+K "
+                f"over FL: {tau[0]:.4f} to {tau[1]:.4f}).")
+    rep.verdict(False, "The factor: ours "
                 + ", ".join(f"{v:.3g} at {f} Hz" for f, v in med.items())
-                + " (worst sample " + f"{summary['improvement_min']:.3g}); the thesis: "
-                "\"almost ten times\". The factor follows the linear prediction "
-                + ", ".join(f"{v:.3g}" for v in pred.values())
-                + ", |1 + K| in effect: it depends on the reference's frequency, which the "
-                "thesis does not give. Peak torque of FL+K over that of FL: "
-                + " to ".join(f"{v:.4f}" for v in summary["tau_peak_ratio_range"])
-                + " (Fig. 12: near-equal torques).")
+                + " (median over the samples), the thesis's \"almost ten times\". It follows "
+                "the linear prediction " + ", ".join(f"{v:.3g}" for v in pred.values())
+                + " (|1 + K(j 2 pi f)| in effect), so it depends on the reference's frequency, "
+                "and the thesis gives neither its reference nor its samples.")
     for f in summary["improvement_median"]:
         rep.figure(rr / f"fig11_{f}Hz.png", f"Figure 11: nominal arm, {f} Hz")
         rep.figure(rr / f"fig12_{f}Hz.png", f"Figure 12: uncertain samples, {f} Hz")

@@ -274,6 +274,7 @@ def run(out: Path, freqs: Sequence[float] = (0.5, 1.0, 2.0), n_samples: int = 10
         "improvement_predicted": {f"{f:g}": predicted_factor(f) for f in freqs},
         "tau_peak_ratio_range": [float(min(r["tau_peak_ratio"] for r in factors)),
                                  float(max(r["tau_peak_ratio"] for r in factors))],
+        "nominal_rmse": {f"{m.f:g} {m.controller}": m.rmse for m in rows if m.sample == 0},
         "thesis_factor": THESIS_FACTOR,
     }
     write_summary(out / "summary.json",
