@@ -196,7 +196,7 @@ distclean: clean
 # --- hardening (issue 8): sanitizers, valgrind, fuzzing, soak -------------------------
 # The native check harness (tests/native/fmu_check.c): a closed loop over the FMU binaries,
 # FMU-state round trips, illegal calls, reset, and a count of the FMUs' allocations.
-$(BUILD)/fmu_check: tests/native/fmu_check.c bench/fmu_dlopen.h $(BUILD)/fmi-headers/.stamp
+$(BUILD)/fmu_check: tests/native/fmu_check.c bench/fmu_dlopen.h bench/host_util.h $(BUILD)/fmi-headers/.stamp
 	$(CC) $(ALL_CFLAGS) -Ibench tests/native/fmu_check.c -ldl $(LDLIBS) -o $@
 
 # make sanitize: both FMUs built from the same sources with AddressSanitizer and
@@ -234,7 +234,7 @@ $(eval $(call san_rules,FiveBarController))
 $(eval $(call san_rules,RRRSerialPlant))
 $(eval $(call san_rules,RRRSerialController))
 
-$(SAN_BUILD)/fmu_check: tests/native/fmu_check.c bench/fmu_dlopen.h $(BUILD)/fmi-headers/.stamp
+$(SAN_BUILD)/fmu_check: tests/native/fmu_check.c bench/fmu_dlopen.h bench/host_util.h $(BUILD)/fmi-headers/.stamp
 	mkdir -p $(dir $@)
 	$(CC) $(SAN_CFLAGS) -Ibench tests/native/fmu_check.c -ldl $(LDLIBS) -o $@
 

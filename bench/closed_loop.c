@@ -4,8 +4,9 @@
  * against which the Python master's per-step cost is measured.
  *
  * usage: closed_loop PLANT.so PLANT_GUID CONTROLLER.so CONTROLLER_GUID
- *        VR_MEAS_PLANT VR_I_PLANT VR_MEAS_CTRL VR_I_CTRL [repeats]
- * prints: "<microseconds per communication step> <theta11 at the end>"
+ *        VR_MEAS_PLANT VR_CMD_PLANT VR_MEAS_CTRL VR_CMD_CTRL [repeats]
+ * (comma-separated value references: measured outputs and commands, either mechanism)
+ * prints: "<microseconds per communication step> <first measured output at the end>"
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -25,50 +26,47 @@ int main(int argc, char **argv)
 {
     if (argc < 9) {
         fprintf(stderr, "usage: %s PLANT.so PLANT_GUID CTRL.so CTRL_GUID "
-                "VR_MEAS_PLANT(4, comma) VR_I_PLANT(2) VR_MEAS_CTRL(4) VR_I_CTRL(2) [repeats]\n",
-                argv[0]);
+                "VR_MEAS_PLANT VR_CMD_PLANT VR_MEAS_CTRL VR_CMD_CTRL [repeats]\n", argv[0]);
         return 2;
     }
-    fmi2ValueReference mp[4], ip[2], mc[4], ic[2];
-    if (sscanf(argv[5], "%u,%u,%u,%u", &mp[0], &mp[1], &mp[2], &mp[3]) != 4 ||
-        sscanf(argv[6], "%u,%u", &ip[0], &ip[1]) != 2 ||
-        sscanf(argv[7], "%u,%u,%u,%u", &mc[0], &mc[1], &mc[2], &mc[3]) != 4 ||
-        sscanf(argv[8], "%u,%u", &ic[0], &ic[1]) != 2) {
-        fprintf(stderr, "bad value references\n");
+    host_wiring w;
+    if (host_parse_wiring(argv + 5, &w))
         return 2;
-    }
+    const fmi2ValueReference *mp = w.meas_plant, *ip = w.cmd_plant, *mc = w.meas_ctrl,
+                             *ic = w.cmd_ctrl;
+    const size_t nm = w.n_meas, nu = w.n_cmd;
     const int repeats = argc > 9 ? atoi(argv[9]) : 10;
     fmu_api P = fmu_load(argv[1]), C = fmu_load(argv[3]);
     const fmi2CallbackFunctions cb = {bench_logger, calloc, free, NULL, NULL};
     const int steps = 2000;
     const double h = 1e-3;
     double best = 1e300;
-    fmi2Real meas[4], cur[2];
+    fmi2Real meas[HOST_MAX_VRS] = {0}, cur[HOST_MAX_VRS];
     for (int r = 0; r < repeats; ++r) {
         fmi2Component p = P.instantiate("plant", fmi2CoSimulation, argv[2], "", &cb, 0, 0);
         fmi2Component c = C.instantiate("controller", fmi2CoSimulation, argv[4], "", &cb, 0, 0);
         if (!p || !c || P.setup(p, 0, 0, 0, 0, 0) || C.setup(c, 0, 0, 0, 0, 0) ||
             P.enter_init(p) || C.enter_init(c))
             return 1;
-        P.get_real(p, mp, 4, meas);
-        C.set_real(c, mc, 4, meas);
-        C.get_real(c, ic, 2, cur);
-        P.set_real(p, ip, 2, cur);
+        P.get_real(p, mp, nm, meas);
+        C.set_real(c, mc, nm, meas);
+        C.get_real(c, ic, nu, cur);
+        P.set_real(p, ip, nu, cur);
         if (P.exit_init(p) > fmi2Warning || C.exit_init(c) > fmi2Warning)
             return 1;
         const double t0 = bench_now();
         for (int k = 0; k < steps; ++k) {
-            P.get_real(p, mp, 4, meas);
-            C.set_real(c, mc, 4, meas);
-            C.get_real(c, ic, 2, cur);
-            P.set_real(p, ip, 2, cur);
+            P.get_real(p, mp, nm, meas);
+            C.set_real(c, mc, nm, meas);
+            C.get_real(c, ic, nu, cur);
+            P.set_real(p, ip, nu, cur);
             if (P.do_step(p, k * h, h, fmi2True) > fmi2Warning ||
                 C.do_step(c, k * h, h, fmi2True) > fmi2Warning)
                 return 1;
         }
         const double dt = bench_now() - t0;
         best = fmin(best, dt);
-        P.get_real(p, mp, 4, meas);
+        P.get_real(p, mp, nm, meas);
         P.free_instance(p);
         C.free_instance(c);
     }

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import MEASURED, Master, _unpacked
+from .master import MEASURED, WIRINGS, Master, _unpacked
 from .paths import (
     BUILD_DIR,
     CONTROLLER_FMU,
@@ -42,22 +42,26 @@ H = 1e-3
 def native_host_args(plant_fmu: Path = PLANT_FMU,
                      controller_fmu: Path = CONTROLLER_FMU) -> list[str]:
     """The arguments of the native C hosts (bench/closed_loop.c, tests/native/fmu_check.c):
-    both binaries, their GUIDs and the value references of the exchanged variables."""
-    args, vr = [], {}
+    both binaries, their GUIDs and the value references of the exchanged variables (the
+    wiring of the plant's model, :data:`orchestration.master.WIRINGS`)."""
+    args, vrs = [], []
     for fmu in (plant_fmu, controller_fmu):
         directory, md, _ = _unpacked(str(require(fmu)))
         ident = md.coSimulation.modelIdentifier
         args += [str(Path(directory) / "binaries" / "linux64" / f"{ident}.so"), md.guid]
-        vr[ident] = {v.name: v.valueReference for v in md.modelVariables}
-    for ident in ("FiveBarPlant", "FiveBarController"):
-        args.append(",".join(str(vr[ident][n]) for n in MEASURED))
-        args.append(",".join(str(vr[ident][n]) for n in ("i1", "i2")))
+        vrs.append({v.name: v.valueReference for v in md.modelVariables})
+    wiring = WIRINGS[_unpacked(str(plant_fmu))[1].coSimulation.modelIdentifier]
+    for vr in vrs:
+        args.append(",".join(str(vr[n]) for n in wiring.measured))
+        args.append(",".join(str(vr[n]) for n in wiring.commands))
     return args
 
 
-def native_closed_loop() -> float:
+def native_closed_loop(plant_fmu: Path = PLANT_FMU,
+                       controller_fmu: Path = CONTROLLER_FMU) -> float:
     """Microseconds per step of the native C master over the shipped binaries."""
-    args = [str(require(BUILD_DIR / "bench_closed_loop"))] + native_host_args()
+    args = [str(require(BUILD_DIR / "bench_closed_loop"))] + native_host_args(plant_fmu,
+                                                                              controller_fmu)
     out = subprocess.run(args + ["20"], capture_output=True, text=True, check=True).stdout
     return float(out.split()[0])
 
@@ -179,8 +183,13 @@ def main(argv: list[str] | None = None) -> None:
     fast.close()
     slow.close()
     rrr = Master(RRR_PLANT_FMU, RRR_CONTROLLER_FMU, fast=True)
+    pairs = [(native_closed_loop(RRR_PLANT_FMU, RRR_CONTROLLER_FMU), master_per_step(rrr, None))
+             for _ in range(5)]
+    rows["RRR arm: native C master [us/step]"] = float(np.median([a for a, _ in pairs]))
     rows["RRR arm: master, native inner loop, 9 signals every step [us/step]"] = \
-        master_per_step(rrr, None)
+        float(np.median([b for _, b in pairs]))
+    rows["RRR arm: master, native inner loop / native"] = \
+        float(np.median([b / a for a, b in pairs]))
     r = rrr.run(T_SIM, H, record=("plant.n_rhs",))
     rows["RRR arm: plant right-hand-side evaluations per step"] = \
         float(r["plant.n_rhs"][-1]) / n_steps

@@ -36,6 +36,7 @@ from fmi2ctypes import ERROR, OK, WARNING, Instance, Library, doubles, ints, lib
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from orchestration import rrr
 from orchestration.samples import table4
 
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "200"))
@@ -528,13 +529,23 @@ def legal_sequence(data, lib: Library) -> dict:
         params["vx_start"] = data.draw(st.sampled_from([-math.pi / 10, 0.0, 0.1]))
         inputs = ["i1", "i2"]
         bound = 2.0
-    else:
+    elif lib.identifier == "FiveBarController":
         params["outer_loop"] = data.draw(st.sampled_from([0, 1, 2, 3, 4]))
         params["model_source"] = data.draw(st.sampled_from([1, 2]))
         params["f_ref"] = data.draw(st.sampled_from([0.5, 1.0, 2.0]))
         params["ff_nodes"] = 64
         inputs = ["theta11", "theta21", "omega11", "omega21"]
         bound = 0.02
+    else:  # the RRR arm: one of its uncertain samples, torques or measured states
+        sample = data.draw(st.sampled_from([None, 1, 5, 10]), "sample")
+        if sample is not None:
+            params.update(rrr.uncertain_samples(10)[sample])
+        if lib.identifier == "RRRSerialPlant":
+            inputs, bound = ["tau1", "tau2", "tau3"], 200.0
+        else:
+            params["outer_loop"] = data.draw(st.sampled_from([0, 1, 2, 3, 4]))
+            params["model_source"] = data.draw(st.sampled_from([1, 2]))
+            inputs, bound = ["q1", "q2", "q3", "qd1", "qd2", "qd3"], 0.05
     n = data.draw(st.integers(1, 15), "steps")
     h = data.draw(st.sampled_from([1e-3, 5e-4, 2e-3]), "h")
     offsets = data.draw(st.lists(st.lists(st.floats(-bound, bound), min_size=len(inputs),
@@ -563,8 +574,15 @@ def play(inst: Instance, seq: dict) -> tuple[list, bytes]:
 
 
 @pytest.fixture(scope="module")
-def libs(plant_fmu, controller_fmu):
-    return {"plant": library(str(plant_fmu)), "controller": library(str(controller_fmu))}
+def libs(plant_fmu, controller_fmu, rrr_plant_fmu, rrr_controller_fmu):
+    return {"plant": library(str(plant_fmu)), "controller": library(str(controller_fmu)),
+            "rrr_plant": library(str(rrr_plant_fmu)),
+            "rrr_controller": library(str(rrr_controller_fmu))}
+
+
+# Whose FMU state each FMU is offered (a foreign state must be refused).
+OTHER = {"plant": "controller", "controller": "plant", "rrr_plant": "rrr_controller",
+         "rrr_controller": "rrr_plant"}
 
 
 @pytest.fixture(scope="module")
@@ -593,7 +611,7 @@ def watchdog():
 
 def fuzz_one(libs, foreign_states, which: str, data) -> None:
     lib = libs[which]
-    other = "controller" if which == "plant" else "plant"
+    other = OTHER[which]
     fz = Fuzzer(lib, libs[other], data, foreign_states[other])
     try:
         fz.run()
@@ -627,6 +645,18 @@ def test_fuzzed_call_sequences_plant(libs, foreign_states, data):
 @given(data=st.data())
 def test_fuzzed_call_sequences_controller(libs, foreign_states, data):
     fuzz_one(libs, foreign_states, "controller", data)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_fuzzed_call_sequences_rrr_plant(libs, foreign_states, data):
+    fuzz_one(libs, foreign_states, "rrr_plant", data)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_fuzzed_call_sequences_rrr_controller(libs, foreign_states, data):
+    fuzz_one(libs, foreign_states, "rrr_controller", data)
 
 
 def test_report_counts():

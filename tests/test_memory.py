@@ -1,7 +1,8 @@
 """Memory: the native check harness (tests/native/fmu_check.c) over the FMU binaries, alone
 and under valgrind memcheck (issue 8, item 1).
 
-The harness runs the closed loop of both FMUs (1 ms) for 10 simulated seconds, round-trips
+The harness runs the closed loop of both FMUs (1 ms) for 10 simulated seconds (the five-bar
+and the RRR arm), round-trips
 both FMU states through their serialized bytes at half time and reruns the second half
 (bit-identical), makes illegal calls, resets, frees everything and counts the FMUs'
 allocations.  Under valgrind: 0 errors and 0 bytes definitely or indirectly lost after
@@ -33,8 +34,15 @@ def harness_args(plant_fmu, controller_fmu) -> list[str]:
     return native_host_args(plant_fmu, controller_fmu)
 
 
-def test_native_harness_checks_pass(plant_fmu, controller_fmu):
+SYSTEMS = pytest.mark.parametrize("plant,controller", [
+    ("plant_fmu", "controller_fmu"), ("rrr_plant_fmu", "rrr_controller_fmu")],
+    ids=["fivebar", "rrr"])
+
+
+@SYSTEMS
+def test_native_harness_checks_pass(plant, controller, request):
     """2 s of closed loop natively (with the sanitizers in `make sanitize`)."""
+    plant_fmu, controller_fmu = request.getfixturevalue(plant), request.getfixturevalue(controller)
     out = subprocess.run([str(check_binary())] + harness_args(plant_fmu, controller_fmu) +
                          ["2"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
@@ -47,8 +55,10 @@ def test_native_harness_checks_pass(plant_fmu, controller_fmu):
 
 @pytest.mark.skipif(SANITIZED, reason="valgrind cannot run AddressSanitizer binaries; "
                                       "`make valgrind` runs it on the plain build")
-def test_closed_loop_of_10_seconds_under_valgrind_has_no_error_and_no_leak(plant_fmu,
-                                                                         controller_fmu):
+@SYSTEMS
+def test_closed_loop_of_10_seconds_under_valgrind_has_no_error_and_no_leak(plant, controller,
+                                                                         request):
+    plant_fmu, controller_fmu = request.getfixturevalue(plant), request.getfixturevalue(controller)
     valgrind = shutil.which("valgrind")
     assert valgrind, "valgrind is needed (apt-get install valgrind; .ci/run installs it)"
     cmd = [valgrind, "--leak-check=full", "--show-leak-kinds=definite,indirect",
@@ -59,7 +69,7 @@ def test_closed_loop_of_10_seconds_under_valgrind_has_no_error_and_no_leak(plant
     report = out.stderr
     out_dir = RESULTS_DIR / "valgrind"
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "memcheck.txt").write_text(out.stdout + report)
+    (out_dir / f"memcheck_{plant.removesuffix('_fmu')}.txt").write_text(out.stdout + report)
     assert out.returncode == 0, out.stdout + report[-4000:]
     assert "steps 10000 " in out.stdout and "failures 0" in out.stdout, out.stdout
     assert re.search(r"ERROR SUMMARY: 0 errors from 0 contexts", report), report[-2000:]

@@ -3,7 +3,9 @@
  * for valgrind memcheck (`make valgrind`) and the sanitizer build (`make sanitize`).
  *
  * usage: fmu_check PLANT.so PLANT_GUID CTRL.so CTRL_GUID
- *        VR_MEAS_PLANT(4, comma) VR_I_PLANT(2) VR_MEAS_CTRL(4) VR_I_CTRL(2) [SECONDS]
+ *        VR_MEAS_PLANT VR_CMD_PLANT VR_MEAS_CTRL VR_CMD_CTRL [SECONDS]
+ * (comma-separated value references of the measured outputs and the commands: the
+ * five-bar or the RRR arm)
  *
  * What it does, with the master's ordering (plant outputs -> controller inputs ->
  * controller outputs -> plant inputs, then fmi2DoStep of both; h = 1 ms):
@@ -27,6 +29,7 @@
 #include "fmi2Functions.h"
 
 #include "fmu_dlopen.h"
+#include "host_util.h"
 
 static long n_alloc, n_outstanding, n_errors_logged, n_warnings_logged;
 
@@ -77,23 +80,27 @@ static int failures;
 typedef struct {
     fmu_api *P, *C;
     fmi2Component p, c;
-    fmi2ValueReference mp[4], ip[2], mc[4], ic[2];
+    host_wiring w;
 } loop;
 
-static int exchange(loop *L, double meas[4])
+/* Measured outputs, as many as the wiring has (the rest stays zero). */
+typedef double meas_t[HOST_MAX_VRS];
+
+static int exchange(loop *L, double *meas)
 {
-    double cur[2];
-    if (L->P->get_real(L->p, L->mp, 4, meas) > fmi2Warning ||
-        L->C->set_real(L->c, L->mc, 4, meas) > fmi2Warning ||
-        L->C->get_real(L->c, L->ic, 2, cur) > fmi2Warning ||
-        L->P->set_real(L->p, L->ip, 2, cur) > fmi2Warning)
+    const host_wiring *w = &L->w;
+    double cur[HOST_MAX_VRS];
+    if (L->P->get_real(L->p, w->meas_plant, w->n_meas, meas) > fmi2Warning ||
+        L->C->set_real(L->c, w->meas_ctrl, w->n_meas, meas) > fmi2Warning ||
+        L->C->get_real(L->c, w->cmd_ctrl, w->n_cmd, cur) > fmi2Warning ||
+        L->P->set_real(L->p, w->cmd_plant, w->n_cmd, cur) > fmi2Warning)
         return 1;
     return 0;
 }
 
 static int initialize(loop *L)
 {
-    double meas[4];
+    meas_t meas = {0};
     if (L->P->setup(L->p, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK ||
         L->C->setup(L->c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK ||
         L->P->enter_init(L->p) != fmi2OK || L->C->enter_init(L->c) != fmi2OK ||
@@ -105,7 +112,7 @@ static int initialize(loop *L)
 }
 
 /* Steps k0 .. k1 - 1 of size h; meas holds the plant's outputs at k1 afterwards. */
-static int run(loop *L, long k0, long k1, double h, double meas[4])
+static int run(loop *L, long k0, long k1, double h, double *meas)
 {
     for (long k = k0; k < k1; ++k) {
         if (exchange(L, meas))
@@ -136,19 +143,17 @@ static fmi2FMUstate round_trip(fmu_api *A, fmi2Component c, fmi2FMUstate s)
 int main(int argc, char **argv)
 {
     if (argc < 9) {
-        fprintf(stderr, "usage: %s PLANT.so PLANT_GUID CTRL.so CTRL_GUID VR_MEAS_PLANT(4) "
-                "VR_I_PLANT(2) VR_MEAS_CTRL(4) VR_I_CTRL(2) [SECONDS]\n", argv[0]);
+        fprintf(stderr, "usage: %s PLANT.so PLANT_GUID CTRL.so CTRL_GUID VR_MEAS_PLANT "
+                "VR_CMD_PLANT VR_MEAS_CTRL VR_CMD_CTRL [SECONDS]\n", argv[0]);
         return 2;
     }
+    loop L;
+    memset(&L, 0, sizeof L);
+    if (host_parse_wiring(argv + 5, &L.w))
+        return 2;
     fmu_api P = fmu_load(argv[1]), C = fmu_load(argv[3]);
-    loop L = {&P, &C, NULL, NULL, {0}, {0}, {0}, {0}};
-    if (sscanf(argv[5], "%u,%u,%u,%u", &L.mp[0], &L.mp[1], &L.mp[2], &L.mp[3]) != 4 ||
-        sscanf(argv[6], "%u,%u", &L.ip[0], &L.ip[1]) != 2 ||
-        sscanf(argv[7], "%u,%u,%u,%u", &L.mc[0], &L.mc[1], &L.mc[2], &L.mc[3]) != 4 ||
-        sscanf(argv[8], "%u,%u", &L.ic[0], &L.ic[1]) != 2) {
-        fprintf(stderr, "bad value references\n");
-        return 2;
-    }
+    L.P = &P;
+    L.C = &C;
     const double seconds = argc > 9 ? atof(argv[9]) : 10.0;
     const double h = 1e-3;
     const long n = (long)(seconds / h + 0.5), half = n / 2, early = n < 100 ? n : 100;
@@ -162,7 +167,7 @@ int main(int argc, char **argv)
         return 1;
     }
     /* 1. The closed loop, with both states saved at half time. */
-    double m_early[4], m_half[4], m_end[4], m_again[4], m_reset[4];
+    meas_t m_early = {0}, m_half = {0}, m_end = {0}, m_again = {0}, m_reset = {0};
     CHECK(run(&L, 0, early, h, m_early) == 0, "closed loop failed before t = %g", early * h);
     CHECK(run(&L, early, half, h, m_half) == 0, "closed loop failed before half time");
     fmi2FMUstate sp = NULL, sc = NULL;
@@ -176,16 +181,19 @@ int main(int argc, char **argv)
           "fmi2SetFMUstate failed");
     CHECK(run(&L, half, n, h, m_again) == 0, "rerun from the restored state failed");
     CHECK(memcmp(m_end, m_again, sizeof m_end) == 0,
-          "restored run differs: theta11 %.17g against %.17g", m_again[0], m_end[0]);
+          "restored run differs: first output %.17g against %.17g", m_again[0], m_end[0]);
     /* 3. Illegal calls: fmi2Error and a logged message each, the instance unchanged. */
     const fmi2ValueReference bad_vr = 100000;
-    const double nan_value[2] = {NAN, NAN};
+    double nan_value[HOST_MAX_VRS];
+    for (int i = 0; i < HOST_MAX_VRS; ++i)
+        nan_value[i] = NAN;
     double dummy = 0.0;
     long errors_before = n_errors_logged;
     CHECK(P.do_step(L.p, n * h, -1.0, fmi2True) == fmi2Error, "negative step accepted");
     CHECK(C.do_step(L.c, 0.5 * n * h, h, fmi2True) == fmi2Error, "wrong time accepted");
     CHECK(P.get_real(L.p, &bad_vr, 1, &dummy) == fmi2Error, "unknown vr accepted");
-    CHECK(P.set_real(L.p, L.ip, 2, nan_value) == fmi2Error, "NaN input accepted");
+    CHECK(P.set_real(L.p, L.w.cmd_plant, L.w.n_cmd, nan_value) == fmi2Error,
+          "NaN input accepted");
     CHECK(C.enter_init(L.c) == fmi2Error, "fmi2EnterInitializationMode accepted");
     CHECK(n_errors_logged - errors_before == 5, "%ld error messages for 5 illegal calls",
           n_errors_logged - errors_before);
@@ -194,7 +202,7 @@ int main(int argc, char **argv)
     CHECK(initialize(&L) == 0, "initialization after fmi2Reset failed");
     CHECK(run(&L, 0, early, h, m_reset) == 0, "closed loop after reset failed");
     CHECK(memcmp(m_early, m_reset, sizeof m_early) == 0,
-          "after fmi2Reset theta11 %.17g, fresh %.17g", m_reset[0], m_early[0]);
+          "after fmi2Reset first output %.17g, fresh %.17g", m_reset[0], m_early[0]);
     /* 5. Free everything; every allocation must have been returned. */
     CHECK(P.free_state(L.p, &sp) == fmi2OK && P.free_state(L.p, &dp) == fmi2OK &&
           C.free_state(L.c, &sc) == fmi2OK && C.free_state(L.c, &dc) == fmi2OK,
@@ -205,7 +213,7 @@ int main(int argc, char **argv)
           n_outstanding);
     dlclose(P.lib);
     dlclose(C.lib);
-    printf("steps %ld theta11 %.17g allocations %ld outstanding %ld errors_logged %ld "
+    printf("steps %ld first_output %.17g allocations %ld outstanding %ld errors_logged %ld "
            "warnings_logged %ld failures %d\n", n, m_end[0], n_alloc, n_outstanding,
            n_errors_logged, n_warnings_logged, failures);
     return failures ? 1 : 0;
