@@ -1,6 +1,6 @@
-"""The bad-input matrix of both FMUs (issue 8, item 3): the specification and its generator.
+"""The bad-input matrix of the FMUs (issue 8, item 3): the specification and its generator.
 
-For every parameter and input of both FMUs (read from their modelDescription.xml) and each
+For every parameter and input of the four FMUs (read from their modelDescription.xml) and each
 of 0, a negative value, NaN, +Inf and 1e300 (for Integer variables NaN and +Inf go through
 fmi2SetReal, a type error, and 2147483647 stands for 1e300), plus geometry cases (a linkage
 that cannot be assembled, a start pose out of reach, singular start poses, reference circles
@@ -13,8 +13,9 @@ leaving the workspace or through a singularity), the rules below say
   and the allowed range.
 
 The rules are written from the declared ranges (modelDescription.xml), the physical ranges
-of the model (SPEC, README "Errors") and an independent geometry oracle (law of cosines,
-below), not from running the FMUs.  ``python tests/bad_inputs.py --write docs/bad_inputs.md``
+of the model (SPEC, README "Errors"), an independent geometry oracle (law of cosines,
+below) and, for the RRR arm, the positive-definiteness conditions of M(q) derived in the
+README (not from running the FMUs).  ``python tests/bad_inputs.py --write docs/bad_inputs.md``
 (``make bad-inputs``) writes the table; tests/test_bad_inputs.py checks that the file is up
 to date and runs every case against the FMUs.
 
@@ -40,9 +41,18 @@ NOMINAL = dict(m1=0.062, m2=0.1105, l0=0.05, l1=0.12, l2=0.16, lg1=0.06, lg2=0.0
 PHYSICAL = ("m1", "m2", "l0", "l1", "l2", "lg1", "lg2", "Jz1", "Jz2")
 
 
+#: Table 2 of the RRR arm (SPEC section 6) and its K(s) of eq. 4.9, right-aligned.
+RRR_NOMINAL = dict(m1=20.0, m2=20.0, m3=5.0, l1=1.0, l2=1.0, l3=1.0, lg1=0.75, lg2=0.75,
+                   lg3=0.5, Jx1=1.6667, Jy1=1.6667, Jz1=0.0, Jx2=0.0, Jy2=1.6667, Jz2=1.6667,
+                   Jx3=0.0, Jy3=0.4167, Jz3=0.4167, g=9.8)
+FIVEBAR_K = ([0.0] * 7 + [1.7, 40.8], [0.0] * 7 + [1.0, 0.025])
+RRR_K = ([0.0] * 6 + [47.40, 47.40 * (134.75 + 12.17), 47.40 * 134.75 * 12.17],
+         [0.0] * 6 + [1.0, 513.37 + 0.19, 513.37 * 0.19])
+
+
 @dataclass
 class Case:
-    fmu: str                 # "plant" | "controller"
+    fmu: str                 # "plant" | "controller" | "rrr_plant" | "rrr_controller"
     label: str               # what is tested
     values: dict             # name -> value (all set at their stage)
     moment: str              # set | exit | doStep | accepted
@@ -148,10 +158,9 @@ PLANT_START = dict(x_start=0.0, y_start=0.108)
 CIRCLE = dict(f_ref=2.0, r_ref=0.05, xc_ref=0.0, yc_ref=0.158)
 
 
-def k_outcome(values: dict) -> tuple[str, list]:
-    """K(s) from K.b/K.a (defaults eq. 4.22 with one coefficient changed)."""
-    b = [0.0] * 7 + [1.7, 40.8]
-    a = [0.0] * 7 + [1.0, 0.025]
+def k_outcome(values: dict, default=FIVEBAR_K) -> tuple[str, list]:
+    """K(s) from K.b/K.a (the controller's defaults with one coefficient changed)."""
+    b, a = list(default[0]), list(default[1])
     for name, x in values.items():
         i = int(name[4])
         (b if name[2] == "b" else a)[i] = x
@@ -179,6 +188,50 @@ def k_outcome(values: dict) -> tuple[str, list]:
     return "accepted", []
 
 
+def rrr_model_outcome(p: dict, prefix: str) -> tuple[str, list] | None:
+    """rrr_params_check in the declared ranges: centres of mass on their links, then M(q)
+    positive definite for every q (Jy1 > 0, D33 > 0, the (q2, q3) block's determinant at
+    cos q3 = +/-1 positive; README, the RRR plant)."""
+    for i in (1, 2, 3):
+        lg, link = f"lg{i}", f"l{i}"
+        if p[lg] > p[link]:
+            return "exit", [f"{prefix}parameter {lg} = {g(p[lg])} lies outside link {i}",
+                            f"allowed range [0, {link} = {g(p[link])}]"]
+    if not p["Jy1"] > 0:
+        return "exit", [f"{prefix}parameter Jy1 = {g(p['Jy1'])} makes M(q) singular",
+                        f"allowed range (0, {g(PARAM_MAX)}]"]
+    d33 = p["Jz3"] + p["m3"] * p["lg3"] ** 2
+    if not d33 > 0:
+        return "exit", [f"{prefix}M(q) is not positive definite: D33"]
+    if not (p["Jz2"] + p["m2"] * p["lg2"] ** 2) * d33 + p["m3"] * p["l2"] ** 2 * p["Jz3"] > 0:
+        return "exit", [f"{prefix}M(q) is not positive definite", "determinant"]
+    return None
+
+
+def expected_rrr(fmu: str, v, x: float) -> tuple[str, list]:
+    """The RRR arm's FMUs, in the declared range."""
+    name = v.name
+    if name in RRR_NOMINAL:
+        bad = rrr_model_outcome(RRR_NOMINAL | {name: x},
+                                "nominal model: " if fmu == "rrr_controller" else "")
+        return bad or ("accepted", [])
+    if fmu == "rrr_plant":
+        if name.startswith("tau") and abs(x) > 1e100:  # the accelerations overflow
+            return "doStep", ["integration of [0, 0.001] s failed", f"{name} = {g(x)}"]
+        return "accepted", []
+    if name == "lambda" and not x > 0:
+        return "exit", [f"parameter {name} = {g(x)}", "not physical", "allowed range (0, 1e4]"]
+    if name.startswith("K."):
+        return k_outcome({name: x}, RRR_K)
+    if name.startswith("qd") and abs(x) > 1e160:
+        # V(q, dq) overflows in the first output (fmi2ExitInitializationMode computes it):
+        # qd1^2 enters V2 (D211) and V3, qd2^2 only V3 (D322), qd3^2 V2 (D233); the first
+        # joint with an infinite torque is named (at the start pose D211, D322, D233 != 0).
+        joint = {"qd1": 2, "qd2": 3, "qd3": 2}[name]
+        return "exit", [f"torque of joint {joint} is not finite", f"{g(x)}"]
+    return "accepted", []
+
+
 def expected(fmu: str, v, x: float) -> tuple[str, list]:
     """Moment and message words for variable ``v`` (a model description entry) = x."""
     name = v.name
@@ -189,6 +242,8 @@ def expected(fmu: str, v, x: float) -> tuple[str, list]:
         return "set", [f"{name} = {g(x)}", "not a finite number", range_words(v)]
     if (lo is not None and x < lo) or (hi is not None and x > hi):
         return "set", [f"{name} = {g(x)}", "out of its range", range_words(v)]
+    if fmu.startswith("rrr"):
+        return expected_rrr(fmu, v, x)
     # In the declared range: the model's own checks at fmi2ExitInitializationMode.
     prefix = "nominal model: " if fmu == "controller" else ""
     if name in PHYSICAL and not (0 < x <= PARAM_MAX):
@@ -273,15 +328,31 @@ def geometry_cases() -> list[Case]:
     return out
 
 
-def cases(plant_fmu: Path, controller_fmu: Path) -> list[Case]:
+def definiteness_cases() -> list[Case]:
+    """The RRR arm's M(q) singular for some q although every parameter is in its range."""
     out = []
-    for fmu, path in (("plant", plant_fmu), ("controller", controller_fmu)):
+    for fmu in ("rrr_plant", "rrr_controller"):
+        prefix = "nominal model: " if fmu == "rrr_controller" else ""
+        for label, values in (
+                ("M(q) singular: D33 = Jz3 + m3 lg3^2 = 0 (forearm without inertia)",
+                 {"Jz3": 0.0, "m3": 0.0}),
+                ("M(q) singular at cos q3 = 1: Jz2 = lg2 = Jz3 = 0",
+                 {"Jz2": 0.0, "lg2": 0.0, "Jz3": 0.0})):
+            out.append(Case(fmu, label, values,
+                            *rrr_model_outcome(RRR_NOMINAL | values, prefix)))
+    return out
+
+
+def cases(fmus: dict[str, Path]) -> list[Case]:
+    """Every case, for the FMUs by role: plant, controller, rrr_plant, rrr_controller."""
+    out = []
+    for fmu, path in fmus.items():
         for v in load_variables(path):
             for label, x in matrix_values(v):
                 moment, words = expected(fmu, v, x)
                 out.append(Case(fmu, label, {v.name: x}, moment, words,
                                 via_real=v.type == "Integer" and not math.isfinite(x)))
-    return out + geometry_cases()
+    return out + geometry_cases() + (definiteness_cases() if "rrr_plant" in fmus else [])
 
 
 def markdown(all_cases: list[Case]) -> str:
@@ -291,7 +362,7 @@ def markdown(all_cases: list[Case]) -> str:
         "Generated by `python tests/bad_inputs.py --write docs/bad_inputs.md` (`make "
         "bad-inputs`) from the FMUs' modelDescription.xml and the rules in "
         "`tests/bad_inputs.py`; `tests/test_bad_inputs.py` checks that this file is up to "
-        "date and runs every row against both FMUs. Do not edit by hand.",
+        "date and runs every row against the FMUs. Do not edit by hand.",
         "",
         "Protocol: instantiate, `fmi2SetupExperiment(0)`; parameters are set in Instantiated, "
         "inputs in Initialization Mode; then `fmi2ExitInitializationMode` and one "
@@ -315,14 +386,23 @@ def markdown(all_cases: list[Case]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def fmu_paths() -> dict[str, Path]:
+    """The four FMUs of FMU_DIR by role."""
+    sys.path.insert(0, str(ROOT))
+    from orchestration import paths
+
+    return {"plant": paths.require(paths.PLANT_FMU),
+            "controller": paths.require(paths.CONTROLLER_FMU),
+            "rrr_plant": paths.require(paths.RRR_PLANT_FMU),
+            "rrr_controller": paths.require(paths.RRR_CONTROLLER_FMU)}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--write", type=Path, help="write the table here")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(ROOT))
-    from orchestration.paths import CONTROLLER_FMU, PLANT_FMU, require
-
-    text = markdown(cases(require(PLANT_FMU), require(CONTROLLER_FMU)))
+    text = markdown(cases(fmu_paths()))
     if args.write:
         args.write.parent.mkdir(parents=True, exist_ok=True)
         args.write.write_text(text)

@@ -15,13 +15,14 @@ import bad_inputs
 import pytest
 from fmi2ctypes import ERROR, OK, WARNING, Instance, library
 
-from orchestration.paths import CONTROLLER_FMU, PLANT_FMU, ROOT
+from orchestration.paths import ROOT
 
 TABLE = ROOT / "docs" / "bad_inputs.md"
+FMUS = bad_inputs.fmu_paths()
 
 
 def all_cases():
-    return bad_inputs.cases(PLANT_FMU, CONTROLLER_FMU)
+    return bad_inputs.cases(FMUS)
 
 
 def test_the_table_is_up_to_date():
@@ -32,7 +33,7 @@ def test_the_table_is_up_to_date():
 
 def test_every_parameter_and_input_has_the_five_values():
     cases = all_cases()
-    for fmu, path in (("plant", PLANT_FMU), ("controller", CONTROLLER_FMU)):
+    for fmu, path in FMUS.items():
         for v in bad_inputs.load_variables(path):
             labels = {c.label for c in cases if c.fmu == fmu and list(c.values) == [v.name]}
             big = "2147483647" if v.type == "Integer" else "1e300"
@@ -48,7 +49,7 @@ def set_values(inst: Instance, values: dict, via_real: bool) -> int:
 def run_case(case: bad_inputs.Case) -> tuple[str, list[str], Instance]:
     """The protocol of the table; returns (moment of the first error or 'accepted', error
     messages, the instance)."""
-    lib = library(str(PLANT_FMU if case.fmu == "plant" else CONTROLLER_FMU))
+    lib = library(str(FMUS[case.fmu]))
     inst = Instance(lib, f"bad-{case.fmu}")
     assert inst.c
     params = {k: x for k, x in case.values.items()
