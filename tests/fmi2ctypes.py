@@ -228,37 +228,51 @@ MEASURED = ("theta11", "theta21", "omega11", "omega21")
 RECORDED_PLANT = ("theta11", "theta12", "theta21", "theta22", "omega11", "omega21", "x", "y",
                   "phi_norm")
 RECORDED_CTRL = ("i1", "i2", "uR1", "uR2", "e1", "e2")
+# What a ClosedLoop records, by the plant's model: (plant outputs, controller outputs).
+RECORDED = {
+    "FiveBarPlant": (RECORDED_PLANT, RECORDED_CTRL),
+    "RRRSerialPlant": (("q1", "q2", "q3", "qd1", "qd2", "qd3", "x_tip", "y_tip", "z_tip",
+                        "energy"), ("tau1", "tau2", "tau3", "uR1", "uR2", "uR3", "e1", "e2",
+                                    "e3")),
+}
 
 
 class ClosedLoop:
     """A plant and a controller instance in the master's ordering (plant outputs at t_k ->
-    controller inputs -> controller currents at t_k -> plant inputs, then fmi2DoStep of
-    both), every call straight through ctypes, so that it can run in any thread."""
+    controller inputs -> controller commands at t_k -> plant inputs, then fmi2DoStep of
+    both), every call straight through ctypes, so that it can run in any thread.  The
+    connections are the master's wiring of the plant's model (the five-bar or the RRR
+    arm)."""
 
     def __init__(self, plant: Library, ctrl: Library, name: str = "loop"):
         self.p, self.c = Instance(plant, f"{name}-plant"), Instance(ctrl, f"{name}-ctrl")
         assert self.p.c and self.c.c
         self.pl, self.cl = plant, ctrl
-        self.mp = uints([plant.vr(n) for n in MEASURED])
-        self.mc = uints([ctrl.vr(n) for n in MEASURED])
-        self.ic = uints([ctrl.vr(n) for n in ("i1", "i2")])
-        self.ip = uints([plant.vr(n) for n in ("i1", "i2")])
-        self.rp = uints([plant.vr(n) for n in RECORDED_PLANT])
-        self.rc = uints([ctrl.vr(n) for n in RECORDED_CTRL])
-        self.meas, self.cur = doubles([0.0] * 4), doubles([0.0] * 2)
-        self.vp = doubles([0.0] * len(RECORDED_PLANT))
-        self.vc = doubles([0.0] * len(RECORDED_CTRL))
+        from orchestration.master import WIRINGS
+
+        wiring = WIRINGS[plant.identifier]
+        rec_p, rec_c = RECORDED[plant.identifier]
+        self.nm, self.nu = len(wiring.measured), len(wiring.commands)
+        self.mp = uints([plant.vr(n) for n in wiring.measured])
+        self.mc = uints([ctrl.vr(n) for n in wiring.measured])
+        self.ic = uints([ctrl.vr(n) for n in wiring.commands])
+        self.ip = uints([plant.vr(n) for n in wiring.commands])
+        self.rp = uints([plant.vr(n) for n in rec_p])
+        self.rc = uints([ctrl.vr(n) for n in rec_c])
+        self.meas, self.cur = doubles([0.0] * self.nm), doubles([0.0] * self.nu)
+        self.vp = doubles([0.0] * len(rec_p))
+        self.vc = doubles([0.0] * len(rec_c))
 
     def exchange(self) -> None:
         pc, cc = self.p.c, self.c.c
-        assert self.pl.fmi2GetReal(pc, self.mp, 4, self.meas) <= WARNING
-        assert self.cl.fmi2SetReal(cc, self.mc, 4, self.meas) <= WARNING
-        assert self.cl.fmi2GetReal(cc, self.ic, 2, self.cur) <= WARNING
-        assert self.pl.fmi2SetReal(pc, self.ip, 2, self.cur) <= WARNING
+        assert self.pl.fmi2GetReal(pc, self.mp, self.nm, self.meas) <= WARNING
+        assert self.cl.fmi2SetReal(cc, self.mc, self.nm, self.meas) <= WARNING
+        assert self.cl.fmi2GetReal(cc, self.ic, self.nu, self.cur) <= WARNING
+        assert self.pl.fmi2SetReal(pc, self.ip, self.nu, self.cur) <= WARNING
 
     def record(self) -> bytes:
-        assert self.pl.fmi2GetReal(self.p.c, self.rp, len(RECORDED_PLANT), self.vp) <= WARNING
-        assert self.cl.fmi2GetReal(self.c.c, self.rc, len(RECORDED_CTRL), self.vc) <= WARNING
+        assert self.pl.fmi2GetReal(self.p.c, self.rp, len(self.rp), self.vp) <= WARNING
+        assert self.cl.fmi2GetReal(self.c.c, self.rc, len(self.rc), self.vc) <= WARNING
         return bytes(self.vp) + bytes(self.vc)
 
     def start(self, plant_params: dict | None = None, ctrl_params: dict | None = None) -> None:

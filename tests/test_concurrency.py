@@ -7,7 +7,8 @@ The loops first run one after another in the main thread, then all at once, one 
 each, released together by a barrier; the calls go straight through ctypes, which releases
 the GIL during every foreign call, so the FMU code of different instances runs in parallel
 (the test checks that the threads' run times overlap).  A second round runs 16 free plants
-on 4 threads, each thread running 4 of them one after another.
+on 4 threads, each thread running 4 of them one after another.  The same with 8 closed
+loops of the RRR arm (uncertain samples, every outer-loop mode, both model sources).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import time
 
 from fmi2ctypes import OK, ClosedLoop, Instance, doubles, library, uints
 
+from orchestration import rrr
 from orchestration.samples import table4
 
 STEPS = int(os.environ.get("CONCURRENCY_STEPS", "600"))
@@ -33,6 +35,17 @@ def configs():
         if ctrl["outer_loop"] == 1:
             ctrl["model_source"] = 2  # unity feedback with the measured model runs away
         out.append((dict(samples[1 + i]), ctrl))
+    return out
+
+
+def rrr_configs():
+    samples = rrr.uncertain_samples(10, seed=1)
+    out = []
+    for i in range(N_LOOPS):
+        f = (1.0, 2.0, 0.5)[i % 3]
+        ctrl = {"outer_loop": (3, 4, 2, 0, 1)[i % 5], "model_source": 1 + (i // 4),
+                "f_ref": f}
+        out.append((samples[1 + i] | rrr.start_state(f), ctrl))
     return out
 
 
@@ -52,8 +65,16 @@ def run_loop(libs, plant_params, ctrl_params, name, spans=None, barrier=None):
 
 
 def test_closed_loops_in_threads_equal_sequential_runs(plant_fmu, controller_fmu):
-    libs = (library(str(plant_fmu)), library(str(controller_fmu)))
-    cfg = configs()
+    threaded_equals_sequential((library(str(plant_fmu)), library(str(controller_fmu))),
+                               configs())
+
+
+def test_rrr_closed_loops_in_threads_equal_sequential_runs(rrr_plant_fmu, rrr_controller_fmu):
+    threaded_equals_sequential((library(str(rrr_plant_fmu)), library(str(rrr_controller_fmu))),
+                               rrr_configs())
+
+
+def threaded_equals_sequential(libs, cfg) -> None:
     sequential = [run_loop(libs, p, c, f"seq{i}") for i, (p, c) in enumerate(cfg)]
     assert len(set(sequential)) == N_LOOPS, "the configurations must differ"
     results, errors, spans = [None] * N_LOOPS, [], {}
