@@ -233,6 +233,26 @@ def test_mass_matrix_positive_definite_for_perturbed_parameters():
     assert smallest > 0.3, smallest
 
 
+def test_mass_matrix_positive_definite_on_the_scenario_samples():
+    """The 10 Latin-hypercube samples of `make rrr` (seed 0): M SPD at the worst
+    configurations (cos q3 = +/-1, the arm vertical) and at random ones, as derived."""
+    from orchestration.rrr import uncertain_samples
+
+    rng = np.random.default_rng(11)
+    qs = np.vstack([rng.uniform(-math.pi, math.pi, size=(200, 3)),
+                    [[0.0, 0.0, 0.0], [0.0, 0.3, math.pi], [0.0, math.pi / 2, 0.0]]])
+    for sample in uncertain_samples(10, seed=0)[1:]:
+        p = RRRParams(**sample)
+        assert check_params(p) == "", sample
+        arm = RRRArm(p)
+        for q in qs:
+            M = arm.mass_matrix(q)
+            assert np.array_equal(M, M.T)
+            assert np.linalg.eigvalsh(M).min() > 0.3
+        assert np.allclose(arm.mass_matrix(qs[0]), derived_M(qs[0], p).real, rtol=0,
+                           atol=1e-12)
+
+
 @pytest.mark.parametrize("params", [P0, GENERIC], ids=["table2", "generic"])
 def test_mass_matrix_equals_the_jacobian_derivation(params):
     arm = RRRArm(params)
