@@ -29,17 +29,13 @@ import numpy as np
 from .master import Master, Result, SimulationError
 from .paths import RRR_CONTROLLER_FMU, RRR_PLANT_FMU
 from .provenance import write_summary
+from .rrr_mechanism import RRRParams
 from .samples import latin_hypercube
 
 JOINTS = (1, 2, 3)
 
-#: Table 2 (kg, m, kg.m^2).
-NOMINAL: dict[str, float] = {
-    "m1": 20.0, "m2": 20.0, "m3": 5.0, "l1": 1.0, "l2": 1.0, "l3": 1.0,
-    "lg1": 0.75, "lg2": 0.75, "lg3": 0.5,
-    "Jx1": 1.6667, "Jy1": 1.6667, "Jz1": 0.0, "Jx2": 0.0, "Jy2": 1.6667, "Jz2": 1.6667,
-    "Jx3": 0.0, "Jy3": 0.4167, "Jz3": 0.4167,
-}
+#: Table 2 (kg, m, kg.m^2): the uncertain parameters (g stays 9.8).
+NOMINAL: dict[str, float] = {k: v for k, v in asdict(RRRParams()).items() if k != "g"}
 INERTIAL = ("m1", "m2", "m3", "Jx1", "Jy1", "Jz1", "Jx2", "Jy2", "Jz2", "Jx3", "Jy3", "Jz3")
 LENGTHS = ("l1", "l2", "l3", "lg1", "lg2", "lg3")
 
