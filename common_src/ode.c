@@ -157,3 +157,10 @@ ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void 
     }
     return ODE_OK;
 }
+
+void ode_statistics(const ode_solver *s, double out[3])
+{
+    out[0] = (double)s->n_rhs;
+    out[1] = (double)s->n_steps;
+    out[2] = (double)s->n_rejected;
+}

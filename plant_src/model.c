@@ -76,9 +76,7 @@ static const fmu_variable kVars[N_VARS] = {
     LOCAL(E_pot, "J", "potential energy of the mechanism (zero at y = 0)"),
     LOCAL(type2_measure, NULL,
           "abs(sin) of the angle between the distal links: 0 at a Type-2 singularity"),
-    LOCAL(n_rhs, NULL, "number of right-hand-side evaluations since initialization"),
-    LOCAL(n_steps, NULL, "number of accepted integrator steps since initialization"),
-    LOCAL(n_rejected, NULL, "number of rejected integrator steps since initialization"),
+    ODE_STAT_LOCALS(VR_n_rhs),
 };
 
 /* Below TYPE2_NEAR a warning is logged (once per approach); the approach ends
@@ -281,9 +279,7 @@ static fmi2Status plant_outputs(fmu_instance *inst)
     v[VR_E_kin] = ek;
     v[VR_E_pot] = ep;
     v[VR_type2_measure] = fb_type2_measure(&pl->p, q);
-    v[VR_n_rhs] = (double)pl->ode.n_rhs;
-    v[VR_n_steps] = (double)pl->ode.n_steps;
-    v[VR_n_rejected] = (double)pl->ode.n_rejected;
+    ode_statistics(&pl->ode, v + VR_n_rhs);
     return fmi2OK;
 }
 

@@ -64,9 +64,7 @@ static const fmu_variable kVars[N_VARS] = {
     OUT(z_tip, "m", "", "z0 coordinate (height) of the tip (end of link 3)"),
     LOCAL(E_kin, "J", "kinetic energy 1/2 dq^T M(q) dq"),
     LOCAL(E_pot, "J", "potential energy of the three links (zero at z0 = 0)"),
-    LOCAL(n_rhs, NULL, "number of right-hand-side evaluations since initialization"),
-    LOCAL(n_steps, NULL, "number of accepted integrator steps since initialization"),
-    LOCAL(n_rejected, NULL, "number of rejected integrator steps since initialization"),
+    ODE_STAT_LOCALS(VR_n_rhs),
 };
 
 typedef struct {
@@ -152,9 +150,7 @@ static fmi2Status plant_outputs(fmu_instance *inst)
     v[VR_x_tip] = tip[0];
     v[VR_y_tip] = tip[1];
     v[VR_z_tip] = tip[2];
-    v[VR_n_rhs] = (double)pl->ode.n_rhs;
-    v[VR_n_steps] = (double)pl->ode.n_steps;
-    v[VR_n_rejected] = (double)pl->ode.n_rejected;
+    ode_statistics(&pl->ode, v + VR_n_rhs);
     return fmi2OK;
 }
 

@@ -14,6 +14,7 @@ from functools import cache
 from pathlib import Path
 
 import numpy as np
+import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
@@ -121,6 +122,75 @@ class FmuUnderTest:
     def free(self) -> None:
         """Free the instance (fmpy's freeInstance also unloads the library)."""
         self.slave.freeInstance()
+
+
+def check_illegal_calls(p: FmuUnderTest, output: str, parameter: str, value: float) -> None:
+    """The FMI layer's state machine on a fresh instance ``p``: each call in the wrong state
+    or on the wrong variable raises (fmi2Error) with a message naming the cause, and none
+    of them changes the instance, which steps on normally and then terminates.  ``output``
+    is one of its outputs, ``parameter`` a fixed parameter and ``value`` a legal value."""
+    do_step = p.slave.fmi2DoStep
+    calls = [
+        (lambda: do_step(p.slave.component, 0.0, 1e-3, 1),
+         "fmi2DoStep may not be called in state Instantiated"),
+        (p.slave.exitInitializationMode,
+         "fmi2ExitInitializationMode may not be called in state Instantiated"),
+        (lambda: p.get(output), "fmi2GetReal may not be called in state Instantiated")]
+    for call, words in calls:
+        with pytest.raises(FMICallException):
+            call()
+        assert words in p.errors()[-1]
+    p.initialize()
+    calls = [
+        (lambda: p.slave.setReal([p.vr(output)], [1.0]), f"{output} is an output"),
+        (lambda: p.slave.setReal([p.vr(parameter)], [value]),
+         f"fixed parameter {parameter} cannot be set"),
+        (lambda: p.slave.getReal([10_000]), "unknown value reference 10000"),
+        (lambda: do_step(p.slave.component, 0.5, 1e-3, 1), "does not match"),
+        (p.slave.enterInitializationMode, "fmi2EnterInitializationMode")]
+    calls += [(lambda h=h: do_step(p.slave.component, 0.0, h, 1), "fmi2DoStep")
+              for h in (0.0, -1e-3, float("nan"))]
+    for call, words in calls:
+        with pytest.raises(FMICallException):
+            call()
+        assert words in p.errors()[-1], (words, p.errors()[-1])
+    assert p.step(1e-3) == fmi2OK  # none of these changed the instance
+    p.slave.terminate()
+    with pytest.raises(FMICallException):
+        do_step(p.slave.component, p.time, 1e-3, 1)
+    assert "Terminated" in p.errors()[-1]
+
+
+def check_reset_equals_fresh(fresh: FmuUnderTest, reused: FmuUnderTest, params: dict,
+                             t_end: float, names: list[str]) -> None:
+    """``reused`` (initialized with other parameters) runs 0.1 s, is reset and initialized
+    with ``params``: its run to ``t_end`` is bit for bit that of ``fresh`` (a new instance
+    initialized with ``params``)."""
+    _, a = fresh.run(t_end, 1e-3, names)
+    reused.run(0.1, 1e-3, names)
+    reused.slave.reset()
+    reused.initialize(**params)
+    _, b = reused.run(t_end, 1e-3, names)
+    assert np.array_equal(a, b)
+
+
+def check_non_finite_input_refused(p: FmuUnderTest, name: str, value: float,
+                                   state: list[str]) -> None:
+    """After 10 ms of running, input ``name`` = ``value`` (NaN or infinite) is refused with
+    fmi2Error and a message naming the input and the time; the state is unchanged, the old
+    value kept, and the instance steps on."""
+    p.run(0.01, 1e-3, state[:1])
+    before = p.get(*state)
+    old = p.get1(name)
+    with pytest.raises(FMICallException) as e:
+        p.set(**{name: value})
+    assert e.value.status == fmi2Error
+    assert name in p.errors()[-1] and "t = 0.01" in p.errors()[-1]
+    assert "not a finite number" in p.errors()[-1]
+    assert np.array_equal(p.get(*state), before)
+    assert p.get1(name) == old  # the rejected value was not taken
+    assert p.step(1e-3) == fmi2OK
+    assert np.all(np.isfinite(p.get(*state)))
 
 
 def check_state_round_trip(fmu: FmuUnderTest, other: FmuUnderTest, t_end: float, h: float,

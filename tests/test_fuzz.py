@@ -635,28 +635,11 @@ def fuzz_one(libs, foreign_states, which: str, data) -> None:
         fz.close()
 
 
+@pytest.mark.parametrize("which", list(OTHER))
 @SETTINGS
 @given(data=st.data())
-def test_fuzzed_call_sequences_plant(libs, foreign_states, data):
-    fuzz_one(libs, foreign_states, "plant", data)
-
-
-@SETTINGS
-@given(data=st.data())
-def test_fuzzed_call_sequences_controller(libs, foreign_states, data):
-    fuzz_one(libs, foreign_states, "controller", data)
-
-
-@SETTINGS
-@given(data=st.data())
-def test_fuzzed_call_sequences_rrr_plant(libs, foreign_states, data):
-    fuzz_one(libs, foreign_states, "rrr_plant", data)
-
-
-@SETTINGS
-@given(data=st.data())
-def test_fuzzed_call_sequences_rrr_controller(libs, foreign_states, data):
-    fuzz_one(libs, foreign_states, "rrr_controller", data)
+def test_fuzzed_call_sequences(libs, foreign_states, which, data):
+    fuzz_one(libs, foreign_states, which, data)
 
 
 def test_report_counts():

@@ -10,6 +10,9 @@ from fmpy.validation import validate_fmu
 from harness import (
     FMICallException,
     FmuUnderTest,
+    check_illegal_calls,
+    check_non_finite_input_refused,
+    check_reset_equals_fresh,
     check_state_round_trip,
     fmi2Error,
     fmi2OK,
@@ -181,14 +184,8 @@ def test_fmu_state_round_trips_are_bit_identical(plant_fmu):
 
 
 def test_reset_gives_the_same_results_as_a_fresh_instance(plant_fmu):
-    fresh = make(plant_fmu, "fresh", **SAMPLE11)
-    _, a = fresh.run(0.3, 1e-3, STATE)
-    reused = make(plant_fmu, "reused", g=1.0)
-    reused.run(0.1, 1e-3, STATE)
-    reused.slave.reset()
-    reused.initialize(**SAMPLE11)
-    _, b = reused.run(0.3, 1e-3, STATE)
-    assert np.array_equal(a, b)
+    check_reset_equals_fresh(make(plant_fmu, "fresh", **SAMPLE11), make(plant_fmu, "reused", g=1.0),
+                             SAMPLE11, 0.3, STATE)
 
 
 def test_two_instances_with_different_parameters_do_not_interfere(plant_fmu):
@@ -255,54 +252,18 @@ def test_type2_start_pose_is_rejected(plant_fmu):
 
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
 def test_non_finite_inputs_are_rejected_with_the_time(plant_fmu, value):
-    p = make(plant_fmu)
-    p.run(0.01, 1e-3, ["x"])
-    before = p.get(*STATE)
-    with pytest.raises(FMICallException) as e:
-        p.set(i1=value)
-    assert e.value.status == fmi2Error
-    assert "i1" in p.errors()[-1] and "t = 0.01" in p.errors()[-1]
-    assert np.array_equal(p.get(*STATE), before)
-    assert p.step(1e-3) == fmi2OK  # the rejected value was not taken
-    assert np.all(np.isfinite(p.get(*STATE)))
+    check_non_finite_input_refused(make(plant_fmu), "i1", value, STATE)
 
 
 def test_illegal_call_sequences_are_refused_and_logged(plant_fmu):
+    check_illegal_calls(FmuUnderTest(plant_fmu), "x", "m1", 0.07)
     p = FmuUnderTest(plant_fmu)
-    doStep = p.slave.fmi2DoStep  # noqa: N806 (FMI name)
-    with pytest.raises(FMICallException):
-        doStep(p.slave.component, 0.0, 1e-3, 1)
-    assert "fmi2DoStep may not be called in state Instantiated" in p.errors()[-1]
-    with pytest.raises(FMICallException):
-        p.slave.exitInitializationMode()
-    with pytest.raises(FMICallException):
-        p.get("x")
     p.initialize()
     with pytest.raises(FMICallException):
-        p.slave.setReal([p.vr("x")], [1.0])
-    assert "x is an output" in p.errors()[-1]
-    with pytest.raises(FMICallException):
-        p.slave.setReal([p.vr("m1")], [0.07])
-    assert "fixed parameter m1 cannot be set" in p.errors()[-1]
-    with pytest.raises(FMICallException):
-        p.slave.getReal([10_000])
-    assert "unknown value reference 10000" in p.errors()[-1]
-    with pytest.raises(FMICallException):
-        doStep(p.slave.component, 0.5, 1e-3, 1)
-    assert "does not match" in p.errors()[-1]
-    for h in (0.0, -1e-3, float("nan")):
-        with pytest.raises(FMICallException):
-            doStep(p.slave.component, 0.0, h, 1)
-    with pytest.raises(FMICallException):
-        p.slave.setInteger([p.vr("m1")], [1])
-    with pytest.raises(FMICallException):
-        p.slave.enterInitializationMode()
-    # None of these changed the instance: it steps on normally.
+        p.slave.setInteger([p.vr("m1")], [1])  # a Real through fmi2SetInteger
+    assert "m1" in p.errors()[-1]
     assert p.step(1e-3) == fmi2OK
     assert p.get1("phi_norm") < 1e-12
-    p.slave.terminate()
-    with pytest.raises(FMICallException):
-        doStep(p.slave.component, p.time, 1e-3, 1)
 
 
 def test_outputs_are_valid_in_initialization_mode(plant_fmu):

@@ -16,6 +16,9 @@ from fmpy.validation import validate_fmu
 from harness import (
     FMICallException,
     FmuUnderTest,
+    check_illegal_calls,
+    check_non_finite_input_refused,
+    check_reset_equals_fresh,
     check_state_round_trip,
     fmi2Error,
     fmi2OK,
@@ -229,14 +232,8 @@ def test_fmu_state_round_trips_are_bit_identical(rrr_plant_fmu):
 
 
 def test_reset_gives_the_same_results_as_a_fresh_instance(rrr_plant_fmu):
-    fresh = make(rrr_plant_fmu, "fresh", **SAMPLE)
-    _, a = fresh.run(0.2, 1e-3, STATE)
-    reused = make(rrr_plant_fmu, "reused", g=1.0)
-    reused.run(0.1, 1e-3, STATE)
-    reused.slave.reset()
-    reused.initialize(**SAMPLE)
-    _, b = reused.run(0.2, 1e-3, STATE)
-    assert np.array_equal(a, b)
+    check_reset_equals_fresh(make(rrr_plant_fmu, "fresh", **SAMPLE),
+                             make(rrr_plant_fmu, "reused", g=1.0), SAMPLE, 0.2, STATE)
 
 
 # ---------------------------------------------------------------- bad input
@@ -300,51 +297,17 @@ def test_outputs_in_initialization_mode_follow_the_parameters(rrr_plant_fmu):
 
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
 def test_non_finite_torque_is_rejected_with_the_time(rrr_plant_fmu, value):
-    p = make(rrr_plant_fmu)
-    p.run(0.01, 1e-3, ["q1"])
-    before = p.get(*STATE)
-    with pytest.raises(FMICallException) as e:
-        p.set(tau2=value)
-    assert e.value.status == fmi2Error
-    assert "tau2" in p.errors()[-1] and "t = 0.01" in p.errors()[-1]
-    assert "not a finite number" in p.errors()[-1]
-    assert np.array_equal(p.get(*STATE), before)
-    assert p.get1("tau2") == 0.0  # the rejected value was not taken
-    assert p.step(1e-3) == fmi2OK
+    check_non_finite_input_refused(make(rrr_plant_fmu), "tau2", value, STATE)
 
 
 def test_illegal_call_sequences_are_refused_and_logged(rrr_plant_fmu):
+    check_illegal_calls(FmuUnderTest(rrr_plant_fmu), "q1", "m3", 6.0)
     p = FmuUnderTest(rrr_plant_fmu)
-    do_step = p.slave.fmi2DoStep
-    with pytest.raises(FMICallException):
-        do_step(p.slave.component, 0.0, 1e-3, 1)
-    assert "fmi2DoStep may not be called in state Instantiated" in p.errors()[-1]
-    with pytest.raises(FMICallException):
-        p.slave.exitInitializationMode()
-    assert "fmi2ExitInitializationMode may not be called in state Instantiated" in \
-        p.errors()[-1]
-    with pytest.raises(FMICallException):
-        p.get("q1")
     p.initialize()
-    with pytest.raises(FMICallException):
-        p.slave.setReal([p.vr("q1")], [1.0])
-    assert "q1 is an output" in p.errors()[-1]
     with pytest.raises(FMICallException):
         p.slave.setReal([p.vr("E_kin")], [1.0])
     assert "internal variable" in p.errors()[-1]
-    with pytest.raises(FMICallException):
-        p.slave.setReal([p.vr("m3")], [6.0])
-    assert "fixed parameter m3 cannot be set" in p.errors()[-1]
-    with pytest.raises(FMICallException):
-        do_step(p.slave.component, 0.5, 1e-3, 1)
-    assert "does not match" in p.errors()[-1]
-    with pytest.raises(FMICallException):
-        p.slave.enterInitializationMode()
-    assert p.step(1e-3) == fmi2OK  # none of these changed the instance
-    p.slave.terminate()
-    with pytest.raises(FMICallException):
-        do_step(p.slave.component, p.time, 1e-3, 1)
-    assert "Terminated" in p.errors()[-1]
+    assert p.step(1e-3) == fmi2OK
 
 
 def test_integration_failure_is_an_error_naming_the_time_and_cause(rrr_plant_fmu):
