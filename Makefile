@@ -94,10 +94,10 @@ fmus/$(1).fmu: $$($(1)_BIN) $$($(1)_PACKAGED)
 		model.png binaries sources documentation
 endef
 
-$(eval $(call fmu_rules,FiveBarPlant,plant_src))
-$(eval $(call fmu_rules,FiveBarController,controller_src))
-$(eval $(call fmu_rules,RRRSerialPlant,rrr_plant_src))
-$(eval $(call fmu_rules,RRRSerialController,rrr_controller_src))
+$(eval $(call fmu_rules,FiveBarPlant,plant_src/fivebar))
+$(eval $(call fmu_rules,FiveBarController,controller_src/fivebar))
+$(eval $(call fmu_rules,RRRSerialPlant,plant_src/rrr))
+$(eval $(call fmu_rules,RRRSerialController,controller_src/rrr))
 FMUS := fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu fmus/RRRSerialPlant.fmu \
 	fmus/RRRSerialController.fmu
 
@@ -124,7 +124,7 @@ $(RRR_LIB): common_src/rrr.c common_src/rrr.h
 	mkdir -p $(BUILD)
 	$(CC) $(ALL_CFLAGS) -DFIVEBAR_EXPORT_INTERNALS -fPIC -shared common_src/rrr.c $(LDLIBS) -o $@
 
-# --- the master's native inner loop (loaded with ctypes by orchestration.master) ---
+# --- the master's native inner loop (loaded with ctypes by orchestration.cosim.master) ---
 COSIM_LIB := $(BUILD)/libfivebar_cosim.$(SHLIB)
 
 $(COSIM_LIB): master_src/cosim_loop.c $(BUILD)/fmi-headers/.stamp
@@ -162,7 +162,7 @@ reproduce: fmus
 
 # Regenerate tests/reference/ after a deliberate change of the model or the controller.
 update-reference: fmus
-	$(PY) -m orchestration.reference update
+	$(PY) -m orchestration.scenarios.reference update
 
 # --- benchmarks --------------------------------------------------------------
 $(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h bench/host_util.h $(FiveBarPlant_SRC) $(HEADERS)
@@ -177,7 +177,7 @@ $(BUILD)/bench_closed_loop: bench/closed_loop.c bench/fmu_dlopen.h bench/host_ut
 bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_controller_step $(BUILD)/bench_closed_loop
 	$(BUILD)/bench_plant_freeswing 20
 	$(BUILD)/bench_controller_step 20
-	$(PY) -m orchestration.bench
+	$(PY) -m orchestration.scenarios.bench
 
 # --- tests -------------------------------------------------------------------
 test: fmus $(BUILD)/fmu_check

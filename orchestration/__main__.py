@@ -9,7 +9,7 @@ import os
 import sys
 from pathlib import Path
 
-from .paths import RESULTS_DIR
+from orchestration.cosim.paths import RESULTS_DIR
 
 
 def _values(pairs: list[str]) -> dict:
@@ -39,13 +39,13 @@ def _controller(path: Path | None) -> dict | None:
 
 
 def _samples(path: Path | None):
-    from . import samples
+    from orchestration.analysis import samples
 
     return samples.read_csv(path) if path else samples.table4()
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .sweep import SweepInterrupted
+    from orchestration.scenarios.sweep import SweepInterrupted
 
     try:
         return _main(argv)
@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None = None) -> int:
-    from .sweep import CONFIGS, DEFAULT_FREQS
+    from orchestration.scenarios.sweep import CONFIGS, DEFAULT_FREQS
 
     parser = argparse.ArgumentParser(prog="python -m orchestration",
                                      description="Scenarios of the fivebar-fmi study. Results "
@@ -157,20 +157,20 @@ def _main(argv: list[str] | None = None) -> int:
     if getattr(args, "python_loop", False):
         os.environ["FIVEBAR_PYTHON_LOOP"] = "1"  # read by every Master, workers included
     if args.scenario == "freeswing":
-        from . import freeswing
+        from orchestration.scenarios import freeswing
 
         summary = freeswing.run(args.out, args.stop_time, args.step, _values(args.set))
         print(json.dumps(summary, indent=2))
         print(f"wrote {args.out}/freeswing.csv, freeswing.png, summary.json")
     elif args.scenario == "timedomain":
-        from . import timedomain
+        from orchestration.scenarios import timedomain
 
         timedomain.run(args.out, args.sample, args.freqs, args.loops, args.model_source,
                        args.t_end, args.step, _samples(args.samples_csv),
                        controller=_controller(args.controller))
         print(f"wrote {args.out}/table7.md, table7.csv, one CSV and PNG per run, summary.json")
     elif args.scenario == "sweep":
-        from . import sweep
+        from orchestration.scenarios import sweep
 
         out = args.out or RESULTS_DIR / "sweep" / args.config
         points = sweep.run(out, args.config, args.freqs, _samples(args.samples_csv),
@@ -180,7 +180,7 @@ def _main(argv: list[str] | None = None) -> int:
         print(f"{len(points) // 2} runs, {failed // 2} failed; wrote {out}/responses.csv, "
               "envelope.csv, bode.png, thd_theta11.md, thd_theta21.md, summary.json")
     elif args.scenario == "design":
-        from . import design
+        from orchestration.scenarios import design
 
         r = design.run(args.out, args.sweep_dir, args.A, args.M, args.wB, args.wu,
                        args.plant_order, args.centre, args.wdelta_order, args.gamma_tol,
@@ -195,11 +195,11 @@ def _main(argv: list[str] | None = None) -> int:
         print(f"wrote {args.out}/controller.json ({r['fmu_controller']['name']}), norms.md, "
               "design figures, summary.json")
     elif args.scenario == "reproduce":
-        from . import report
+        from orchestration.scenarios import report
 
         report.run(args.out, args.quick, args.jobs)
     elif args.scenario == "rrr":
-        from . import rrr
+        from orchestration.scenarios import rrr
 
         r = rrr.run(args.out, args.freqs, args.samples, args.seed, args.t_end, args.step,
                     args.inertial_tol, args.length_tol)
@@ -207,7 +207,7 @@ def _main(argv: list[str] | None = None) -> int:
         print(f"{r['runs']} runs, {r['failed']} failed; wrote {args.out}/table.md, rmse.csv, "
               "improvement.csv, samples.csv, fig11_*.png, fig12_*.png, summary.json")
     elif args.scenario == "samples":
-        from . import samples
+        from orchestration.analysis import samples
 
         sets = samples.generate(args.n, args.seed, args.inertial_tol, args.length_tol,
                                 args.candidates)

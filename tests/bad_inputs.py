@@ -389,7 +389,7 @@ def markdown(all_cases: list[Case]) -> str:
 def fmu_paths() -> dict[str, Path]:
     """The four FMUs of FMU_DIR by role."""
     sys.path.insert(0, str(ROOT))
-    from orchestration import paths
+    from orchestration.cosim import paths
 
     return {"plant": paths.require(paths.PLANT_FMU),
             "controller": paths.require(paths.CONTROLLER_FMU),

@@ -1,6 +1,6 @@
 import pytest
 
-from orchestration.paths import PLANT_FMU, require
+from orchestration.cosim.paths import PLANT_FMU, require
 
 
 @pytest.fixture(scope="session")
@@ -10,7 +10,7 @@ def plant_fmu():
 
 @pytest.fixture(scope="session")
 def controller_fmu():
-    from orchestration.paths import CONTROLLER_FMU
+    from orchestration.cosim.paths import CONTROLLER_FMU
 
     return require(CONTROLLER_FMU)
 
@@ -18,7 +18,7 @@ def controller_fmu():
 @pytest.fixture(scope="session")
 def rrr_plant_fmu():
     """RRRSerialPlant.fmu of FMU_DIR (FIVEBAR_FMU_DIR selects e.g. the sanitizer build)."""
-    from orchestration.paths import RRR_PLANT_FMU
+    from orchestration.cosim.paths import RRR_PLANT_FMU
 
     return require(RRR_PLANT_FMU)
 
@@ -26,6 +26,6 @@ def rrr_plant_fmu():
 @pytest.fixture(scope="session")
 def rrr_controller_fmu():
     """RRRSerialController.fmu of FMU_DIR."""
-    from orchestration.paths import RRR_CONTROLLER_FMU
+    from orchestration.cosim.paths import RRR_CONTROLLER_FMU
 
     return require(RRR_CONTROLLER_FMU)

@@ -248,7 +248,7 @@ class ClosedLoop:
         self.p, self.c = Instance(plant, f"{name}-plant"), Instance(ctrl, f"{name}-ctrl")
         assert self.p.c and self.c.c
         self.pl, self.cl = plant, ctrl
-        from orchestration.master import WIRINGS
+        from orchestration.cosim.master import WIRINGS
 
         wiring = WIRINGS[plant.identifier]
         rec_p, rec_c = RECORDED[plant.identifier]

@@ -15,7 +15,7 @@ import bad_inputs
 import pytest
 from fmi2ctypes import ERROR, OK, WARNING, Instance, library
 
-from orchestration.paths import ROOT
+from orchestration.cosim.paths import ROOT
 
 TABLE = ROOT / "docs" / "bad_inputs.md"
 FMUS = bad_inputs.fmu_paths()

@@ -19,8 +19,8 @@ import time
 
 from fmi2ctypes import OK, ClosedLoop, Instance, doubles, library, uints
 
-from orchestration import rrr
-from orchestration.samples import table4
+from orchestration.analysis.samples import table4
+from orchestration.scenarios import rrr
 
 STEPS = int(os.environ.get("CONCURRENCY_STEPS", "600"))
 N_LOOPS = 8

@@ -25,9 +25,9 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 from scipy.signal import lsim
 
-from orchestration.master import Master
-from orchestration.mechanism import Mechanism
-from orchestration.robust import k_parameters
+from orchestration.cosim.master import Master
+from orchestration.design.robust import k_parameters
+from orchestration.models.fivebar import Mechanism
 
 LAM = 40.0
 KT = 0.05632

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from orchestration import design, sweep
-from orchestration.master import Master
-from orchestration.samples import table4
+from orchestration.analysis.samples import table4
+from orchestration.cosim.master import Master
+from orchestration.scenarios import design, sweep
 
 
 @pytest.fixture(scope="module")

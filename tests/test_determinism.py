@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 from fmi2ctypes import OK, ClosedLoop, library
 
-from orchestration.master import Master
-from orchestration.samples import table4
+from orchestration.analysis.samples import table4
+from orchestration.cosim.master import Master
 
 TESTS = Path(__file__).resolve().parent
 N, K = 1500, 700  # steps of the closed loop, and the step at which the states are saved
@@ -49,7 +49,7 @@ def test_repeated_runs_are_bit_identical_in_and_across_processes(plant_fmu, cont
     again = master_run(plant_fmu, controller_fmu, m)  # instances reused (fmi2Reset)
     other = master_run(plant_fmu, controller_fmu)  # another master in this process
     code = ("import sys; from test_determinism import master_run; "
-            "from orchestration.paths import PLANT_FMU, CONTROLLER_FMU; "
+            "from orchestration.cosim.paths import PLANT_FMU, CONTROLLER_FMU; "
             "open(sys.argv[1], 'wb').write(master_run(PLANT_FMU, CONTROLLER_FMU).tobytes())")
     fresh = np.frombuffer(in_subprocess(code, tmp_path)).reshape(first.shape)
     assert first.tobytes() == again.tobytes() == other.tobytes() == fresh.tobytes()
@@ -97,7 +97,7 @@ def test_save_and_restore_mid_run_continues_bit_for_bit(plant_fmu, controller_fm
     code = (
         "import sys, ctypes as ct; from pathlib import Path; "
         "from fmi2ctypes import ClosedLoop, library; "
-        "from orchestration.paths import PLANT_FMU, CONTROLLER_FMU; "
+        "from orchestration.cosim.paths import PLANT_FMU, CONTROLLER_FMU; "
         "loop = ClosedLoop(library(str(PLANT_FMU)), library(str(CONTROLLER_FMU)), 'proc'); "
         f"d = Path({str(tmp_path)!r}); "
         "blobs = [(d / 'plant.state').read_bytes(), (d / 'ctrl.state').read_bytes()]\n"

@@ -1,4 +1,4 @@
-"""Tests of orchestration.fitting: centric plant, eq. 3.15 uncertainty, eq. 3.16 weight."""
+"""Tests of orchestration.design.fitting: centric plant, eq. 3.15 uncertainty, eq. 3.16 weight."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import control
 import numpy as np
 import pytest
 
-from orchestration.fitting import (
+from orchestration.design.fitting import (
     ZPK,
     family_centre,
     fit_centric_plant,

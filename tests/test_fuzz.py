@@ -36,8 +36,8 @@ from fmi2ctypes import ERROR, OK, WARNING, Instance, Library, doubles, ints, lib
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from orchestration import rrr
-from orchestration.samples import table4
+from orchestration.analysis.samples import table4
+from orchestration.scenarios import rrr
 
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "200"))
 MAX_CALLS = 40

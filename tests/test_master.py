@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestration import sweep, timedomain
-from orchestration.master import Master, SimulationError
-from orchestration.samples import table4
+from orchestration.analysis.samples import table4
+from orchestration.cosim.master import Master, SimulationError
+from orchestration.scenarios import sweep, timedomain
 
 KT = 0.05632
 REFERENCE = Path(__file__).parent / "reference"

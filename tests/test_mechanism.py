@@ -1,6 +1,6 @@
 """Tests of the C model of the five-bar mechanism (``common_src/mechanism.c``).
 
-The model is reached through the ``ctypes`` binding ``orchestration.mechanism``.
+The model is reached through the ``ctypes`` binding ``orchestration.models.fivebar``.
 Where a test needs an independent reference it derives it here from first
 principles (link geometry, energies, finite differences), never by copying the
 C formulas.  Conventions: SPEC section 1, thesis chapter 2 (eq. 2.1-2.57);
@@ -17,7 +17,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import null_space
 
-from orchestration.mechanism import Mechanism, MechanismError, Params
+from orchestration.models.fivebar import Mechanism, MechanismError, Params
 
 IA = [2, 4]  # indices of the actuated joints in q
 P0 = Params()  # nominal parameters (Table 3)

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from orchestration.bench import native_host_args
-from orchestration.paths import BUILD_DIR, RESULTS_DIR, require
+from orchestration.cosim.paths import BUILD_DIR, RESULTS_DIR, require
+from orchestration.scenarios.bench import native_host_args
 
 SANITIZED = "libasan" in os.environ.get("LD_PRELOAD", "")
 

@@ -34,7 +34,7 @@ import numpy as np
 import pytest
 from harness import MEASURED, FmuUnderTest
 
-from orchestration.master import Master
+from orchestration.cosim.master import Master
 
 # libcosimpy ships wheels for CPython >= 3.11 on x86_64 Linux and Windows only (the marker
 # of the test dependency in pyproject.toml); there it must import, not skip.

@@ -34,7 +34,7 @@ from fmpy.fmi2 import (
 from fmpy.validation import validate_fmu
 from harness import FmuUnderTest
 
-from orchestration.master import Master
+from orchestration.cosim.master import Master
 
 FMUS = ["plant_fmu", "controller_fmu", "rrr_plant_fmu", "rrr_controller_fmu"]
 LINUX = sys.platform.startswith("linux")
@@ -70,9 +70,10 @@ def test_sources_hold_exactly_what_the_binary_is_compiled_from(fmu, request):
     shipped = sorted(n[len("sources/"):] for n in _names(path)
                      if n.startswith("sources/") and not n.endswith("/"))
     root = Path(__file__).resolve().parent.parent
-    model_dir = root / {"plant_fmu": "plant_src", "controller_fmu": "controller_src",
-                        "rrr_plant_fmu": "rrr_plant_src",
-                        "rrr_controller_fmu": "rrr_controller_src"}[fmu]
+    model_dir = root / {"plant_fmu": "plant_src/fivebar",
+                        "controller_fmu": "controller_src/fivebar",
+                        "rrr_plant_fmu": "plant_src/rrr",
+                        "rrr_controller_fmu": "controller_src/rrr"}[fmu]
     common = root / "common_src"
     # every .c is compiled (listed once), the generator is not shipped, all the headers are
     assert sorted(listed) == sorted(n for n in shipped if n.endswith(".c"))

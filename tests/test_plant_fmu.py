@@ -21,7 +21,7 @@ from harness import (
 )
 from scipy.integrate import solve_ivp
 
-from orchestration.mechanism import Mechanism, Params
+from orchestration.models.fivebar import Mechanism, Params
 
 STATE = ["x", "y", "theta11", "theta12", "theta21", "theta22",
          "vx", "vy", "omega11", "omega12", "omega21", "omega22"]

@@ -9,7 +9,7 @@ import sys
 import pytest
 from fmpy import read_model_description
 
-from orchestration.paths import ROOT
+from orchestration.cosim.paths import ROOT
 
 
 def _readme() -> str:

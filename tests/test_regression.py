@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestration import reference
-from orchestration.master import Master
+from orchestration.cosim.master import Master
+from orchestration.scenarios import reference
 
 CASES = reference.cases()
 
@@ -60,7 +60,7 @@ def test_a_small_change_of_the_rrr_arm_is_caught(masters):
     moves the RRR closed loop out of its tolerances."""
     case = next(c for c in CASES if c.name == "rrr_sample0_1Hz_loop3")
     m = masters["rrr"]
-    from orchestration import rrr
+    from orchestration.scenarios import rrr
 
     params = rrr.NOMINAL | rrr.start_state(1.0) | {"Jz3": 1.001 * rrr.NOMINAL["Jz3"]}
     r = m.run(0.5, reference.STEP, params, {"f_ref": 1.0, "outer_loop": 3},

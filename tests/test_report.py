@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from orchestration import report
+from orchestration.scenarios import report
 
 ITEMS = ["Table 4", "Figure 17", "Figure 18", "Figure 19", "Figure 22", "Figure 23",
          "Figure 24", "Figure 25", "Figure 26", "Figure 27", "Table 5", "Table 6",

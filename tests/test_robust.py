@@ -6,7 +6,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from orchestration import robust
+from orchestration.design import robust
 
 S = ct.tf("s")
 

@@ -5,8 +5,8 @@ q_ref = offset + amplitude sin(2 pi f t), e = q_ref - q, the outer loop of
 ``common_src/outer_loop.h`` (default mode 3: uR = q_ref + K(s) e with eq. 4.9's K, and the
 reference's velocity and acceleration fed forward) and tau = M v + V + G of the controller's
 nominal model.  The expected values are computed here independently: the arm's M, V, G
-through ``orchestration.rrr_mechanism`` (the C library), K(s) with scipy.signal, the loops
-with linear models.  Closed loops run through ``orchestration.master.Master``.
+through ``orchestration.models.rrr`` (the C library), K(s) with scipy.signal, the loops
+with linear models.  Closed loops run through ``orchestration.cosim.master.Master``.
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from harness import FMICallException, FmuUnderTest, fmi2Error, fmi2OK, rejected
 from scipy import signal
 from scipy.interpolate import CubicSpline
 
-from orchestration.master import Master, Result
-from orchestration.robust import k_parameters
-from orchestration.rrr_mechanism import RRRArm, RRRParams
+from orchestration.cosim.master import Master, Result
+from orchestration.design.robust import k_parameters
+from orchestration.models.rrr import RRRArm, RRRParams
 
 LAM = 100.0
 OFFSET = np.array([0.0, 0.3, -0.5])

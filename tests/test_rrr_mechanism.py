@@ -1,6 +1,6 @@
 """Tests of the C model of the 3-DOF RRR spatial serial arm (``common_src/rrr.c``).
 
-The model is reached through the ``ctypes`` binding ``orchestration.rrr_mechanism``.  The
+The model is reached through the ``ctypes`` binding ``orchestration.models.rrr``.  The
 reference every test compares against is derived here, independently of the C formulas and
 of eq. 4.7: the Denavit-Hartenberg frames of Table 1, the centres of mass on the links, the
 geometric Jacobians ``Jv = z_(j-1) x (p_c - o_(j-1))``, ``Jw = z_(j-1)``, the inertia
@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 
-from orchestration.rrr_mechanism import MechanismError, RRRArm, RRRParams, check_params
+from orchestration.models.rrr import MechanismError, RRRArm, RRRParams, check_params
 
 P0 = RRRParams()  # Table 2, g = 9.8
 # A parameter set with every inertia non-zero and distinct, so that the terms Table 2
@@ -191,7 +191,7 @@ def perturbed(rng: np.random.Generator, base: RRRParams = P0) -> RRRParams:
 
 # ------------------------------------------------------------- basic properties
 def test_binding_defaults_are_table_2_as_in_c():
-    from orchestration.rrr_mechanism import nominal_params_from_c
+    from orchestration.models.rrr import nominal_params_from_c
 
     assert nominal_params_from_c() == P0
     assert P0.g == 9.8 and P0.Jy1 == 1.6667 and P0.lg3 == 0.5
@@ -236,7 +236,7 @@ def test_mass_matrix_positive_definite_for_perturbed_parameters():
 def test_mass_matrix_positive_definite_on_the_scenario_samples():
     """The 10 Latin-hypercube samples of `make rrr` (seed 0): M SPD at the worst
     configurations (cos q3 = +/-1, the arm vertical) and at random ones, as derived."""
-    from orchestration.rrr import uncertain_samples
+    from orchestration.scenarios.rrr import uncertain_samples
 
     rng = np.random.default_rng(11)
     qs = np.vstack([rng.uniform(-math.pi, math.pi, size=(200, 3)),

@@ -1,7 +1,7 @@
 """RRRSerialPlant.fmu through its FMI interface: physics, numerics, FMU behaviour.
 
 The reference for the physics is the C model of the arm through its own binding
-(``orchestration.rrr_mechanism``, itself pinned against an independent derivation in
+(``orchestration.models.rrr``, itself pinned against an independent derivation in
 ``tests/test_rrr_mechanism.py``) and scipy's integrators.
 """
 
@@ -26,7 +26,7 @@ from harness import (
 )
 from scipy.integrate import solve_ivp
 
-from orchestration.rrr_mechanism import RRRArm, RRRParams
+from orchestration.models.rrr import RRRArm, RRRParams
 
 Q = ["q1", "q2", "q3"]
 QD = ["qd1", "qd2", "qd3"]

@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from orchestration import rrr
-from orchestration.paths import RRR_CONTROLLER_FMU, RRR_PLANT_FMU, require
+from orchestration.cosim.paths import RRR_CONTROLLER_FMU, RRR_PLANT_FMU, require
+from orchestration.scenarios import rrr
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Tests of ``orchestration.samples``: Table 4 data, Latin hypercube, sample sets, CSV files.
+"""Tests of ``orchestration.analysis.samples``: Table 4, Latin hypercube, sample sets, CSV.
 
 References: thesis §4.2.2, Table 3 (nominal) and Table 4 (uncertain samples); SPEC §1 and §5.
 Table 4 prints 5 significant figures, so comparisons against derived values use a relative
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from scipy.stats import qmc
 
-from orchestration import samples as S
+from orchestration.analysis import samples as S
 
 REL = 1e-4  # printed precision of Table 4 (5 significant figures)
 # Tolerances the printed Table 4 uses (asserted independently of S.TABLE4_TOLERANCES below).

@@ -1,4 +1,4 @@
-"""Tests of orchestration.signals: record lengths, frequency response, THD (SPEC section 5)."""
+"""Tests of orchestration.analysis.signals: record lengths, DFT response, THD (SPEC section 5)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from orchestration.signals import (
+from orchestration.analysis.signals import (
     SHORT_RECORD_WARNING,
     fundamental_phasor,
     fundamental_response,

@@ -3,7 +3,7 @@ container FMU made from it (tools/make_container.py).
 
 The SSP is checked as a file (SSP 1.0 schema, required elements and attributes, connections
 between declared connectors that name the FMUs' variables, the thesis scenario's values),
-run by our master (``orchestration.ssp``: bit for bit ``Master().run`` with the same
+run by our master (``orchestration.cosim.ssp``: bit for bit ``Master().run`` with the same
 parameters) and by libcosim (``CosimExecution.from_ssp_file``, step size from the SSD's OSP
 annotation): bit for bit libcosim's own ordering reproduced with fmpy (the ``Jacobi`` helper
 of test_other_importers.py), and within the bound of its one-step delay of our master.
@@ -24,10 +24,10 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from orchestration import ssp
-from orchestration.master import FIVEBAR, Master
-from orchestration.paths import FMU_DIR
-from orchestration.samples import table4
+from orchestration.analysis.samples import table4
+from orchestration.cosim import ssp
+from orchestration.cosim.master import FIVEBAR, Master
+from orchestration.cosim.paths import FMU_DIR
 
 ROOT = Path(__file__).resolve().parent.parent
 NS = ssp.NS
@@ -173,7 +173,7 @@ def test_generator_is_reproducible_and_the_built_file_is_current(tmp_path, ssp_f
     assert built.read_bytes() == current.read_bytes(), f"{built} is stale: run make fmus"
 
 
-# --- orchestration.ssp: reading and refusing -------------------------------------------------
+# --- orchestration.cosim.ssp: reading and refusing ---------------------------------------------
 
 def _ssd_text(ssp_file) -> str:
     with zipfile.ZipFile(ssp_file) as zf:
@@ -252,7 +252,7 @@ def test_master_run_of_the_ssp_is_master_run_bit_for_bit(ssp_file, master_result
 
 
 def test_cli(ssp_file, tmp_path):
-    out = subprocess.run([sys.executable, "-m", "orchestration.ssp", str(ssp_file), "--out",
+    out = subprocess.run([sys.executable, "-m", "orchestration.cosim.ssp", str(ssp_file), "--out",
                           str(tmp_path / "run.csv")], cwd=ROOT, capture_output=True,
                          text=True, timeout=120, check=True).stdout
     assert re.search(r"RMSE theta11: 0\.0954 rad", out), out  # Table 7, 2 Hz, robust K

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from orchestration import sweep
-from orchestration.paths import ROOT
-from orchestration.samples import table4, write_csv
+from orchestration.analysis.samples import table4, write_csv
+from orchestration.cosim.paths import ROOT
+from orchestration.scenarios import sweep
 
 FREQS = (1.0, 2.0, 4.0)
 

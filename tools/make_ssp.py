@@ -17,7 +17,7 @@ outputs i1, i2 to the plant inputs), and the parameters of the thesis's default 
 The DefaultExperiment runs from 0 to 2 s; the communication step of 1 ms is given as the Open
 Simulation Platform's annotation (``osp:FixedStepAlgorithm baseStepSize``), which libcosim
 reads (``CosimExecution.from_ssp_file(path)`` needs no step size then) and
-``orchestration.ssp`` reads too.  Standard library and fmpy only; the output is the same byte
+``orchestration.cosim.ssp`` reads too.  Standard library and fmpy only; the output is the same byte
 for byte for the same two FMUs.
 """
 
@@ -66,8 +66,8 @@ def _sub(parent: ET.Element, tag: str, **attrib: str) -> ET.Element:
 
 
 def table4_sample(index: int, path: Path = ROOT / "orchestration" / "data" / "table4.csv"):
-    """One row of the thesis's Table 4 as {name: float} (the file orchestration.samples
-    reads; the same values as ``orchestration.samples.table4()[index]``)."""
+    """One row of the thesis's Table 4 as {name: float} (the file orchestration.analysis.samples
+    reads; the same values as ``orchestration.analysis.samples.table4()[index]``)."""
     with open(path, newline="") as fh:
         for row in csv.DictReader(fh):
             if int(row.pop("sample")) == index:

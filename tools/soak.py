@@ -2,7 +2,7 @@
 
 The robust loop (plant sample 11 of Table 4, the default controller: K of eq. 4.22,
 precomputed model, 2 Hz reference circle), 1 ms, 3600 s, through
-``orchestration.master.Master`` (native inner loop), recorded every 0.1 s (five phases of the
+``orchestration.cosim.master.Master`` (native inner loop), recorded every 0.1 s (five phases of the
 0.5 s period).  While the loop runs, a thread samples the process's resident memory every
 0.5 s (ctypes releases the GIL during the native loop).  Written to ``--out``
 (results/soak/): ``soak.csv`` (the record), ``rss.csv``, ``soak.json`` and ``soak.md`` (the
@@ -32,8 +32,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from orchestration.master import Master  # noqa: E402
-from orchestration.samples import table4  # noqa: E402
+from orchestration.analysis.samples import table4  # noqa: E402
+from orchestration.cosim.master import Master  # noqa: E402
 
 RECORD = ("plant.theta11", "plant.theta21", "plant.omega11", "plant.omega21",
           "plant.phi_norm", "plant.x", "plant.y", "controller.i1", "controller.i2",

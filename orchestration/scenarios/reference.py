@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 from fmpy.util import read_csv, write_csv
 
-from .master import Master
-from .paths import ROOT, RRR_CONTROLLER_FMU, RRR_PLANT_FMU
-from .samples import table4
+from orchestration.analysis.samples import table4
+from orchestration.cosim.master import Master
+from orchestration.cosim.paths import ROOT, RRR_CONTROLLER_FMU, RRR_PLANT_FMU
 
 REFERENCE_DIR = ROOT / "tests" / "reference"
 STEP = 1e-3
@@ -70,7 +70,7 @@ def _structured(time: np.ndarray, columns: dict[str, np.ndarray]) -> np.ndarray:
 def _freeswing(master: Master) -> np.ndarray:
     import fmpy
 
-    from .paths import PLANT_FMU
+    from orchestration.cosim.paths import PLANT_FMU
 
     r = fmpy.simulate_fmu(str(PLANT_FMU), stop_time=0.3, step_size=STEP, output_interval=GRID,
                           start_values={"vx_start": 0.0},
@@ -99,7 +99,7 @@ RRR_SIGNALS = {"plant.q1": TOL_RRR_ANGLE, "plant.q2": TOL_RRR_ANGLE,
 
 def _rrr_closed_loop(sample: int, loop: int) -> Callable[[Master], np.ndarray]:
     def make(master: Master) -> np.ndarray:
-        from . import rrr
+        from orchestration.scenarios import rrr
 
         params = rrr.uncertain_samples(10, seed=0)[sample] | rrr.start_state(1.0)
         r = master.run(0.5, STEP, params, {"f_ref": 1.0, "outer_loop": loop},
@@ -109,7 +109,7 @@ def _rrr_closed_loop(sample: int, loop: int) -> Callable[[Master], np.ndarray]:
 
 
 def _sweep_points(master: Master) -> np.ndarray:
-    from .sweep import _job
+    from orchestration.scenarios.sweep import _job
 
     rows = []
     for ms, loop in ((2, 0), (2, 2)):  # fl_feedforward, closed_loop
@@ -176,4 +176,4 @@ if __name__ == "__main__":
     if sys.argv[1:] == ["update"]:
         update()
     else:
-        raise SystemExit("usage: python -m orchestration.reference update")
+        raise SystemExit("usage: python -m orchestration.scenarios.reference update")

@@ -9,11 +9,11 @@ libcosim reads too).  :func:`check` finds which component is the plant and which
 controller from the connections, and requires them to be exactly the six connections the
 master makes (plant theta11, theta21, omega11, omega21 -> controller, controller i1, i2 ->
 plant, no transformation), raising a :class:`ValueError` that names what is missing or
-extra.  :func:`run` runs the system with :class:`orchestration.master.Master` (our ordering,
+extra.  :func:`run` runs the system with :class:`orchestration.cosim.master.Master` (our ordering,
 without the one-step delay of libcosim's) and returns its :class:`Result`: the same, bit for
 bit, as ``Master().run(stop - start, step, plant_params, controller_params)``.
 
-Command line: ``python -m orchestration.ssp fmus/FiveBarClosedLoop.ssp [--out CSV]``.
+Command line: ``python -m orchestration.cosim.ssp fmus/FiveBarClosedLoop.ssp [--out CSV]``.
 """
 
 from __future__ import annotations
@@ -34,7 +34,14 @@ from urllib.parse import unquote, urlparse
 
 from fmpy import read_model_description
 
-from .master import CURRENTS, DEFAULT_RECORD, MEASURED, Master, Result, SimulationError
+from orchestration.cosim.master import (
+    CURRENTS,
+    DEFAULT_RECORD,
+    MEASURED,
+    Master,
+    Result,
+    SimulationError,
+)
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -316,7 +323,7 @@ def run(path: Path | str, record: Iterable[str] = DEFAULT_RECORD,
 def main(argv: list[str] | None = None) -> int:
     import numpy as np
 
-    ap = argparse.ArgumentParser(prog="python -m orchestration.ssp",
+    ap = argparse.ArgumentParser(prog="python -m orchestration.cosim.ssp",
                                  description="Run an SSP of the closed loop (such as "
                                  "fmus/FiveBarClosedLoop.ssp) with the master.")
     ap.add_argument("ssp", type=Path, help=".ssp archive, .ssd file or directory")

@@ -10,7 +10,7 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-from .paths import CONTROLLER_FMU, PLANT_FMU, ROOT
+from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU, ROOT
 
 PACKAGES = ("fmpy", "numpy", "scipy", "control", "slycot", "matplotlib")
 
@@ -33,7 +33,7 @@ def _git_commit() -> str:
 
 def provenance(settings: dict, fmus: tuple[Path, ...] = (PLANT_FMU, CONTROLLER_FMU)) -> dict:
     """A JSON-ready record of the settings and of everything a rerun needs."""
-    from .master import fmu_checksum
+    from orchestration.cosim.master import fmu_checksum
 
     return {
         "settings": settings,

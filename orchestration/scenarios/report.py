@@ -20,10 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import design, robust, rrr, sweep, timedomain
-from .paths import RESULTS_DIR
-from .provenance import provenance
-from .samples import table4
+from orchestration.analysis.samples import table4
+from orchestration.cosim.paths import RESULTS_DIR
+from orchestration.cosim.provenance import provenance
+from orchestration.design import robust
+from orchestration.scenarios import design, rrr, sweep, timedomain
 
 QUICK_FREQS = (1.0, 2.0, 4.0, 8.0, 16.0)
 QUICK_SAMPLES = [0, 1, 4, 11, 12]

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import Master, Result, SimulationError
-from .provenance import write_summary
-from .samples import table4
+from orchestration.analysis.samples import table4
+from orchestration.cosim.master import Master, Result, SimulationError
+from orchestration.cosim.provenance import write_summary
 
 LOOPS = {0: "FL only (uR = qref)", 1: "unity feedback (uR = e)", 2: "robust K (uR = K e)",
          3: "robust K, feedforward (uR = qref + K e)", 4: "FL, feedforward (uR = qref)"}

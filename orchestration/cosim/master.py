@@ -49,7 +49,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
 
-from .paths import CONTROLLER_FMU, PLANT_FMU, require
+from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU, require
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 CALL_NAMES = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
@@ -111,7 +111,7 @@ class _CosimResult(ct.Structure):
 @cache
 def _native_loop():
     """The native inner loop (``master_src/cosim_loop.c``), or None if it is not built."""
-    from .paths import COSIM_LIB
+    from orchestration.cosim.paths import COSIM_LIB
 
     if not COSIM_LIB.exists():
         warnings.warn(f"{COSIM_LIB} not built (make fmus): using the Python loop",

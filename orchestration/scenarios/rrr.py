@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import Master, Result, SimulationError
-from .paths import RRR_CONTROLLER_FMU, RRR_PLANT_FMU
-from .provenance import write_summary
-from .rrr_mechanism import RRRParams
-from .samples import latin_hypercube
+from orchestration.analysis.samples import latin_hypercube
+from orchestration.cosim.master import Master, Result, SimulationError
+from orchestration.cosim.paths import RRR_CONTROLLER_FMU, RRR_PLANT_FMU
+from orchestration.cosim.provenance import write_summary
+from orchestration.models.rrr import RRRParams
 
 JOINTS = (1, 2, 3)
 
@@ -55,7 +55,7 @@ def uncertain_samples(n: int = 10, seed: int = 0, inertial_tol: float = 0.20,
                       length_tol: float = 0.05, candidates: int = 5,
                       nominal: Mapping[str, float] = NOMINAL) -> list[dict[str, float]]:
     """Sample 0 is ``nominal``; samples 1..n a maximin Latin hypercube (the same generator as
-    the five-bar's, :func:`orchestration.samples.latin_hypercube`) mapped onto
+    the five-bar's, :func:`orchestration.analysis.samples.latin_hypercube`) mapped onto
     ``nominal * (1 +/- tol)``: ``inertial_tol`` on masses and inertias, ``length_tol`` on
     lengths.  Parameters that are zero in ``nominal`` (Jz1, Jx2, Jx3 of Table 2) stay zero."""
     for name, tol in (("inertial_tol", inertial_tol), ("length_tol", length_tol)):

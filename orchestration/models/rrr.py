@@ -2,7 +2,7 @@
 
 The formulas live in C only, in the library the RRR FMUs are compiled from; this
 module is a thin ``ctypes`` binding of ``build/librrr_mechanism.so`` for tests and
-analyses, in the manner of :mod:`orchestration.mechanism`.
+analyses, in the manner of :mod:`orchestration.models.fivebar`.
 
 Conventions (SPEC section 6): standard Denavit-Hartenberg parameters of the thesis's
 Table 1, ``q = [q1, q2, q3]`` (column, shoulder, elbow relative to link 2), gravity along
@@ -18,8 +18,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from .mechanism import MechanismError, _check, _ptr, _vec
-from .paths import RRR_LIB, require
+from orchestration.cosim.paths import RRR_LIB, require
+from orchestration.models.fivebar import MechanismError, _check, _ptr, _vec
 
 __all__ = ["RRRParams", "RRRArm", "MechanismError"]
 

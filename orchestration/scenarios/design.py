@@ -4,7 +4,7 @@ controller loaded into the controller FMU.
 1. The family: the complex responses of the feedback-linearized joints (model matrices
    precomputed, ``sweep --config fl_feedforward``) of samples 1-12, both joints.
 2. The centric nominal plant G(s) (eq. 4.15), the worst-case multiplicative uncertainty
-   lm(w) (eq. 3.15) and its rational bound w_delta(s) (eq. 3.16): ``orchestration.fitting``.
+   lm(w) (eq. 3.15) and its rational bound w_delta(s) (eq. 3.16): ``orchestration.design.fitting``.
    The default criterion of the centric fit is ``relative-minimax``: the smallest worst
    factor by which lm exceeds, at any swept frequency, the least uncertainty any model could
    have there; it puts G at the centre of the family frequency by frequency, as the
@@ -14,8 +14,8 @@ controller loaded into the controller FMU.
    low-frequency accuracy that performance needs for the spread at 15 Hz.  The bound
    w_delta is capped at ``wdelta_hf_max`` (default 1: 100 % uncertainty) above the band:
    lm is still rising at 16 Hz, and without the cap the fit's pole runs to its bound.
-3. The weights wP (eq. 3.14) and wu, the mixed-sensitivity synthesis at
-   gamma_opt (1 + tol), the order reductions, NP/RS/RP (eq. 3.39-3.41): ``orchestration.robust``.
+3. The weights wP (eq. 3.14) and wu, the mixed-sensitivity synthesis at gamma_opt (1 + tol),
+   the order reductions, NP/RS/RP (eq. 3.39-3.41): ``orchestration.design.robust``.
 4. ``controller.json``: the K.b, K.a parameters of the chosen controller for the FMU, and
    its verification: the co-simulated closed-loop family (Fig. 27) and a time-domain run.
 """
@@ -29,10 +29,15 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from . import robust, sweep, timedomain
-from .fitting import fit_centric_plant, fit_uncertainty_weight, worst_case_uncertainty
-from .paths import RESULTS_DIR
-from .provenance import write_summary
+from orchestration.cosim.paths import RESULTS_DIR
+from orchestration.cosim.provenance import write_summary
+from orchestration.design import robust
+from orchestration.design.fitting import (
+    fit_centric_plant,
+    fit_uncertainty_weight,
+    worst_case_uncertainty,
+)
+from orchestration.scenarios import sweep, timedomain
 
 FAMILY_CONFIG = "fl_feedforward"
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import fmpy
 import numpy as np
 
-from .paths import PLANT_FMU, require
+from orchestration.cosim.paths import PLANT_FMU, require
 
 RECORDED = ["theta11", "theta12", "theta21", "theta22", "x", "y", "vx", "vy", "phi_norm",
             "E_kin", "E_pot", "type2_measure", "n_rhs"]

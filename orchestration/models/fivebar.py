@@ -16,7 +16,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .paths import MECHANISM_LIB, require
+from orchestration.cosim.paths import MECHANISM_LIB, require
 
 _D = ct.c_double
 _PD = ct.POINTER(ct.c_double)

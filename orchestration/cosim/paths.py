@@ -6,7 +6,7 @@ import os
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 # FIVEBAR_FMU_DIR points the tests (and the master) at other builds of the same FMUs, e.g.
 # the sanitizer build of `make sanitize` (build/sanitize/fmus).
 FMU_DIR = Path(os.environ.get("FIVEBAR_FMU_DIR") or ROOT / "fmus")

@@ -29,10 +29,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import Master, SimulationError
-from .provenance import write_summary
-from .samples import table4
-from .signals import fundamental_phasor, fundamental_response, periods_for_record, thd
+from orchestration.analysis.samples import table4
+from orchestration.analysis.signals import (
+    fundamental_phasor,
+    fundamental_response,
+    periods_for_record,
+    thd,
+)
+from orchestration.cosim.master import Master, SimulationError
+from orchestration.cosim.provenance import write_summary
 
 DEFAULT_FREQS = (0.2, 0.5) + tuple(float(f) for f in range(1, 17))
 LAMBDA = 40.0
@@ -119,8 +124,8 @@ class SweepInterrupted(RuntimeError):
 
 def _job_key(job: tuple) -> str:
     """What a run's result depends on: the job and the FMU binaries."""
-    from .master import fmu_checksum
-    from .paths import CONTROLLER_FMU, PLANT_FMU
+    from orchestration.cosim.master import fmu_checksum
+    from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU
 
     sample, params, f, ms, loop, h, *rest = job
     data = [fmu_checksum(PLANT_FMU), fmu_checksum(CONTROLLER_FMU), sample,

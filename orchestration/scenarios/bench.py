@@ -4,7 +4,7 @@ Rows of the table (results/bench/bench.md and bench.json):
 
 * the two shipped FMU binaries stepped by a minimal native C master (``bench/closed_loop.c``,
   dlopen, same ordering): the limit of this design;
-* the master (:class:`orchestration.master.Master`) with its native inner loop (the
+* the master (:class:`orchestration.cosim.master.Master`) with its native inner loop (the
   default) and with its Python loop (fmpy low-level calls with preallocated arrays),
   recording 12 signals every step or every 10 ms; each variant is timed in pairs with the
   native C master (median of 5 pairs), so that machine drift cancels in the ratios;
@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import MEASURED, WIRINGS, Master, _unpacked
-from .paths import (
+from orchestration.cosim.master import MEASURED, WIRINGS, Master, _unpacked
+from orchestration.cosim.paths import (
     BUILD_DIR,
     CONTROLLER_FMU,
     PLANT_FMU,
@@ -43,7 +43,7 @@ def native_host_args(plant_fmu: Path = PLANT_FMU,
                      controller_fmu: Path = CONTROLLER_FMU) -> list[str]:
     """The arguments of the native C hosts (bench/closed_loop.c, tests/native/fmu_check.c):
     both binaries, their GUIDs and the value references of the exchanged variables (the
-    wiring of the plant's model, :data:`orchestration.master.WIRINGS`)."""
+    wiring of the plant's model, :data:`orchestration.cosim.master.WIRINGS`)."""
     args, vrs = [], []
     for fmu in (plant_fmu, controller_fmu):
         directory, md, _ = _unpacked(str(require(fmu)))
@@ -133,7 +133,7 @@ def reuse_cost(master: Master) -> tuple[float, float]:
 
 
 def sweep_wall(workers: int) -> float:
-    from . import sweep
+    from orchestration.scenarios import sweep
 
     t0 = time.perf_counter()
     sweep.run_points(_default_sweep_jobs(), workers=workers, progress=False)
@@ -141,8 +141,8 @@ def sweep_wall(workers: int) -> float:
 
 
 def _default_sweep_jobs():
-    from . import sweep
-    from .samples import table4
+    from orchestration.analysis.samples import table4
+    from orchestration.scenarios import sweep
 
     samples = table4()
     cfg = sweep.CONFIGS["fl_feedforward"]
@@ -151,7 +151,7 @@ def _default_sweep_jobs():
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m orchestration.bench")
+    parser = argparse.ArgumentParser(prog="python -m orchestration.scenarios.bench")
     parser.add_argument("--no-sweep", action="store_true", help="skip the sweep timings")
     parser.add_argument("--out", type=Path, default=RESULTS_DIR / "bench")
     args = parser.parse_args(argv)

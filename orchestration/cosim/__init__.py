@@ -1,0 +1,1 @@
+"""The co-simulation layer: the master, the SSP reader, the artefact paths and provenance."""

@@ -1,0 +1,1 @@
+"""Robust design: centric plant and uncertainty-weight fits, synthesis, reduction, NP/RS/RP."""
