@@ -171,10 +171,15 @@ $(BUILD)/bench_plant_freeswing: bench/plant_freeswing.c bench/bench_util.h bench
 $(BUILD)/bench_controller_step: bench/controller_step.c bench/bench_util.h bench/host_util.h $(FiveBarController_SRC) $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -O3 bench/controller_step.c $(FiveBarController_SRC) $(LDLIBS) -o $@
 
+$(BUILD)/bench_plant_rhs: bench/plant_rhs.c common_src/mechanism.c common_src/linalg.c $(COMMON_HDR)
+	$(CC) $(ALL_CFLAGS) -O3 bench/plant_rhs.c common_src/mechanism.c common_src/linalg.c $(LDLIBS) -o $@
+
 $(BUILD)/bench_closed_loop: bench/closed_loop.c bench/fmu_dlopen.h bench/host_util.h $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -O2 bench/closed_loop.c -ldl $(LDLIBS) -o $@
 
-bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_controller_step $(BUILD)/bench_closed_loop
+bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_plant_rhs $(BUILD)/bench_controller_step \
+		$(BUILD)/bench_closed_loop
+	$(BUILD)/bench_plant_rhs
 	$(BUILD)/bench_plant_freeswing 20
 	$(BUILD)/bench_controller_step 20
 	$(PY) -m orchestration.scenarios.bench

@@ -518,18 +518,131 @@ typedef struct {
     double s2, c2;   /* th2        */
 } chain_trig;
 
+/* Two sine-cosine pairs per chain; those of th1 + th2 by the addition theorem. */
 static void chain_trig_of(double th1, double th2, chain_trig *t)
 {
     t->s1 = sin(th1);
     t->c1 = cos(th1);
-    t->s12 = sin(th1 + th2);
-    t->c12 = cos(th1 + th2);
     t->s2 = sin(th2);
     t->c2 = cos(th2);
+    t->s12 = t->s1 * t->c2 + t->c1 * t->s2;
+    t->c12 = t->c1 * t->c2 - t->s1 * t->s2;
+}
+
+/* The closed form is used while both chains are this far from stretched or folded
+ * (|sin th_i2| above it); nearer, the Householder null space below. */
+#define FB_CLOSED_FORM_MIN_SIN 0.05
+
+/* Eq. 2.42 by the null-space method in closed form.  A (eq. 2.8) is [I Br 0; I 0 Bl] in
+ * the coordinates (x, y, th11, th12, th21, th22), with the chains' 2x2 blocks Br and Bl
+ * (det = -/+ l1 l2 sin th_i2).  Taking the end-effector acceleration as the free
+ * coordinate, N = [I; -Br^-1; -Bl^-1] spans null(A) and ddq_p = [0; Br^-1 b_r; Bl^-1 b_l]
+ * solves A ddq_p = b; then (N^T H N) z = N^T (U - h - H ddq_p) (H has no x, y rows) and
+ * ddq = ddq_p + N z.  The same solution as any other basis of null(A). */
+static fb_status null_space_closed_form(const double Br[4], const double Bl[4],
+                                        const double b[4], const double Hb[2][3],
+                                        const double hv[6], const double U[6], double ddq[6])
+{
+    const double *B[2] = {Br, Bl};
+    double Ni[2][4], yc[2][2], M2[4] = {0}, g2[2] = {0};
+    for (int c = 0; c < 2; ++c) {
+        const int i = c ? Q21 : Q11;
+        const double *Bc = B[c], *bc = b + 2 * c;
+        const double det = Bc[0] * Bc[3] - Bc[1] * Bc[2];
+        if (det == 0.0)
+            return FB_SINGULAR;
+        /* N's chain block -Bc^-1, and ddq_p's Bc^-1 b_c */
+        double *n = Ni[c];
+        n[0] = -Bc[3] / det;
+        n[1] = Bc[1] / det;
+        n[2] = Bc[2] / det;
+        n[3] = -Bc[0] / det;
+        yc[c][0] = -(n[0] * bc[0] + n[1] * bc[1]);
+        yc[c][1] = -(n[2] * bc[0] + n[3] * bc[1]);
+        const double *Hc = Hb[c];
+        const double res0 = U[i] - hv[i] - (Hc[0] * yc[c][0] + Hc[1] * yc[c][1]);
+        const double res1 = U[i + 1] - hv[i + 1] - (Hc[1] * yc[c][0] + Hc[2] * yc[c][1]);
+        /* H_c N_c, then N_c^T (H_c N_c) and N_c^T res_c */
+        const double hn[4] = {Hc[0] * n[0] + Hc[1] * n[2], Hc[0] * n[1] + Hc[1] * n[3],
+                              Hc[1] * n[0] + Hc[2] * n[2], Hc[1] * n[1] + Hc[2] * n[3]};
+        M2[0] += n[0] * hn[0] + n[2] * hn[2];
+        M2[1] += n[0] * hn[1] + n[2] * hn[3];
+        M2[2] += n[1] * hn[0] + n[3] * hn[2];
+        M2[3] += n[1] * hn[1] + n[3] * hn[3];
+        g2[0] += n[0] * res0 + n[2] * res1;
+        g2[1] += n[1] * res0 + n[3] * res1;
+    }
+    double z[2];
+    const double scale = fmax(fabs(M2[0]), fabs(M2[3]));
+    if (solve2(M2, g2, z, FB_PIVOT_TOL * scale * scale) != FB_OK)
+        return FB_SINGULAR;
+    ddq[QX] = z[0];
+    ddq[QY] = z[1];
+    for (int c = 0; c < 2; ++c) {
+        const int i = c ? Q21 : Q11;
+        const double *n = Ni[c];
+        ddq[i] = yc[c][0] + n[0] * z[0] + n[1] * z[1];
+        ddq[i + 1] = yc[c][1] + n[2] * z[0] + n[3] * z[1];
+    }
+    return FB_OK;
+}
+
+/* The same by a Householder QR of A^T: an orthonormal basis N of null(A) and
+ * ddq_p = Q [R^-T b; 0]; defined wherever A has full rank, stretched chains included. */
+static fb_status null_space_qr(const double A[24], const double b[4], const double Hb[2][3],
+                               const double hv[6], const double U[6], double ddq[6])
+{
+    qr_At f;
+    if (qr_of_At(A, &f) != FB_OK)
+        return FB_SINGULAR;
+    double y[6] = {0};
+    for (int k = 0; k < 4; ++k) {
+        double s = b[k];
+        for (int j = 0; j < k; ++j)
+            s -= f.R[j][k] * y[j];
+        y[k] = s / f.R[k][k];
+    }
+    apply_Q(&f, y);
+    double N[12];
+    null_space_of(&f, N);
+    double res[6], HN[6][2];
+    res[QX] = res[QY] = 0.0;
+    HN[QX][0] = HN[QX][1] = HN[QY][0] = HN[QY][1] = 0.0;
+    for (int c = 0; c < 2; ++c) {
+        const int i = c ? Q21 : Q11;
+        res[i] = U[i] - hv[i] - (Hb[c][0] * y[i] + Hb[c][1] * y[i + 1]);
+        res[i + 1] = U[i + 1] - hv[i + 1] - (Hb[c][1] * y[i] + Hb[c][2] * y[i + 1]);
+        for (int col = 0; col < 2; ++col) {
+            HN[i][col] = Hb[c][0] * N[i * 2 + col] + Hb[c][1] * N[(i + 1) * 2 + col];
+            HN[i + 1][col] = Hb[c][1] * N[i * 2 + col] + Hb[c][2] * N[(i + 1) * 2 + col];
+        }
+    }
+    double M2[4] = {0}, g2[2] = {0}, z[2];
+    for (int k = 0; k < 6; ++k) {
+        for (int a = 0; a < 2; ++a) {
+            g2[a] += N[k * 2 + a] * res[k];
+            for (int bb = 0; bb < 2; ++bb)
+                M2[a * 2 + bb] += N[k * 2 + a] * HN[k][bb];
+        }
+    }
+    /* N^T H N is the kinetic-energy metric on null(A): positive definite. */
+    if (solve2(M2, g2, z, FB_PIVOT_TOL * fmax(fabs(M2[0]), fabs(M2[3])) *
+               fmax(fabs(M2[0]), fabs(M2[3]))) != FB_OK)
+        return FB_SINGULAR;
+    for (int i = 0; i < 6; ++i)
+        ddq[i] = y[i] + N[i * 2] * z[0] + N[i * 2 + 1] * z[1];
+    return FB_OK;
 }
 
 fb_status fb_forward_dynamics(const fb_params *p, double lambda_c, const double q[6],
                               const double dq[6], double tau1, double tau2, double ddq[6])
+{
+    return fb_forward_dynamics_by(p, lambda_c, q, dq, tau1, tau2, FB_NULLSPACE_AUTO, ddq);
+}
+
+fb_status fb_forward_dynamics_by(const fb_params *p, double lambda_c, const double q[6],
+                                 const double dq[6], double tau1, double tau2,
+                                 fb_nullspace how, double ddq[6])
 {
     if (!all_finite(q, 6) || !all_finite(dq, 6) || !isfinite(tau1) || !isfinite(tau2) ||
         !isfinite(lambda_c))
@@ -587,49 +700,23 @@ fb_status fb_forward_dynamics(const fb_params *p, double lambda_c, const double 
         hv[i] = -k2 * t->s2 * (2.0 * a1 * a2 + a2 * a2) + gm * t->c1 + gm2 * t->c12;
         hv[i + 1] = k2 * t->s2 * a1 * a1 + gm2 * t->c12;
     }
-    /* Null-space method: ddq = ddq_p + N z with A ddq_p = b (ddq_p = Q [R^-T b; 0]) and
-     * (N^T H N) z = N^T (U - h - H ddq_p).  The same solution as eq. 2.42 wherever C
-     * exists (range(C) = null(A)), and defined at a Type-2 singularity. */
-    qr_At f;
-    if (qr_of_At(A, &f) != FB_OK)
-        return FB_SINGULAR;
-    double y[6] = {0};
-    for (int k = 0; k < 4; ++k) {
-        double s = b[k];
-        for (int j = 0; j < k; ++j)
-            s -= f.R[j][k] * y[j];
-        y[k] = s / f.R[k][k];
-    }
-    apply_Q(&f, y);
-    double N[12];
-    null_space_of(&f, N);
+    /* Null-space method (the same solution as eq. 2.42 wherever C exists, since
+     * range(C) = null(A), and defined at a Type-2 singularity): in closed form away from
+     * stretched or folded chains, by QR near them. */
     const double U[6] = {0.0, 0.0, tau1, 0.0, tau2, 0.0};
-    double res[6], HN[6][2];
-    res[QX] = res[QY] = 0.0;
-    HN[QX][0] = HN[QX][1] = HN[QY][0] = HN[QY][1] = 0.0;
-    for (int c = 0; c < 2; ++c) {
-        const int i = c ? Q21 : Q11;
-        res[i] = U[i] - hv[i] - (Hb[c][0] * y[i] + Hb[c][1] * y[i + 1]);
-        res[i + 1] = U[i + 1] - hv[i + 1] - (Hb[c][1] * y[i] + Hb[c][2] * y[i + 1]);
-        for (int col = 0; col < 2; ++col) {
-            HN[i][col] = Hb[c][0] * N[i * 2 + col] + Hb[c][1] * N[(i + 1) * 2 + col];
-            HN[i + 1][col] = Hb[c][1] * N[i * 2 + col] + Hb[c][2] * N[(i + 1) * 2 + col];
-        }
+    fb_status st;
+    const int closed = how == FB_NULLSPACE_AUTO
+                           ? fabs(r.s2) > FB_CLOSED_FORM_MIN_SIN && fabs(l.s2) > FB_CLOSED_FORM_MIN_SIN
+                           : how == FB_NULLSPACE_CLOSED_FORM;
+    if (closed) {
+        const double Br[4] = {A[0 * 6 + Q11], A[0 * 6 + Q12], A[1 * 6 + Q11], A[1 * 6 + Q12]};
+        const double Bl[4] = {A[2 * 6 + Q21], A[2 * 6 + Q22], A[3 * 6 + Q21], A[3 * 6 + Q22]};
+        st = null_space_closed_form(Br, Bl, b, (const double(*)[3])Hb, hv, U, ddq);
+    } else {
+        st = null_space_qr(A, b, (const double(*)[3])Hb, hv, U, ddq);
     }
-    double M2[4] = {0}, g2[2] = {0}, z[2];
-    for (int k = 0; k < 6; ++k) {
-        for (int a = 0; a < 2; ++a) {
-            g2[a] += N[k * 2 + a] * res[k];
-            for (int bb = 0; bb < 2; ++bb)
-                M2[a * 2 + bb] += N[k * 2 + a] * HN[k][bb];
-        }
-    }
-    /* N^T H N is the kinetic-energy metric on null(A): positive definite. */
-    if (solve2(M2, g2, z, FB_PIVOT_TOL * fmax(fabs(M2[0]), fabs(M2[3])) *
-               fmax(fabs(M2[0]), fabs(M2[3]))) != FB_OK)
-        return FB_SINGULAR;
-    for (int i = 0; i < 6; ++i)
-        ddq[i] = y[i] + N[i * 2] * z[0] + N[i * 2 + 1] * z[1];
+    if (st != FB_OK)
+        return st;
     return all_finite(ddq, 6) ? FB_OK : FB_NOT_FINITE;
 }
 

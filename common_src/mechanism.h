@@ -121,14 +121,24 @@ void fb_H_h(const fb_params *p, const double q[6], const double dq[6], double H[
 /* Forward dynamics with Baumgarte stabilisation (eq. 2.42):
  *   [ N^T H ]         [ N^T (U - h)                             ]
  *   [   A   ] ddq  =  [ -Adot dq - 2 lc A dq - lc^2 phi           ]
- * with U = [0, 0, tau1, 0, tau2, 0] and lc the Baumgarte constant.  N is an
- * orthonormal basis of null(A) = range(C): the first block row is eq. 2.42's
+ * with U = [0, 0, tau1, 0, tau2, 0] and lc the Baumgarte constant.  N is a
+ * basis of null(A) = range(C): the first block row is eq. 2.42's
  * C^T H ddq = C^T (U - h) premultiplied by an invertible 2x2 matrix, so the
  * solution is the same wherever C exists, and it stays defined at a Type-2
  * singularity, which free motion can pass through.  FB_SINGULAR if the 6x6
  * system breaks down (A rank-deficient), FB_NOT_FINITE for non-finite data. */
 fb_status fb_forward_dynamics(const fb_params *p, double lambda_c, const double q[6],
                               const double dq[6], double tau1, double tau2, double ddq[6]);
+
+/* How fb_forward_dynamics_by finds null(A): AUTO (what fb_forward_dynamics does) takes
+ * the closed form with the end-effector acceleration as the free coordinate while both
+ * chains are away from stretched or folded (|sin th_i2| > 0.05), and a Householder QR of
+ * A^T nearer; the other two force one of them (for tests and benchmarks). */
+typedef enum { FB_NULLSPACE_AUTO, FB_NULLSPACE_CLOSED_FORM, FB_NULLSPACE_QR } fb_nullspace;
+
+fb_status fb_forward_dynamics_by(const fb_params *p, double lambda_c, const double q[6],
+                                 const double dq[6], double tau1, double tau2,
+                                 fb_nullspace how, double ddq[6]);
 
 /* Inverse dynamics in actuated coordinates (eq. 2.54-2.57):
  *   Ha(q) ddqa + ha(q, dq) = tau,  Ha = C^T H C,  ha = C^T (H Cdot dqa + h).

@@ -384,6 +384,41 @@ def test_forward_dynamics_eq_2_42(mech):
         assert np.max(np.abs(corr - expected)) < 1e-10 * actuated_rhs_scale(A, ddq_bad, expected)
 
 
+def test_forward_dynamics_closed_form_equals_qr(mech):
+    """The closed-form null space (end-effector acceleration as the free coordinate) and the
+    Householder one give the same ddq: 5e-13 relative at consistent and inconsistent random
+    states (achieved about 1e-14), 1e-10 within 0.1 of a stretched chain; there the automatic
+    choice is the QR one, bit for bit, and the closed form is refused when a chain is exactly
+    stretched."""
+    rng = np.random.default_rng(61)
+    worst = 0.0
+    for q, dq, _ in random_states(mech, rng, 200):
+        tau = rng.normal(0.0, 0.5, 2)
+        for qq, dd in ((q, dq), (q + rng.normal(0.0, 1e-3, 6), dq + rng.normal(0.0, 0.1, 6))):
+            a = mech.forward_dynamics(qq, dd, *tau, nullspace="closed-form")
+            b = mech.forward_dynamics(qq, dd, *tau, nullspace="qr")
+            worst = max(worst, np.max(np.abs(a - b)) / np.max(np.abs(b)))
+            assert np.array_equal(mech.forward_dynamics(qq, dd, *tau), a
+                                  if min(abs(math.sin(qq[3])), abs(math.sin(qq[5]))) > 0.05
+                                  else b)
+    assert worst < 5e-13, worst
+    # a right chain 0.01-0.1 rad from stretched (th12 small): the automatic choice is QR
+    q0 = mech.ik(0.0, 0.158)
+    for th12 in (0.1, 0.04, 0.01):
+        q = q0.copy()
+        q[3] = th12
+        dq = rng.normal(0.0, 1.0, 6)
+        a = mech.forward_dynamics(q, dq, 0.1, -0.2, nullspace="closed-form")
+        b = mech.forward_dynamics(q, dq, 0.1, -0.2, nullspace="qr")
+        assert np.max(np.abs(a - b)) < 1e-10 * np.max(np.abs(b)), th12
+        auto = mech.forward_dynamics(q, dq, 0.1, -0.2)
+        assert np.array_equal(auto, a if th12 > 0.05 else b)
+    q[3] = 0.0
+    with pytest.raises(MechanismError):
+        mech.forward_dynamics(q, dq, 0.1, -0.2, nullspace="closed-form")
+    assert np.all(np.isfinite(mech.forward_dynamics(q, dq, 0.1, -0.2)))
+
+
 # --------------------------------------------------------------------------- 7. inverse dynamics
 def test_forward_inverse_dynamics_agree(mech):
     """tau = Ha ddqa + ha (eq. 2.54) fed to forward_dynamics returns ddq with actuated

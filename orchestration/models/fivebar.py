@@ -76,6 +76,8 @@ def _lib() -> ct.CDLL:
         "fb_serial_dynamics": (None, [ct.POINTER(_Params), _D, _D, _D, _D, _PD, _PD, _PD]),
         "fb_H_h": (None, [ct.POINTER(_Params), _PD, _PD, _PD, _PD]),
         "fb_forward_dynamics": (ct.c_int, [ct.POINTER(_Params), _D, _PD, _PD, _D, _D, _PD]),
+        "fb_forward_dynamics_by": (ct.c_int, [ct.POINTER(_Params), _D, _PD, _PD, _D, _D,
+                                              ct.c_int, _PD]),
         "fb_inverse_dynamics": (ct.c_int, [ct.POINTER(_Params), _PD, _PD, _PD, _PD]),
         "fb_energy": (None, [ct.POINTER(_Params), _PD, _PD, _PD, _PD]),
     }
@@ -184,12 +186,21 @@ class Mechanism:
         _lib().fb_H_h(ct.byref(self._p), _ptr(_vec(q, 6)), _ptr(_vec(dq, 6)), _ptr(H), _ptr(h))
         return H.reshape(6, 6), h
 
+    NULLSPACE = {"auto": 0, "closed-form": 1, "qr": 2}
+
     def forward_dynamics(self, q, dq, tau1: float, tau2: float,
-                         lambda_c: float = 100.0) -> np.ndarray:
+                         lambda_c: float = 100.0, nullspace: str = "auto") -> np.ndarray:
+        """ddq of eq. 2.42 with Baumgarte stabilisation.
+
+        ``nullspace`` picks how null(A) is found: ``"auto"`` (what the plant FMU uses: the
+        closed form away from stretched or folded chains, QR near them), or forces
+        ``"closed-form"`` or ``"qr"``.
+        """
         out = np.empty(6)
         _check("forward_dynamics",
-               _lib().fb_forward_dynamics(ct.byref(self._p), lambda_c, _ptr(_vec(q, 6)),
-                                          _ptr(_vec(dq, 6)), tau1, tau2, _ptr(out)))
+               _lib().fb_forward_dynamics_by(ct.byref(self._p), lambda_c, _ptr(_vec(q, 6)),
+                                             _ptr(_vec(dq, 6)), tau1, tau2,
+                                             self.NULLSPACE[nullspace], _ptr(out)))
         return out
 
     def inverse_dynamics(self, q, dq):
