@@ -113,46 +113,79 @@ void fb_phi(const fb_params *p, const double q[6], double phi[4])
     phi[3] = q[QY] - yl;
 }
 
-void fb_A(const fb_params *p, const double q[6], double A[24])
+/* Sines and cosines of one chain's absolute and relative angles. */
+typedef struct {
+    double s1, c1;   /* th1        */
+    double s12, c12; /* th1 + th2  */
+    double s2, c2;   /* th2        */
+} chain_trig;
+
+/* Two sine-cosine pairs per chain; those of th1 + th2 by the addition theorem. */
+static void chain_trig_of(double th1, double th2, chain_trig *t)
 {
-    const double s11 = sin(q[Q11]), c11 = cos(q[Q11]);
-    const double s112 = sin(q[Q11] + q[Q12]), c112 = cos(q[Q11] + q[Q12]);
-    const double s21 = sin(q[Q21]), c21 = cos(q[Q21]);
-    const double s212 = sin(q[Q21] + q[Q22]), c212 = cos(q[Q21] + q[Q22]);
+    t->s1 = sin(th1);
+    t->c1 = cos(th1);
+    t->s2 = sin(th2);
+    t->c2 = cos(th2);
+    t->s12 = t->s1 * t->c2 + t->c1 * t->s2;
+    t->c12 = t->c1 * t->c2 - t->s1 * t->s2;
+}
+
+static void trig_of(const double q[6], chain_trig *r, chain_trig *l)
+{
+    chain_trig_of(q[Q11], q[Q12], r);
+    chain_trig_of(q[Q21], q[Q22], l);
+}
+
+/* A (eq. 2.8) from the chains' trigonometry. */
+static void A_of(const fb_params *p, const chain_trig *r, const chain_trig *l, double A[24])
+{
     const double l1 = p->l1, l2 = p->l2;
     memset(A, 0, 24 * sizeof A[0]);
     A[0 * 6 + QX] = 1.0;
-    A[0 * 6 + Q11] = l1 * s11 + l2 * s112;
-    A[0 * 6 + Q12] = l2 * s112;
+    A[0 * 6 + Q11] = l1 * r->s1 + l2 * r->s12;
+    A[0 * 6 + Q12] = l2 * r->s12;
     A[1 * 6 + QY] = 1.0;
-    A[1 * 6 + Q11] = -l1 * c11 - l2 * c112;
-    A[1 * 6 + Q12] = -l2 * c112;
+    A[1 * 6 + Q11] = -l1 * r->c1 - l2 * r->c12;
+    A[1 * 6 + Q12] = -l2 * r->c12;
     A[2 * 6 + QX] = 1.0;
-    A[2 * 6 + Q21] = -l1 * s21 - l2 * s212;
-    A[2 * 6 + Q22] = -l2 * s212;
+    A[2 * 6 + Q21] = -l1 * l->s1 - l2 * l->s12;
+    A[2 * 6 + Q22] = -l2 * l->s12;
     A[3 * 6 + QY] = 1.0;
-    A[3 * 6 + Q21] = -l1 * c21 - l2 * c212;
-    A[3 * 6 + Q22] = -l2 * c212;
+    A[3 * 6 + Q21] = -l1 * l->c1 - l2 * l->c12;
+    A[3 * 6 + Q22] = -l2 * l->c12;
 }
 
-void fb_Adot(const fb_params *p, const double q[6], const double dq[6], double Ad[24])
+/* Adot from the same trigonometry and the rates. */
+static void Adot_of(const fb_params *p, const chain_trig *r, const chain_trig *l,
+                    const double dq[6], double Ad[24])
 {
-    const double s11 = sin(q[Q11]), c11 = cos(q[Q11]);
-    const double s112 = sin(q[Q11] + q[Q12]), c112 = cos(q[Q11] + q[Q12]);
-    const double s21 = sin(q[Q21]), c21 = cos(q[Q21]);
-    const double s212 = sin(q[Q21] + q[Q22]), c212 = cos(q[Q21] + q[Q22]);
     const double w1 = dq[Q11], w12 = dq[Q11] + dq[Q12];
     const double w2 = dq[Q21], w22 = dq[Q21] + dq[Q22];
     const double l1 = p->l1, l2 = p->l2;
     memset(Ad, 0, 24 * sizeof Ad[0]);
-    Ad[0 * 6 + Q11] = l1 * c11 * w1 + l2 * c112 * w12;
-    Ad[0 * 6 + Q12] = l2 * c112 * w12;
-    Ad[1 * 6 + Q11] = l1 * s11 * w1 + l2 * s112 * w12;
-    Ad[1 * 6 + Q12] = l2 * s112 * w12;
-    Ad[2 * 6 + Q21] = -l1 * c21 * w2 - l2 * c212 * w22;
-    Ad[2 * 6 + Q22] = -l2 * c212 * w22;
-    Ad[3 * 6 + Q21] = l1 * s21 * w2 + l2 * s212 * w22;
-    Ad[3 * 6 + Q22] = l2 * s212 * w22;
+    Ad[0 * 6 + Q11] = l1 * r->c1 * w1 + l2 * r->c12 * w12;
+    Ad[0 * 6 + Q12] = l2 * r->c12 * w12;
+    Ad[1 * 6 + Q11] = l1 * r->s1 * w1 + l2 * r->s12 * w12;
+    Ad[1 * 6 + Q12] = l2 * r->s12 * w12;
+    Ad[2 * 6 + Q21] = -l1 * l->c1 * w2 - l2 * l->c12 * w22;
+    Ad[2 * 6 + Q22] = -l2 * l->c12 * w22;
+    Ad[3 * 6 + Q21] = l1 * l->s1 * w2 + l2 * l->s12 * w22;
+    Ad[3 * 6 + Q22] = l2 * l->s12 * w22;
+}
+
+void fb_A(const fb_params *p, const double q[6], double A[24])
+{
+    chain_trig r, l;
+    trig_of(q, &r, &l);
+    A_of(p, &r, &l, A);
+}
+
+void fb_Adot(const fb_params *p, const double q[6], const double dq[6], double Ad[24])
+{
+    chain_trig r, l;
+    trig_of(q, &r, &l);
+    Adot_of(p, &r, &l, dq, Ad);
 }
 
 /* Relative pivot tolerance of the small solves: below it a matrix is
@@ -166,23 +199,37 @@ static void extract_AQp(const double A[24], double AQp[16])
             AQp[r * 4 + c] = A[r * 6 + kPassive[c]];
 }
 
-static fb_status solve_status(la_status st)
-{
-    return st == LA_OK ? FB_OK : st == LA_SINGULAR ? FB_SINGULAR : FB_NOT_FINITE;
-}
+static int all_finite(const double *v, int n);
 
-/* Solves (A Qp) Z = B for a 4x2 right-hand side B (overwritten by Z). */
+/* Solves (A Qp) Z = B for a 4x2 right-hand side B (overwritten by Z; rows x, y, t12, t22).
+ * A Qp = [I bR 0; I 0 bL], bR and bL the t12 and t22 columns of the chains' rows, so
+ * bR z12 - bL z22 = B_r - B_l (a 2x2 system whose determinant, bL x bR, vanishes at a
+ * Type-2 singularity: FB_SINGULAR below FB_PIVOT_TOL relative), then (x, y) = B_r - bR z12. */
 static fb_status solve_AQp(const double A[24], double B[8])
 {
-    double AQp[16];
-    extract_AQp(A, AQp);
-    return solve_status(la_solve(4, AQp, B, 2, FB_PIVOT_TOL));
+    const double r0 = A[0 * 6 + Q12], r1 = A[1 * 6 + Q12];
+    const double l0 = A[2 * 6 + Q22], l1 = A[3 * 6 + Q22];
+    if (!all_finite(A, 24) || !all_finite(B, 8))
+        return FB_NOT_FINITE;
+    const double det = l0 * r1 - r0 * l1; /* of [r0 -l0; r1 -l1] */
+    if (!(fabs(det) > FB_PIVOT_TOL * sqrt((r0 * r0 + r1 * r1) * (l0 * l0 + l1 * l1))))
+        return FB_SINGULAR;
+    for (int c = 0; c < 2; ++c) {
+        const double d0 = B[0 * 2 + c] - B[2 * 2 + c], d1 = B[1 * 2 + c] - B[3 * 2 + c];
+        const double z12 = (l0 * d1 - l1 * d0) / det;
+        const double z22 = (r0 * d1 - r1 * d0) / det;
+        B[0 * 2 + c] -= r0 * z12;
+        B[1 * 2 + c] -= r1 * z12;
+        B[2 * 2 + c] = z12;
+        B[3 * 2 + c] = z22;
+    }
+    return all_finite(B, 8) ? FB_OK : FB_NOT_FINITE;
 }
 
-fb_status fb_C(const fb_params *p, const double q[6], double C[12])
+/* C = Qa - Qp (A Qp)^-1 A Qa (eq. 2.43) from A. */
+static fb_status C_of(const double A[24], double C[12])
 {
-    double A[24], Z[8];
-    fb_A(p, q, A);
+    double Z[8];
     for (int r = 0; r < 4; ++r)
         for (int c = 0; c < 2; ++c)
             Z[r * 2 + c] = A[r * 6 + kActuated[c]];
@@ -198,14 +245,11 @@ fb_status fb_C(const fb_params *p, const double q[6], double C[12])
     return FB_OK;
 }
 
-fb_status fb_Cdot(const fb_params *p, const double q[6], const double dq[6], double Cd[12])
+/* Cdot = -Qp (A Qp)^-1 Adot C (eq. 2.45) from A, Adot and C. */
+static fb_status Cdot_of(const double A[24], const double Ad[24], const double C[12],
+                         double Cd[12])
 {
-    double C[12], Ad[24], A[24], W[8];
-    fb_status st = fb_C(p, q, C);
-    if (st != FB_OK)
-        return st;
-    fb_A(p, q, A);
-    fb_Adot(p, q, dq, Ad);
+    double W[8];
     for (int r = 0; r < 4; ++r)
         for (int c = 0; c < 2; ++c) {
             double s = 0.0;
@@ -213,7 +257,7 @@ fb_status fb_Cdot(const fb_params *p, const double q[6], const double dq[6], dou
                 s += Ad[r * 6 + k] * C[k * 2 + c];
             W[r * 2 + c] = s;
         }
-    st = solve_AQp(A, W);
+    fb_status st = solve_AQp(A, W);
     if (st != FB_OK)
         return st;
     memset(Cd, 0, 12 * sizeof Cd[0]);
@@ -221,6 +265,26 @@ fb_status fb_Cdot(const fb_params *p, const double q[6], const double dq[6], dou
         for (int c = 0; c < 2; ++c)
             Cd[kPassive[r] * 2 + c] = -W[r * 2 + c];
     return FB_OK;
+}
+
+fb_status fb_C(const fb_params *p, const double q[6], double C[12])
+{
+    double A[24];
+    fb_A(p, q, A);
+    return C_of(A, C);
+}
+
+fb_status fb_Cdot(const fb_params *p, const double q[6], const double dq[6], double Cd[12])
+{
+    chain_trig r, l;
+    double A[24], Ad[24], C[12];
+    trig_of(q, &r, &l);
+    A_of(p, &r, &l, A);
+    fb_status st = C_of(A, C);
+    if (st != FB_OK)
+        return st;
+    Adot_of(p, &r, &l, dq, Ad);
+    return Cdot_of(A, Ad, C, Cd);
 }
 
 double fb_type2_measure(const fb_params *p, const double q[6])
@@ -511,22 +575,28 @@ static void null_space_of(const qr_At *f, double N[12])
     }
 }
 
-/* Sines and cosines of one chain's absolute and relative angles. */
-typedef struct {
-    double s1, c1;   /* th1        */
-    double s12, c12; /* th1 + th2  */
-    double s2, c2;   /* th2        */
-} chain_trig;
-
-/* Two sine-cosine pairs per chain; those of th1 + th2 by the addition theorem. */
-static void chain_trig_of(double th1, double th2, chain_trig *t)
+/* H (its two 2x2 chain blocks, upper triangle: Hb[c] = {H11, H12, H22}) and h of the two
+ * serial chains (eq. 2.28-2.32) from their trigonometry; h's x and y entries are zero. */
+static void H_h_of(const fb_params *p, const chain_trig *r, const chain_trig *l,
+                   const double dq[6], double Hb[2][3], double hv[6])
 {
-    t->s1 = sin(th1);
-    t->c1 = cos(th1);
-    t->s2 = sin(th2);
-    t->c2 = cos(th2);
-    t->s12 = t->s1 * t->c2 + t->c1 * t->s2;
-    t->c12 = t->c1 * t->c2 - t->s1 * t->s2;
+    const double l1 = p->l1;
+    const double k2 = p->m2 * l1 * p->lg2, d22 = p->m2 * p->lg2 * p->lg2 + p->Jz2;
+    const double d11 = p->m1 * p->lg1 * p->lg1 + p->Jz1 + p->m2 * (l1 * l1 + p->lg2 * p->lg2) +
+                       p->Jz2;
+    const double gm = p->g * (p->m1 * p->lg1 + p->m2 * l1), gm2 = p->g * p->m2 * p->lg2;
+    const chain_trig *ch[2] = {r, l};
+    hv[QX] = hv[QY] = 0.0;
+    for (int c = 0; c < 2; ++c) {
+        const chain_trig *t = ch[c];
+        const int i = c ? Q21 : Q11;
+        const double a1 = dq[i], a2 = dq[i + 1];
+        Hb[c][0] = d11 + 2.0 * k2 * t->c2;
+        Hb[c][1] = d22 + k2 * t->c2;
+        Hb[c][2] = d22;
+        hv[i] = -k2 * t->s2 * (2.0 * a1 * a2 + a2 * a2) + gm * t->c1 + gm2 * t->c12;
+        hv[i + 1] = k2 * t->s2 * a1 * a1 + gm2 * t->c12;
+    }
 }
 
 /* The closed form is used while both chains are this far from stretched or folded
@@ -649,22 +719,9 @@ fb_status fb_forward_dynamics_by(const fb_params *p, double lambda_c, const doub
         return FB_NOT_FINITE;
     const double l0 = p->l0, l1 = p->l1, l2 = p->l2;
     chain_trig r, l;
-    chain_trig_of(q[Q11], q[Q12], &r);
-    chain_trig_of(q[Q21], q[Q22], &l);
-    /* A (eq. 2.8) from the shared trigonometry. */
-    double A[24] = {0};
-    A[0 * 6 + QX] = 1.0;
-    A[0 * 6 + Q11] = l1 * r.s1 + l2 * r.s12;
-    A[0 * 6 + Q12] = l2 * r.s12;
-    A[1 * 6 + QY] = 1.0;
-    A[1 * 6 + Q11] = -l1 * r.c1 - l2 * r.c12;
-    A[1 * 6 + Q12] = -l2 * r.c12;
-    A[2 * 6 + QX] = 1.0;
-    A[2 * 6 + Q21] = -l1 * l.s1 - l2 * l.s12;
-    A[2 * 6 + Q22] = -l2 * l.s12;
-    A[3 * 6 + QY] = 1.0;
-    A[3 * 6 + Q21] = -l1 * l.c1 - l2 * l.c12;
-    A[3 * 6 + Q22] = -l2 * l.c12;
+    trig_of(q, &r, &l);
+    double A[24];
+    A_of(p, &r, &l, A);
     /* Adot dq, the loop-closure residual phi and the Baumgarte right-hand side. */
     const double w1 = dq[Q11], w12 = dq[Q11] + dq[Q12];
     const double w2 = dq[Q21], w22 = dq[Q21] + dq[Q22];
@@ -683,23 +740,8 @@ fb_status fb_forward_dynamics_by(const fb_params *p, double lambda_c, const doub
             a += A[k * 6 + j] * dq[j];
         b[k] = -adq[k] - 2.0 * lambda_c * a - lambda_c * lambda_c * phi[k];
     }
-    /* H (block-diagonal 2x2 blocks) and h of the two serial chains (eq. 2.28-2.32). */
-    const double k2 = p->m2 * l1 * p->lg2, d22 = p->m2 * p->lg2 * p->lg2 + p->Jz2;
-    const double d11 = p->m1 * p->lg1 * p->lg1 + p->Jz1 + p->m2 * (l1 * l1 + p->lg2 * p->lg2) +
-                       p->Jz2;
-    const double gm = p->g * (p->m1 * p->lg1 + p->m2 * l1), gm2 = p->g * p->m2 * p->lg2;
-    double Hb[2][3], hv[6] = {0};
-    const chain_trig *ch[2] = {&r, &l};
-    for (int c = 0; c < 2; ++c) {
-        const chain_trig *t = ch[c];
-        const int i = c ? Q21 : Q11;
-        const double a1 = dq[i], a2 = dq[i + 1];
-        Hb[c][0] = d11 + 2.0 * k2 * t->c2;
-        Hb[c][1] = d22 + k2 * t->c2;
-        Hb[c][2] = d22;
-        hv[i] = -k2 * t->s2 * (2.0 * a1 * a2 + a2 * a2) + gm * t->c1 + gm2 * t->c12;
-        hv[i + 1] = k2 * t->s2 * a1 * a1 + gm2 * t->c12;
-    }
+    double Hb[2][3], hv[6];
+    H_h_of(p, &r, &l, dq, Hb, hv);
     /* Null-space method (the same solution as eq. 2.42 wherever C exists, since
      * range(C) = null(A), and defined at a Type-2 singularity): in closed form away from
      * stretched or folded chains, by QR near them. */
@@ -723,39 +765,41 @@ fb_status fb_forward_dynamics_by(const fb_params *p, double lambda_c, const doub
 fb_status fb_inverse_dynamics(const fb_params *p, const double q[6], const double dq[6],
                               double Ha[4], double ha[2])
 {
-    double C[12], Cd[12], H[36], h[6];
     if (!all_finite(q, 6) || !all_finite(dq, 6))
         return FB_NOT_FINITE;
-    fb_status st = fb_Cdot(p, q, dq, Cd);
+    chain_trig r, l;
+    double A[24], Ad[24], C[12], Cd[12], Hb[2][3], h[6];
+    trig_of(q, &r, &l);
+    A_of(p, &r, &l, A);
+    fb_status st = C_of(A, C);
     if (st != FB_OK)
         return st;
-    fb_C(p, q, C);
-    fb_H_h(p, q, dq, H, h);
+    Adot_of(p, &r, &l, dq, Ad);
+    st = Cdot_of(A, Ad, C, Cd);
+    if (st != FB_OK)
+        return st;
+    H_h_of(p, &r, &l, dq, Hb, h);
+    /* H is block diagonal with no x, y rows: Ha = sum over the chains of Cc^T Hc Cc,
+     * ha = sum of Cc^T (Hc Cdc dqa + hc), Cc the chain's two rows of C. */
     const double dqa[2] = {dq[Q11], dq[Q21]};
-    double HC[12], w[6];
-    for (int r = 0; r < 6; ++r) {
-        double cdq = 0.0;
-        for (int c = 0; c < 2; ++c) {
-            double s = 0.0;
-            for (int k = 0; k < 6; ++k)
-                s += H[r * 6 + k] * C[k * 2 + c];
-            HC[r * 2 + c] = s;
-        }
-        for (int k = 0; k < 6; ++k)
-            cdq += H[r * 6 + k] * (Cd[k * 2 + 0] * dqa[0] + Cd[k * 2 + 1] * dqa[1]);
-        w[r] = cdq + h[r];
-    }
-    for (int a = 0; a < 2; ++a) {
+    Ha[0] = Ha[1] = Ha[2] = Ha[3] = ha[0] = ha[1] = 0.0;
+    for (int c = 0; c < 2; ++c) {
+        const int i = c ? Q21 : Q11;
+        const double *H = Hb[c], *C0 = C + i * 2, *C1 = C + (i + 1) * 2;
+        double HC[2][2], w[2];
         for (int b = 0; b < 2; ++b) {
-            double s = 0.0;
-            for (int k = 0; k < 6; ++k)
-                s += C[k * 2 + a] * HC[k * 2 + b];
-            Ha[a * 2 + b] = s;
+            HC[0][b] = H[0] * C0[b] + H[1] * C1[b];
+            HC[1][b] = H[1] * C0[b] + H[2] * C1[b];
         }
-        double s = 0.0;
-        for (int k = 0; k < 6; ++k)
-            s += C[k * 2 + a] * w[k];
-        ha[a] = s;
+        const double cd0 = Cd[i * 2] * dqa[0] + Cd[i * 2 + 1] * dqa[1];
+        const double cd1 = Cd[(i + 1) * 2] * dqa[0] + Cd[(i + 1) * 2 + 1] * dqa[1];
+        w[0] = H[0] * cd0 + H[1] * cd1 + h[i];
+        w[1] = H[1] * cd0 + H[2] * cd1 + h[i + 1];
+        for (int a = 0; a < 2; ++a) {
+            for (int b = 0; b < 2; ++b)
+                Ha[a * 2 + b] += C0[a] * HC[0][b] + C1[a] * HC[1][b];
+            ha[a] += C0[a] * w[0] + C1[a] * w[1];
+        }
     }
     return (all_finite(Ha, 4) && all_finite(ha, 2)) ? FB_OK : FB_NOT_FINITE;
 }

@@ -8,6 +8,8 @@
  * bit-identical): at each t_k > 0 plant outputs -> controller inputs -> controller outputs
  * -> plant inputs; the record at every `every`-th step; then fmi2DoStep of both.  It checks
  * every status and every exchanged value, and stops at the first failure, saying where.
+ * Where the recorded values are those the exchange reads anyway (no recorded plant output
+ * depends on the plant's inputs), a record step reads them in the exchange's own calls.
  */
 #include <math.h>
 #include <stddef.h>
@@ -28,6 +30,7 @@ typedef struct {
 } cosim_fmu;
 
 #define COSIM_MAX_EXCHANGED 16
+#define COSIM_MAX_MERGED 64
 
 typedef struct {
     const fmi2ValueReference *meas_plant, *meas_ctrl; /* n_meas each: plant -> controller */
@@ -37,6 +40,10 @@ typedef struct {
     size_t n_rec_plant, n_rec_ctrl;
     const int *col_plant, *col_ctrl; /* column of each recorded value in a row */
     size_t n_cols;
+    /* 1 when no recorded plant value depends on the plant's inputs: a record step then
+     * reads them in the fmi2GetReal of the measurement, and the controller's in that of
+     * the commands (the same values, two calls fewer). */
+    int rec_plant_early;
 } cosim_vrs;
 
 /* Where and why the loop stopped. */
@@ -86,7 +93,11 @@ COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const 
                            double h, long n, long every, double *times, double *rows,
                            double *rec_plant, double *rec_ctrl, cosim_result *res)
 {
-    fmi2Real meas[COSIM_MAX_EXCHANGED], cur[COSIM_MAX_EXCHANGED];
+    /* The measurement (or the commands) followed by the recorded values: read in one
+     * call at a record step when v->rec_plant_early. */
+    fmi2ValueReference vr_p[COSIM_MAX_MERGED], vr_c[COSIM_MAX_MERGED];
+    fmi2Real val_p[COSIM_MAX_MERGED], val_c[COSIM_MAX_MERGED];
+    fmi2Real *const meas = val_p, *const cur = val_c;
     res->code = COSIM_OK;
     res->rows = 0;
     res->warnings[0] = res->warnings[1] = 0;
@@ -94,10 +105,27 @@ COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const 
         res->code = COSIM_BAD_ARGUMENT;
         return res->code;
     }
+    const int merged = v->rec_plant_early && v->n_meas + v->n_rec_plant <= COSIM_MAX_MERGED &&
+                       v->n_cmd + v->n_rec_ctrl <= COSIM_MAX_MERGED;
+    if (merged) {
+        for (size_t i = 0; i < v->n_meas; ++i)
+            vr_p[i] = v->meas_plant[i];
+        for (size_t i = 0; i < v->n_rec_plant; ++i)
+            vr_p[v->n_meas + i] = v->rec_plant[i];
+        for (size_t i = 0; i < v->n_cmd; ++i)
+            vr_c[i] = v->cur_ctrl[i];
+        for (size_t i = 0; i < v->n_rec_ctrl; ++i)
+            vr_c[v->n_cmd + i] = v->rec_ctrl[i];
+    }
     for (long k = 0; k <= n; ++k) {
         const double t = (double)k * h;
+        const int record = k % every == 0, both = merged && record && k > 0;
         if (k > 0) {
-            CALL(0, 0, plant->get_real(plant->component, v->meas_plant, v->n_meas, meas));
+            if (both)
+                CALL(0, 0, plant->get_real(plant->component, vr_p, v->n_meas + v->n_rec_plant,
+                                           val_p));
+            else
+                CALL(0, 0, plant->get_real(plant->component, v->meas_plant, v->n_meas, meas));
             if (!all_finite(meas, v->n_meas)) {
                 res->code = COSIM_NOT_FINITE;
                 res->fmu = 0;
@@ -105,7 +133,11 @@ COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const 
                 return res->code;
             }
             CALL(1, 1, ctrl->set_real(ctrl->component, v->meas_ctrl, v->n_meas, meas));
-            CALL(1, 0, ctrl->get_real(ctrl->component, v->cur_ctrl, v->n_cmd, cur));
+            if (both)
+                CALL(1, 0, ctrl->get_real(ctrl->component, vr_c, v->n_cmd + v->n_rec_ctrl,
+                                          val_c));
+            else
+                CALL(1, 0, ctrl->get_real(ctrl->component, v->cur_ctrl, v->n_cmd, cur));
             if (!all_finite(cur, v->n_cmd)) {
                 res->code = COSIM_NOT_FINITE;
                 res->fmu = 1;
@@ -114,10 +146,18 @@ COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const 
             }
             CALL(0, 1, plant->set_real(plant->component, v->cur_plant, v->n_cmd, cur));
         }
-        if (k % every == 0) {
-            CALL(0, 0, plant->get_real(plant->component, v->rec_plant, v->n_rec_plant,
-                                       rec_plant));
-            CALL(1, 0, ctrl->get_real(ctrl->component, v->rec_ctrl, v->n_rec_ctrl, rec_ctrl));
+        if (record) {
+            if (both) {
+                for (size_t i = 0; i < v->n_rec_plant; ++i)
+                    rec_plant[i] = val_p[v->n_meas + i];
+                for (size_t i = 0; i < v->n_rec_ctrl; ++i)
+                    rec_ctrl[i] = val_c[v->n_cmd + i];
+            } else {
+                CALL(0, 0, plant->get_real(plant->component, v->rec_plant, v->n_rec_plant,
+                                           rec_plant));
+                CALL(1, 0, ctrl->get_real(ctrl->component, v->rec_ctrl, v->n_rec_ctrl,
+                                          rec_ctrl));
+            }
             double *row = rows + (size_t)res->rows * v->n_cols;
             for (size_t i = 0; i < v->n_rec_plant; ++i)
                 row[v->col_plant[i]] = rec_plant[i];

@@ -192,6 +192,26 @@ def test_native_inner_loop_records_are_bit_identical(plant_fmu, controller_fmu, 
     assert a.warnings == b.warnings
 
 
+@pytest.mark.parametrize("record,early", [
+    (None, True),  # the wiring's: joint angles, x, y and controller signals
+    (RECORD, False),  # tau1, tau2 depend on the plant's inputs i1, i2
+])
+def test_native_loop_reads_records_with_the_exchange_where_the_values_coincide(
+        plant_fmu, controller_fmu, record, early):
+    """Records read in the exchange's own fmi2GetReal calls (no recorded plant output
+    depends on a plant input) equal the Python loop's separate reads, bit for bit; a record
+    with a feedthrough output is read after the plant's inputs are set."""
+    fast = Master(plant_fmu, controller_fmu, fast=True)
+    slow = Master(plant_fmu, controller_fmu, fast=False)
+    names = [n.partition(".")[2] for n in (record or fast.wiring.record)
+             if n.startswith("plant.")]
+    assert fast.plant.input_independent(names) is early
+    a = fast.run(0.3, 1e-3, table4()[11], {"f_ref": 2.0}, record)
+    b = slow.run(0.3, 1e-3, table4()[11], {"f_ref": 2.0}, record)
+    for name in a.signals:
+        assert np.array_equal(a[name], b[name]), name
+
+
 def test_native_inner_loop_reports_errors_as_the_python_loop(plant_fmu, controller_fmu):
     errors = []
     for fast in (True, False):

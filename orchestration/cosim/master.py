@@ -96,7 +96,8 @@ class _CosimVrs(ct.Structure):
                 ("cur_plant", _PU), ("n_meas", ct.c_size_t), ("n_cmd", ct.c_size_t),
                 ("rec_plant", _PU), ("rec_ctrl", _PU),
                 ("n_rec_plant", ct.c_size_t), ("n_rec_ctrl", ct.c_size_t),
-                ("col_plant", _PI), ("col_ctrl", _PI), ("n_cols", ct.c_size_t)]
+                ("col_plant", _PI), ("col_ctrl", _PI), ("n_cols", ct.c_size_t),
+                ("rec_plant_early", ct.c_int)]
 
 
 _NATIVE_MAX_EXCHANGED = 16  # COSIM_MAX_EXCHANGED of cosim_loop.c
@@ -222,6 +223,19 @@ class LoadedFMU:
             self.slave.setInteger(list(self.vrs(ints)), [int(v) for v in ints.values()])
         self.slave.enterInitializationMode()
 
+    def input_independent(self, names: Iterable[str]) -> bool:
+        """True if none of ``names`` can change when an input is set: parameters, and
+        outputs whose declared dependencies (ModelStructure) hold no input."""
+        deps = {u.variable.name: u.dependencies for u in self.md.outputs}
+        for name in names:
+            v = self.variables[name]
+            if v.causality == "parameter":
+                continue
+            d = deps.get(name)
+            if d is None or any(x.causality == "input" for x in d):
+                return False
+        return True
+
     def native(self) -> _CosimFmu:
         """The instance's fmi2 function pointers and handle, for the native loop."""
         dll = self.slave.dll
@@ -341,7 +355,8 @@ class Master:
                 vrs = _CosimVrs(m_p, m_c, i_c, i_p, n_m, n_u, rp_vr, rc_vr, len(rec_p),
                                 len(rec_c),
                                 (ct.c_int * len(col_p))(*col_p),
-                                (ct.c_int * len(col_c))(*col_c), len(spec))
+                                (ct.c_int * len(col_c))(*col_c), len(spec),
+                                int(p.input_independent(rec_p)))
                 res = _CosimResult()
                 _native_loop().cosim_run(ct.byref(p.native()), ct.byref(c.native()),
                                          ct.byref(vrs), h, n, every, times.ctypes.data,
