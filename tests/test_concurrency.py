@@ -5,9 +5,11 @@ Each of 8 closed loops pairs a plant with a different Table 4 sample and a contr
 a different configuration (outer loop, model source, reference frequency, current limit).
 The loops first run one after another in the main thread, then all at once, one thread
 each, released together by a barrier; the calls go straight through ctypes, which releases
-the GIL during every foreign call, so the FMU code of different instances runs in parallel
-(the test checks that the threads' run times overlap).  A second round runs 16 free plants
-on 4 threads, each thread running 4 of them one after another.  The same with 8 closed
+the GIL during every foreign call, so the FMU code of different instances runs in parallel.
+That the runs overlap is made certain, not measured: every thread stops at half its steps
+at a second barrier, which opens only when all of them are there (no clock is read).  A
+second round runs 16 free plants on 4 threads, each thread running 4 of them one after
+another.  The same with 8 closed
 loops of the RRR arm (uncertain samples, every outer-loop mode, both model sources).
 """
 
@@ -15,7 +17,6 @@ from __future__ import annotations
 
 import os
 import threading
-import time
 
 from fmi2ctypes import OK, ClosedLoop, Instance, doubles, library, uints
 
@@ -49,16 +50,18 @@ def rrr_configs():
     return out
 
 
-def run_loop(libs, plant_params, ctrl_params, name, spans=None, barrier=None):
+def run_loop(libs, plant_params, ctrl_params, name, start=None, middle=None):
+    """The closed loop's records over STEPS steps, in two halves; ``start`` and ``middle``
+    (barriers) are waited at before the first step and between the halves."""
     loop = ClosedLoop(libs[0], libs[1], name)
     try:
         loop.start(plant_params, ctrl_params)
-        if barrier is not None:
-            barrier.wait()
-        t0 = time.perf_counter()
-        rows = loop.run(0, STEPS)
-        if spans is not None:
-            spans[name] = (t0, time.perf_counter())
+        if start is not None:
+            start.wait()
+        rows = loop.run(0, STEPS // 2)
+        if middle is not None:
+            middle.wait()  # every loop is half way: the runs overlap
+        rows += loop.run(STEPS // 2, STEPS)
         return b"".join(rows)
     finally:
         loop.free()
@@ -77,15 +80,17 @@ def test_rrr_closed_loops_in_threads_equal_sequential_runs(rrr_plant_fmu, rrr_co
 def threaded_equals_sequential(libs, cfg) -> None:
     sequential = [run_loop(libs, p, c, f"seq{i}") for i, (p, c) in enumerate(cfg)]
     assert len(set(sequential)) == N_LOOPS, "the configurations must differ"
-    results, errors, spans = [None] * N_LOOPS, [], {}
-    barrier = threading.Barrier(N_LOOPS)
+    results, errors = [None] * N_LOOPS, []
+    start, middle = threading.Barrier(N_LOOPS, timeout=300), threading.Barrier(N_LOOPS,
+                                                                             timeout=300)
 
     def worker(i):
         try:
-            results[i] = run_loop(libs, *cfg[i], f"thr{i}", spans, barrier)
+            results[i] = run_loop(libs, *cfg[i], f"thr{i}", start, middle)
         except BaseException as e:  # noqa: BLE001 (reported below)
             errors.append((i, repr(e)))
-            barrier.abort()
+            start.abort()
+            middle.abort()
 
     threads = [threading.Thread(target=worker, args=(i,)) for i in range(N_LOOPS)]
     for t in threads:
@@ -93,12 +98,9 @@ def threaded_equals_sequential(libs, cfg) -> None:
     for t in threads:
         t.join(timeout=300)
     assert not errors, errors
+    assert middle.n_waiting == 0 and not middle.broken  # all of them passed it together
     for i in range(N_LOOPS):
         assert results[i] == sequential[i], f"loop {i}: threaded run differs from sequential"
-    # The runs really overlapped in time.
-    starts = [s for s, _ in spans.values()]
-    ends = [e for _, e in spans.values()]
-    assert max(starts) < min(ends), "the threads did not run at the same time"
 
 
 def free_swing(lib, params, name, steps, out, key, barrier=None):
