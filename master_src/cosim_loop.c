@@ -10,6 +10,11 @@
  * every status and every exchanged value, and stops at the first failure, saying where.
  * Where the recorded values are those the exchange reads anyway (no recorded plant output
  * depends on the plant's inputs), a record step reads them in the exchange's own calls.
+ *
+ * cosim_batch runs many such runs (one parameter set each) over the same two instances in
+ * one call, with no Python between them: per run fmi2Reset, fmi2SetupExperiment(t = 0),
+ * the parameters, fmi2EnterInitializationMode, the exchange of t = 0, fmi2ExitInitialization
+ * Mode and cosim_run, the calls the Python master makes for one run, in its order.
  */
 #include <math.h>
 #include <stddef.h>
@@ -27,7 +32,25 @@ typedef struct {
     fmi2SetRealTYPE *set_real;
     fmi2DoStepTYPE *do_step;
     fmi2Component component;
+    /* for cosim_batch only */
+    fmi2ResetTYPE *reset;
+    fmi2SetupExperimentTYPE *setup_experiment;
+    fmi2SetIntegerTYPE *set_integer;
+    fmi2EnterInitializationModeTYPE *enter_init;
+    fmi2ExitInitializationModeTYPE *exit_init;
 } cosim_fmu;
+
+/* The parameters of the runs of a batch, for one FMU: run r sets the n_real[r] Real values
+ * real_val[real_off[r] ...] at the value references real_vr[real_off[r] ...], and likewise
+ * the Integer ones (offsets: the running sums of the counts). */
+typedef struct {
+    const fmi2ValueReference *real_vr;
+    const double *real_val;
+    const long *real_off; /* n_runs + 1 */
+    const fmi2ValueReference *int_vr;
+    const fmi2Integer *int_val;
+    const long *int_off; /* n_runs + 1 */
+} cosim_params;
 
 #define COSIM_MAX_EXCHANGED 16
 #define COSIM_MAX_MERGED 64
@@ -48,6 +71,9 @@ typedef struct {
 
 /* Where and why the loop stopped. */
 enum { COSIM_OK = 0, COSIM_STATUS = 1, COSIM_NOT_FINITE = 2, COSIM_BAD_ARGUMENT = 3 };
+/* The calls of cosim_result.call: those of cosim_run, then those of a batch's set-up. */
+enum { CALL_GET_REAL = 0, CALL_SET_REAL = 1, CALL_DO_STEP = 2, CALL_RESET = 3,
+       CALL_SETUP = 4, CALL_SET_INTEGER = 5, CALL_ENTER_INIT = 6, CALL_EXIT_INIT = 7 };
 
 typedef struct {
     int code;       /* COSIM_OK, COSIM_STATUS, COSIM_NOT_FINITE or COSIM_BAD_ARGUMENT */
@@ -78,6 +104,11 @@ typedef struct {
 COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const cosim_vrs *v,
                            double h, long n, long every, double *times, double *rows,
                            double *rec_plant, double *rec_ctrl, cosim_result *res);
+COSIM_EXPORT long cosim_batch(const cosim_fmu *plant, const cosim_fmu *ctrl, const cosim_vrs *v,
+                              const cosim_params *plant_params, const cosim_params *ctrl_params,
+                              long n_runs, double h, long n, long every, double *times,
+                              double *rows, double *rec_plant, double *rec_ctrl,
+                              cosim_result *res);
 
 static int all_finite(const fmi2Real *x, size_t n)
 {
@@ -172,3 +203,83 @@ COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const 
     }
     return COSIM_OK;
 }
+
+/* One run's set-up, as the Python master makes it: reset, set-up at t = 0, parameters,
+ * Initialization Mode, the exchange of t = 0 (k = 0), leaving Initialization Mode. */
+static int batch_start(const cosim_fmu *fmu, int index, const cosim_params *pp, long r,
+                       cosim_result *res)
+{
+    const long k = 0;
+    CALL(index, CALL_RESET, fmu->reset(fmu->component));
+    CALL(index, CALL_SETUP, fmu->setup_experiment(fmu->component, fmi2False, 0.0, 0.0,
+                                                   fmi2False, 0.0));
+    const long nr = pp->real_off[r + 1] - pp->real_off[r];
+    if (nr > 0)
+        CALL(index, CALL_SET_REAL, fmu->set_real(fmu->component, pp->real_vr + pp->real_off[r],
+                                                 (size_t)nr, pp->real_val + pp->real_off[r]));
+    const long ni = pp->int_off[r + 1] - pp->int_off[r];
+    if (ni > 0)
+        CALL(index, CALL_SET_INTEGER,
+             fmu->set_integer(fmu->component, pp->int_vr + pp->int_off[r], (size_t)ni,
+                              pp->int_val + pp->int_off[r]));
+    CALL(index, CALL_ENTER_INIT, fmu->enter_init(fmu->component));
+    return COSIM_OK;
+}
+
+static int batch_exchange_at_start(const cosim_fmu *plant, const cosim_fmu *ctrl,
+                                   const cosim_vrs *v, cosim_result *res)
+{
+    const long k = 0;
+    fmi2Real meas[COSIM_MAX_EXCHANGED], cur[COSIM_MAX_EXCHANGED];
+    CALL(0, CALL_GET_REAL, plant->get_real(plant->component, v->meas_plant, v->n_meas, meas));
+    if (!all_finite(meas, v->n_meas)) {
+        res->code = COSIM_NOT_FINITE;
+        res->fmu = 0;
+        res->step = 0;
+        return res->code;
+    }
+    CALL(1, CALL_SET_REAL, ctrl->set_real(ctrl->component, v->meas_ctrl, v->n_meas, meas));
+    CALL(1, CALL_GET_REAL, ctrl->get_real(ctrl->component, v->cur_ctrl, v->n_cmd, cur));
+    if (!all_finite(cur, v->n_cmd)) {
+        res->code = COSIM_NOT_FINITE;
+        res->fmu = 1;
+        res->step = 0;
+        return res->code;
+    }
+    CALL(0, CALL_SET_REAL, plant->set_real(plant->component, v->cur_plant, v->n_cmd, cur));
+    CALL(0, CALL_EXIT_INIT, plant->exit_init(plant->component));
+    CALL(1, CALL_EXIT_INIT, ctrl->exit_init(ctrl->component));
+    return COSIM_OK;
+}
+
+/* Runs n_runs runs of n steps each; run r records into times[r * n_rows ...] and
+ * rows[r * n_rows * n_cols ...] (n_rows = n / every + 1) and reports in res[r].  A run that
+ * fails is reported and the batch goes on with the next one (the instances are reset).
+ * Returns the number of runs that failed, or -1 for bad arguments (res[0] says which). */
+COSIM_EXPORT long cosim_batch(const cosim_fmu *plant, const cosim_fmu *ctrl, const cosim_vrs *v,
+                              const cosim_params *plant_params, const cosim_params *ctrl_params,
+                              long n_runs, double h, long n, long every, double *times,
+                              double *rows, double *rec_plant, double *rec_ctrl,
+                              cosim_result *res)
+{
+    if (n_runs < 1 || n < 0 || every < 1 || !(h > 0.0) || v->n_meas > COSIM_MAX_EXCHANGED ||
+        v->n_cmd > COSIM_MAX_EXCHANGED || !plant->reset || !ctrl->reset) {
+        res[0].code = COSIM_BAD_ARGUMENT;
+        return -1;
+    }
+    const long n_rows = n / every + 1;
+    long failed = 0;
+    for (long r = 0; r < n_runs; ++r) {
+        cosim_result *rr = res + r;
+        rr->code = COSIM_OK;
+        rr->rows = 0;
+        rr->warnings[0] = rr->warnings[1] = 0;
+        if (batch_start(plant, 0, plant_params, r, rr) || batch_start(ctrl, 1, ctrl_params, r, rr) ||
+            batch_exchange_at_start(plant, ctrl, v, rr) ||
+            cosim_run(plant, ctrl, v, h, n, every, times + r * n_rows,
+                      rows + (size_t)r * (size_t)n_rows * v->n_cols, rec_plant, rec_ctrl, rr))
+            ++failed;
+    }
+    return failed;
+}
+

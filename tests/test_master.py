@@ -224,3 +224,46 @@ def test_native_inner_loop_reports_errors_as_the_python_loop(plant_fmu, controll
         (slow_err.fmu, slow_err.time, slow_err.status)
     assert np.array_equal(fast_err.partial["plant.theta11"], slow_err.partial["plant.theta11"])
     assert fast_err.messages == slow_err.messages
+
+
+def test_batch_equals_single_runs_bit_for_bit_and_keeps_failures_in_place(plant_fmu,
+                                                                          controller_fmu):
+    """run_batch (one native call for all runs) gives each run's record of run(), bit for bit,
+    over different samples, controller settings and an Integer parameter; a run that fails
+    (unity feedback with the measured model runs away; a non-physical mass) gives its
+    SimulationError in its place, as run() raises it, and the runs after it are unaffected."""
+    s = table4()
+    jobs = [(s[11], {"f_ref": 2.0}), (s[3], {"f_ref": 4.0, "outer_loop": 0}),
+            ({}, {"f_ref": 1.0, "outer_loop": 1, "model_source": 1}),  # fails at ~0.03 s
+            (s[5] | {"m1": -1.0}, {}),  # refused at fmi2SetReal
+            (s[0], {"f_ref": 1.0, "ff_nodes": 256, "model_source": 2})]
+    batch = Master(plant_fmu, controller_fmu).run_batch(0.3, jobs, 1e-3, RECORD)
+    single = Master(plant_fmu, controller_fmu)
+    for (pp, cp), got in zip(jobs, batch, strict=True):
+        try:
+            want = single.run(0.3, 1e-3, pp, cp, RECORD)
+        except SimulationError as e:
+            assert isinstance(got, SimulationError), (pp, cp)
+            assert (got.fmu, got.time, got.status, got.cause) == (e.fmu, e.time, e.status,
+                                                                  e.cause)
+            continue
+        assert not isinstance(got, SimulationError), got
+        assert np.array_equal(got.time, want.time)
+        for name in RECORD:
+            assert np.array_equal(got[name], want[name]), name
+        assert got.warnings == want.warnings
+    assert sum(isinstance(r, SimulationError) for r in batch) == 2
+
+
+def test_batch_of_the_rrr_arm_and_decimated_records(rrr_plant_fmu, rrr_controller_fmu):
+    from orchestration.scenarios import rrr
+
+    jobs = [(smp | rrr.start_state(1.0), {"f_ref": 1.0}) for smp in
+            rrr.uncertain_samples(3, seed=2)]
+    m = Master(rrr_plant_fmu, rrr_controller_fmu)
+    batch = m.run_batch(0.5, jobs, 1e-3, output_interval=1e-2)
+    for (pp, cp), got in zip(jobs, batch, strict=True):
+        want = m.run(0.5, 1e-3, pp, cp, output_interval=1e-2)
+        assert len(got.time) == 51
+        for name in want.signals:
+            assert np.array_equal(got[name], want[name]), name

@@ -30,9 +30,10 @@ import math
 import os
 import shutil
 import tempfile
+import time
 import warnings
 from collections import deque
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -86,7 +87,16 @@ WIRINGS = {"FiveBarPlant": FIVEBAR, "RRRSerialPlant": RRR}
 
 class _CosimFmu(ct.Structure):
     _fields_ = [("get_real", ct.c_void_p), ("set_real", ct.c_void_p),
-                ("do_step", ct.c_void_p), ("component", ct.c_void_p)]
+                ("do_step", ct.c_void_p), ("component", ct.c_void_p),
+                ("reset", ct.c_void_p), ("setup_experiment", ct.c_void_p),
+                ("set_integer", ct.c_void_p), ("enter_init", ct.c_void_p),
+                ("exit_init", ct.c_void_p)]
+
+
+class _CosimParams(ct.Structure):
+    _fields_ = [("real_vr", ct.POINTER(ct.c_uint)), ("real_val", ct.POINTER(ct.c_double)),
+                ("real_off", ct.POINTER(ct.c_long)), ("int_vr", ct.POINTER(ct.c_uint)),
+                ("int_val", ct.POINTER(ct.c_int)), ("int_off", ct.POINTER(ct.c_long))]
 
 
 class _CosimVrs(ct.Structure):
@@ -124,6 +134,12 @@ def _native_loop():
                               ct.POINTER(_CosimVrs), ct.c_double, ct.c_long, ct.c_long,
                               ct.c_void_p, ct.c_void_p, ct.c_void_p, ct.c_void_p,
                               ct.POINTER(_CosimResult)]
+    lib.cosim_batch.restype = ct.c_long
+    lib.cosim_batch.argtypes = [ct.POINTER(_CosimFmu), ct.POINTER(_CosimFmu),
+                                ct.POINTER(_CosimVrs), ct.POINTER(_CosimParams),
+                                ct.POINTER(_CosimParams), ct.c_long, ct.c_double, ct.c_long,
+                                ct.c_long, ct.c_void_p, ct.c_void_p, ct.c_void_p, ct.c_void_p,
+                                ct.POINTER(_CosimResult)]
     return lib
 
 
@@ -204,6 +220,32 @@ class LoadedFMU:
             raise KeyError(f"{self.name} has no variable {e.args[0]!r}") from None
         return (ct.c_uint * len(refs))(*refs)
 
+    def split_parameters(self, parameters: Mapping[str, float]) -> tuple[dict, dict]:
+        """``(reals, ints)``: the parameters by type; KeyError for an unknown name."""
+        reals, ints = {}, {}
+        for name, value in parameters.items():
+            if name not in self.variables:
+                raise KeyError(f"{self.name} has no parameter {name!r}")
+            (ints if self.variables[name].type == "Integer" else reals)[name] = value
+        return reals, ints
+
+    def batch_parameters(self, runs: Sequence[Mapping[str, float]]) -> tuple[_CosimParams, list]:
+        """The parameters of many runs as the native batch takes them (and the arrays that
+        must stay alive while it runs)."""
+        rv, rx, ro, iv, ix, io = [], [], [0], [], [], [0]
+        for parameters in runs:
+            reals, ints = self.split_parameters(parameters)
+            rv += [self.variables[n].valueReference for n in reals]
+            rx += [float(x) for x in reals.values()]
+            iv += [self.variables[n].valueReference for n in ints]
+            ix += [int(x) for x in ints.values()]
+            ro.append(len(rv))
+            io.append(len(iv))
+        keep = [(ct.c_uint * len(rv))(*rv), (ct.c_double * len(rx))(*rx),
+                (ct.c_long * len(ro))(*ro), (ct.c_uint * len(iv))(*iv),
+                (ct.c_int * len(ix))(*ix), (ct.c_long * len(io))(*io)]
+        return _CosimParams(*keep), keep
+
     def start(self, parameters: Mapping[str, float]) -> None:
         """Reset if used, set up at t = 0, set the parameters, enter Initialization Mode."""
         if self._used:
@@ -212,11 +254,7 @@ class LoadedFMU:
         self.messages.clear()
         self.warnings = 0
         self.slave.setupExperiment(startTime=0.0)
-        reals, ints = {}, {}
-        for name, value in parameters.items():
-            if name not in self.variables:
-                raise KeyError(f"{self.name} has no parameter {name!r}")
-            (ints if self.variables[name].type == "Integer" else reals)[name] = value
+        reals, ints = self.split_parameters(parameters)
         if reals:
             self.slave.setReal(list(self.vrs(reals)), [float(v) for v in reals.values()])
         if ints:
@@ -239,13 +277,39 @@ class LoadedFMU:
     def native(self) -> _CosimFmu:
         """The instance's fmi2 function pointers and handle, for the native loop."""
         dll = self.slave.dll
-        return _CosimFmu(ct.cast(dll.fmi2GetReal, ct.c_void_p).value,
-                         ct.cast(dll.fmi2SetReal, ct.c_void_p).value,
-                         ct.cast(dll.fmi2DoStep, ct.c_void_p).value, self.slave.component)
+
+        def fn(name: str) -> int:
+            return ct.cast(getattr(dll, name), ct.c_void_p).value
+
+        return _CosimFmu(fn("fmi2GetReal"), fn("fmi2SetReal"), fn("fmi2DoStep"),
+                         self.slave.component, fn("fmi2Reset"), fn("fmi2SetupExperiment"),
+                         fn("fmi2SetInteger"), fn("fmi2EnterInitializationMode"),
+                         fn("fmi2ExitInitializationMode"))
 
     def close(self) -> None:
         """Free the instance (the shared library stays loaded for other instances)."""
         self.slave.fmi2FreeInstance(self.slave.component)
+
+
+def _steps(t_end: float, h: float, output_interval: float | None) -> tuple[int, int]:
+    """``(n, every)``: the number of steps of [0, t_end] at h, and the steps between
+    records."""
+    if not (h > 0 and math.isfinite(h)) or not (t_end >= 0 and math.isfinite(t_end)):
+        raise ValueError(f"need h > 0 and t_end >= 0, got h = {h}, t_end = {t_end}")
+    n = int(round(t_end / h))
+    every = 1 if output_interval is None else int(round(output_interval / h))
+    if every < 1 or abs(every * h - (output_interval or h)) > 1e-9 * h:
+        raise ValueError(f"output_interval {output_interval} is not a multiple of h = {h}")
+    return n, every
+
+
+def _columns(spec: list[tuple[str, str]]) -> tuple[list[str], list[str], list[int], list[int]]:
+    """The recorded plant and controller variables and their columns in a record row."""
+    rec_p = [v for f, v in spec if f == "plant"]
+    rec_c = [v for f, v in spec if f == "controller"]
+    col_p = [i for i, (f, _) in enumerate(spec) if f == "plant"]
+    col_c = [i for i, (f, _) in enumerate(spec) if f == "controller"]
+    return rec_p, rec_c, col_p, col_c
 
 
 def _split(record: Iterable[str]) -> list[tuple[str, str]]:
@@ -283,27 +347,105 @@ class Master:
         self.plant.close()
         self.controller.close()
 
+    def _native_vrs(self, spec: list[tuple[str, str]]) -> _CosimVrs:
+        """The value references of the native loop for the wiring and the record ``spec``
+        (the arrays are kept alive by the structure's ``_keep``)."""
+        p, c = self.plant, self.controller
+        rec_p, rec_c, col_p, col_c = _columns(spec)
+        measured, commands = self.wiring.measured, self.wiring.commands
+        keep = [p.vrs(measured), c.vrs(measured), c.vrs(commands), p.vrs(commands),
+                p.vrs(rec_p), c.vrs(rec_c), (ct.c_int * len(col_p))(*col_p),
+                (ct.c_int * len(col_c))(*col_c)]
+        vrs = _CosimVrs(keep[0], keep[1], keep[2], keep[3], len(measured), len(commands),
+                        keep[4], keep[5], len(rec_p), len(rec_c), keep[6], keep[7], len(spec),
+                        int(p.input_independent(rec_p)))
+        vrs._keep = keep
+        return vrs
+
+    def run_batch(self, t_end: float, jobs: Sequence[tuple[Mapping, Mapping]],
+                  h: float = 1e-3, record: Iterable[str] | None = None,
+                  output_interval: float | None = None) -> list[Result | SimulationError]:
+        """Many runs of :meth:`run` (one ``(plant_params, controller_params)`` pair each, the
+        same t_end, h, record and output interval) in one call of the native loop, with no
+        Python between the runs: the same calls in the same order as :meth:`run` makes for
+        each, so each result equals :meth:`run`'s bit for bit.  A run that fails gives its
+        :class:`SimulationError` (made by running that job again with :meth:`run`, which
+        also collects its log) in its place, and the others go on.  Without the native loop
+        the runs are made one by one with :meth:`run`.
+
+        ``last_batch_seconds`` is then ``(total, native)``: the wall time of the call and
+        the part of it spent in the native loop (the FMUs' own work), for ``make bench``."""
+        t_call = time.perf_counter()
+        n, every = _steps(t_end, h, output_interval)
+        spec = _split(self.wiring.record if record is None else record)
+        names = [f"{f}.{v}" for f, v in spec]
+        jobs = [(dict(pp or {}), dict(cp or {})) for pp, cp in jobs]
+        p, c = self.plant, self.controller
+        if not jobs:
+            return []
+        if not self.fast or max(len(self.wiring.measured),
+                                len(self.wiring.commands)) > _NATIVE_MAX_EXCHANGED:
+            return [self._run_or_error(t_end, h, pp, cp, record, output_interval)
+                    for pp, cp in jobs]
+        pp, keep_p = p.batch_parameters([j[0] for j in jobs])
+        cp, keep_c = c.batch_parameters([j[1] for j in jobs])
+        rec_p, rec_c, _, _ = _columns(spec)
+        vrs = self._native_vrs(spec)
+        n_rows = n // every + 1
+        times = np.empty((len(jobs), n_rows))
+        rows = np.empty((len(jobs), n_rows, len(spec)))
+        rp_val, rc_val = (ct.c_double * len(rec_p))(), (ct.c_double * len(rec_c))()
+        res = (_CosimResult * len(jobs))()
+        p.messages.clear()
+        c.messages.clear()
+        t_native = time.perf_counter()
+        failed = _native_loop().cosim_batch(ct.byref(p.native()), ct.byref(c.native()),
+                                            ct.byref(vrs), ct.byref(pp), ct.byref(cp),
+                                            len(jobs), h, n, every, times.ctypes.data,
+                                            rows.ctypes.data, ct.addressof(rp_val),
+                                            ct.addressof(rc_val), res)
+        t_native = time.perf_counter() - t_native
+        del keep_p, keep_c
+        p._used = c._used = True
+        if failed < 0:
+            raise ValueError(f"the native batch refused its arguments (h = {h}, n = {n}, "
+                             f"every = {every}, {len(jobs)} runs)")
+        out: list[Result | SimulationError] = []
+        for r, (plant_params, ctrl_params) in enumerate(jobs):
+            if res[r].code == 0:
+                out.append(Result(times[r], {nm: rows[r, :, i] for i, nm in enumerate(names)},
+                                  {"plant": int(res[r].warnings[0]),
+                                   "controller": int(res[r].warnings[1])}))
+                continue
+            err = self._run_or_error(t_end, h, plant_params, ctrl_params, record,
+                                     output_interval)
+            if not isinstance(err, SimulationError):
+                raise RuntimeError(f"run {r} of the batch failed (code {res[r].code}) but "
+                                   "succeeded alone: the runs are not independent")
+            out.append(err)
+        self.last_batch_seconds = (time.perf_counter() - t_call, t_native)
+        return out
+
+    def _run_or_error(self, t_end, h, plant_params, ctrl_params, record,
+                      output_interval) -> Result | SimulationError:
+        try:
+            return self.run(t_end, h, plant_params, ctrl_params, record, output_interval)
+        except SimulationError as e:
+            return e
+
     def run(self, t_end: float, h: float = 1e-3, plant_params: Mapping | None = None,
             controller_params: Mapping | None = None, record: Iterable[str] | None = None,
             output_interval: float | None = None) -> Result:
         """Simulate [0, t_end] at the communication step h; record every
         ``output_interval`` (a multiple of h; default every step) the names of ``record``
         (default: the wiring's)."""
-        if not (h > 0 and math.isfinite(h)) or not (t_end >= 0 and math.isfinite(t_end)):
-            raise ValueError(f"need h > 0 and t_end >= 0, got h = {h}, t_end = {t_end}")
-        n = int(round(t_end / h))
-        every = 1 if output_interval is None else int(round(output_interval / h))
-        if every < 1 or abs(every * h - (output_interval or h)) > 1e-9 * h:
-            raise ValueError(f"output_interval {output_interval} is not a multiple of h = {h}")
+        n, every = _steps(t_end, h, output_interval)
         spec = _split(self.wiring.record if record is None else record)
         names = [f"{f}.{v}" for f, v in spec]
         p, c = self.plant, self.controller
-        rec_p = [v for f, v in spec if f == "plant"]
-        rec_c = [v for f, v in spec if f == "controller"]
+        rec_p, rec_c, col_p, col_c = _columns(spec)
         rp_vr, rc_vr = p.vrs(rec_p), c.vrs(rec_c)
         rp_val, rc_val = (ct.c_double * len(rec_p))(), (ct.c_double * len(rec_c))()
-        col_p = [i for i, (f, _) in enumerate(spec) if f == "plant"]
-        col_c = [i for i, (f, _) in enumerate(spec) if f == "controller"]
         measured, commands = self.wiring.measured, self.wiring.commands
         n_m, n_u = len(measured), len(commands)
         m_p, m_c = p.vrs(measured), c.vrs(measured)
@@ -352,11 +494,7 @@ class Master:
             who = c
             c.slave.exitInitializationMode()
             if self.fast and max(n_m, n_u) <= _NATIVE_MAX_EXCHANGED:
-                vrs = _CosimVrs(m_p, m_c, i_c, i_p, n_m, n_u, rp_vr, rc_vr, len(rec_p),
-                                len(rec_c),
-                                (ct.c_int * len(col_p))(*col_p),
-                                (ct.c_int * len(col_c))(*col_c), len(spec),
-                                int(p.input_independent(rec_p)))
+                vrs = self._native_vrs(spec)
                 res = _CosimResult()
                 _native_loop().cosim_run(ct.byref(p.native()), ct.byref(c.native()),
                                          ct.byref(vrs), h, n, every, times.ctypes.data,

@@ -11,7 +11,10 @@ Rows of the table (results/bench/bench.md and bench.json):
 * the same loop written with fmpy's plain ``getReal``/``setReal``/``doStep`` helpers;
 * reusing an instance: ``fmi2Reset`` against freeing and instantiating again;
 * the default sweep (``fl_feedforward``: 13 samples x 18 frequencies) with 1 and 2 workers;
-* the RRR arm's closed loop (FL + K, default parameters) through the master's native loop.
+* the RRR arm's closed loop (FL + K, default parameters) through the master's native loop;
+* both closed loops as a native batch of 10 runs (``Master.run_batch``: no Python between
+  runs), paired with the native C master, and the batch's per-run Python overhead in % of
+  the runs' own simulation cost.
 """
 
 from __future__ import annotations
@@ -78,6 +81,29 @@ def _best(fn, repeats: int = 5) -> float:
 def master_per_step(master: Master, output_interval: float | None) -> float:
     n = int(round(T_SIM / H))
     return 1e6 * _best(lambda: master.run(T_SIM, H, {}, {}, output_interval=output_interval)) / n
+
+
+def batch_per_step(master: Master, runs: int = 10) -> float:
+    """Microseconds per step of ``runs`` 2 s runs in one native batch (master.run_batch)."""
+    jobs = [({}, {})] * runs
+    n = int(round(T_SIM / H))
+    return 1e6 * _best(lambda: master.run_batch(T_SIM, jobs, H)) / (n * runs)
+
+
+def batch_python_overhead(master: Master, runs: int = 50) -> float:
+    """Per-run Python overhead of a batch over the Table 4 samples, in % of the runs' own
+    simulation cost: (wall time of run_batch - time in the native loop) / time in the native
+    loop, the median of 5 batches."""
+    from orchestration.analysis.samples import table4
+
+    samples = table4()
+    jobs = [(samples[i % len(samples)], {"f_ref": 2.0}) for i in range(runs)]
+    shares = []
+    for _ in range(5):
+        master.run_batch(T_SIM, jobs, H)
+        total, native = master.last_batch_seconds
+        shares.append(100.0 * (total - native) / native)
+    return float(np.median(shares))
 
 
 def paired(variant, pairs: int = 5) -> tuple[float, float]:
@@ -165,6 +191,8 @@ def main(argv: list[str] | None = None) -> None:
              lambda: master_per_step(fast, None)),
             ("master, native inner loop, record every 10 ms",
              lambda: master_per_step(fast, 1e-2)),
+            ("master, native batch of 10 runs (run_batch), 12 signals every step",
+             lambda: batch_per_step(fast)),
             ("master, Python loop, 12 signals every step", lambda: master_per_step(slow, None)),
             ("master, Python loop, record every 10 ms", lambda: master_per_step(slow, 1e-2)),
             ("plain fmpy getReal/setReal/doStep", lambda: plain_fmpy_per_step(slow))):
@@ -177,6 +205,8 @@ def main(argv: list[str] | None = None) -> None:
         float(r["plant.n_rhs"][-1]) / n_steps
     rows["simulated s per wall s (native inner loop)"] = \
         1e6 / rows["master, native inner loop (default), 12 signals every step [us/step]"] * H
+    rows["native batch: per-run Python overhead, % of the runs' simulation cost"] = \
+        batch_python_overhead(fast)
     reset_ms, reinst_ms = reuse_cost(master)
     rows["fmi2Reset of both FMUs [ms]"] = reset_ms
     rows["fmi2FreeInstance + fmi2Instantiate of both [ms]"] = reinst_ms
@@ -189,6 +219,10 @@ def main(argv: list[str] | None = None) -> None:
     rows["RRR arm: master, native inner loop, 9 signals every step [us/step]"] = \
         float(np.median([b for _, b in pairs]))
     rows["RRR arm: master, native inner loop / native"] = \
+        float(np.median([b / a for a, b in pairs]))
+    pairs = [(native_closed_loop(RRR_PLANT_FMU, RRR_CONTROLLER_FMU), batch_per_step(rrr))
+             for _ in range(5)]
+    rows["RRR arm: native batch of 10 runs / native"] = \
         float(np.median([b / a for a, b in pairs]))
     r = rrr.run(T_SIM, H, record=("plant.n_rhs",))
     rows["RRR arm: plant right-hand-side evaluations per step"] = \
