@@ -5,6 +5,8 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 BUILD  := build
+# where the packaged FMUs go (tests/test_reproducible.py builds into other directories)
+FMU_DIR ?= fmus
 CC     ?= cc
 
 UNAME_S := $(shell uname -s)
@@ -51,23 +53,76 @@ $(BUILD)/fmi-headers/.stamp: $(VENV_STAMP)
 HEADERS := $(BUILD)/fmi-headers/.stamp $(COMMON_HDR)
 
 # --- the FMUs: one rule set per model ------------------------------------------
+# Which compiler makes which binary:
+#  * the shipped binaries (binaries/{linux64,win64,darwin64} in fmus/*.fmu) are cross-built
+#    on this Linux machine by Zig's clang (`python -m ziglang cc`, the `ziglang` wheel pinned
+#    in pyproject.toml, installed into .venv): linux64 for x86_64 glibc 2.17 (manylinux2014
+#    floor), win64 for x86_64 Windows against the system UCRT (no MinGW runtime DLL),
+#    darwin64 as one universal Mach-O (x86_64 + arm64, joined by tools/macho_fat.py).  All
+#    for the baseline CPU of the architecture (-mcpu=baseline: no build-machine features),
+#    -O2, stripped, without build paths.
+#  * the local `cc` builds in build/: the development copies of the binaries
+#    (build/cc/*.so, -O2 -g, compared with the shipped ones by `make bench`), the
+#    sanitizer build (make sanitize), md_gen, the libraries and the native hosts.
+ZIG_CC := $(PY) -m ziglang cc
+ZIG_TARGET_linux64 := -target x86_64-linux-gnu.2.17 -mcpu=baseline -fPIC
+ZIG_TARGET_win64 := -target x86_64-windows-gnu -mcpu=baseline
+ZIG_TARGET_darwin_x86_64 := -target x86_64-macos -mcpu=baseline
+ZIG_TARGET_darwin_arm64 := -target aarch64-macos -mcpu=baseline
+PORT_CFLAGS := -std=c11 $(WARN) -O2 -fvisibility=hidden -ffile-prefix-map=$(CURDIR)/= \
+	-Icommon_src -I$(BUILD)/fmi-headers -s
+# A reproducible package: zip time stamps and modelDescription's generationDateAndTime are
+# the commit time (or SOURCE_DATE_EPOCH when set), generationTool carries the version.
+SOURCE_DATE_EPOCH ?= $(shell git log -1 --format=%ct 2>/dev/null || echo 315532800)
+export SOURCE_DATE_EPOCH
+FIVEBAR_VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' pyproject.toml)
+ZIG_STAMP := $(VENV_STAMP)
 # $(call fmu_rules,MODEL_IDENTIFIER,SOURCE_DIR); MODEL_IDENTIFIER_COMMON lists its shared sources.
-# The FMU holds modelDescription.xml (with the <SourceFiles> list), the binary, sources/
-# (every .c and .h it is compiled from, flat, for `fmpy compile` and other importers),
-# documentation/index.html (md_gen --html, with SOURCE_DIR/about.html) and model.png.
+# The FMU holds modelDescription.xml (with the <SourceFiles> list), the three binaries,
+# sources/ (every .c and .h it is compiled from, flat, for `fmpy compile` and other
+# importers), documentation/index.html (md_gen --html, with SOURCE_DIR/about.html) and
+# model.png.  Intermediate files of the cross builds (the Windows import library, the two
+# Mach-O slices) stay in build/zig/MODEL_IDENTIFIER/.
 define fmu_rules
 $(1)_DIR := $(BUILD)/$(1)
-$(1)_BIN := $$($(1)_DIR)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB)
+$(1)_ZIG := $(BUILD)/zig/$(1)
+$(1)_BIN := $$($(1)_DIR)/binaries/linux64/$(1).so
+$(1)_BINS := $$($(1)_BIN) $$($(1)_DIR)/binaries/win64/$(1).dll \
+	$$($(1)_DIR)/binaries/darwin64/$(1).dylib
+$(1)_CC_BIN := $(BUILD)/cc/$(1).$(SHLIB)
 $(1)_SRC := $(addprefix common_src/,$($(1)_COMMON)) $(wildcard $(2)/*.c)
 $(1)_PACKAGED := $$($(1)_DIR)/modelDescription.xml $$($(1)_DIR)/documentation/index.html \
 	$$($(1)_DIR)/model.png $$($(1)_DIR)/sources.stamp
 
-$$($(1)_BIN): $$($(1)_SRC) $(HEADERS)
+$$($(1)_BIN): $$($(1)_SRC) $(HEADERS) $(ZIG_STAMP)
+	mkdir -p $$(dir $$@)
+	$(ZIG_CC) $(ZIG_TARGET_linux64) $(PORT_CFLAGS) -shared $$($(1)_SRC) -lm -o $$@
+
+$$($(1)_DIR)/binaries/win64/$(1).dll: $$($(1)_SRC) $(HEADERS) $(ZIG_STAMP)
+	mkdir -p $$(dir $$@) $$($(1)_ZIG)/win64
+	$(ZIG_CC) $(ZIG_TARGET_win64) $(PORT_CFLAGS) -shared $$($(1)_SRC) \
+		-o $$($(1)_ZIG)/win64/$(1).dll
+	cp $$($(1)_ZIG)/win64/$(1).dll $$@
+
+$$($(1)_ZIG)/darwin-%/$(1).dylib: $$($(1)_SRC) $(HEADERS) $(ZIG_STAMP)
+	mkdir -p $$(dir $$@)
+	$(ZIG_CC) $$(ZIG_TARGET_darwin_$$*) $(PORT_CFLAGS) -shared \
+		-Wl,-install_name,@rpath/$(1).dylib $$($(1)_SRC) -o $$@
+
+$$($(1)_DIR)/binaries/darwin64/$(1).dylib: $$($(1)_ZIG)/darwin-x86_64/$(1).dylib \
+		$$($(1)_ZIG)/darwin-arm64/$(1).dylib tools/macho_fat.py
+	mkdir -p $$(dir $$@)
+	$(PY) tools/macho_fat.py $$@ $$($(1)_ZIG)/darwin-x86_64/$(1).dylib \
+		$$($(1)_ZIG)/darwin-arm64/$(1).dylib
+
+# the local development build (not shipped): debug info, the machine's own cc
+$$($(1)_CC_BIN): $$($(1)_SRC) $(HEADERS)
 	mkdir -p $$(dir $$@)
 	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared $$($(1)_SRC) $(LDLIBS) -o $$@
 
-$(BUILD)/md_gen_$(1): common_src/md_gen.c $$($(1)_SRC) $(HEADERS)
-	$(CC) $(ALL_CFLAGS) common_src/md_gen.c $$($(1)_SRC) $(LDLIBS) -o $$@
+$(BUILD)/md_gen_$(1): common_src/md_gen.c $$($(1)_SRC) $(HEADERS) pyproject.toml
+	$(CC) $(ALL_CFLAGS) -DFIVEBAR_VERSION='"$(FIVEBAR_VERSION)"' common_src/md_gen.c \
+		$$($(1)_SRC) $(LDLIBS) -o $$@
 
 $$($(1)_DIR)/modelDescription.xml: $(BUILD)/md_gen_$(1)
 	mkdir -p $$(dir $$@)
@@ -87,11 +142,10 @@ $$($(1)_DIR)/sources.stamp: $(COMMON_HDR) $$($(1)_SRC) $(wildcard $(2)/*.h)
 	cp $$^ $$($(1)_DIR)/sources/
 	touch $$@
 
-fmus/$(1).fmu: $$($(1)_BIN) $$($(1)_PACKAGED)
-	mkdir -p fmus
-	rm -f $$@
-	cd $$($(1)_DIR) && $(abspath $(PY)) -m zipfile -c $$(abspath $$@) modelDescription.xml \
-		model.png binaries sources documentation
+$(FMU_DIR)/$(1).fmu: $$($(1)_BINS) $$($(1)_PACKAGED) tools/pack_fmu.py
+	mkdir -p $(FMU_DIR)
+	$(PY) tools/pack_fmu.py $$@ $$($(1)_DIR) modelDescription.xml model.png binaries sources \
+		documentation
 endef
 
 $(eval $(call fmu_rules,FiveBarPlant,plant_src))
@@ -100,6 +154,8 @@ $(eval $(call fmu_rules,RRRSerialPlant,rrr_plant_src))
 $(eval $(call fmu_rules,RRRSerialController,rrr_controller_src))
 FMUS := fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu fmus/RRRSerialPlant.fmu \
 	fmus/RRRSerialController.fmu
+CC_BINS := $(FiveBarPlant_CC_BIN) $(FiveBarController_CC_BIN) $(RRRSerialPlant_CC_BIN) \
+	$(RRRSerialController_CC_BIN)
 
 # The closed loop as one SSP 1.0 file: both FMUs, the six connections, the thesis scenario.
 fmus/FiveBarClosedLoop.ssp: fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu tools/make_ssp.py \

@@ -1,13 +1,44 @@
 /* fmu_dlopen.h - loads an FMU's shared library and its fmi2 functions, for the native C
- * hosts of the project (bench/closed_loop.c, tests/native/fmu_check.c). */
+ * hosts of the project (bench/closed_loop.c, tests/native/fmu_check.c): dlopen/dlsym on
+ * POSIX systems, LoadLibrary/GetProcAddress on Windows (the win64 build of fmu_check runs
+ * the win64 DLLs under Wine, tests/test_platforms.py). */
 #ifndef FIVEBAR_FMU_DLOPEN_H
 #define FIVEBAR_FMU_DLOPEN_H
 
-#include <dlfcn.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
+
+#ifdef _WIN32
+#include <windows.h>
+#else
+#include <dlfcn.h>
+#endif
 
 #include "fmi2Functions.h"
+
+#ifdef _WIN32
+static inline void *fmu_lib_open(const char *path) { return (void *)LoadLibraryA(path); }
+static inline void *fmu_lib_sym(void *lib, const char *name)
+{
+    FARPROC f = GetProcAddress((HMODULE)lib, name);
+    void *p;
+    memcpy(&p, &f, sizeof p); /* a function pointer kept as void *, as dlsym gives it */
+    return p;
+}
+static inline void fmu_lib_close(void *lib) { FreeLibrary((HMODULE)lib); }
+static inline const char *fmu_lib_error(void)
+{
+    static char msg[64];
+    snprintf(msg, sizeof msg, "LoadLibrary error %lu", (unsigned long)GetLastError());
+    return msg;
+}
+#else
+static inline void *fmu_lib_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+static inline void *fmu_lib_sym(void *lib, const char *name) { return dlsym(lib, name); }
+static inline void fmu_lib_close(void *lib) { dlclose(lib); }
+static inline const char *fmu_lib_error(void) { return dlerror(); }
+#endif
 
 typedef struct {
     void *lib;
@@ -30,7 +61,7 @@ typedef struct {
 
 static void *fmu_symbol(void *lib, const char *name)
 {
-    void *s = dlsym(lib, name);
+    void *s = fmu_lib_sym(lib, name);
     if (!s) {
         fprintf(stderr, "missing symbol %s\n", name);
         exit(1);
@@ -38,13 +69,13 @@ static void *fmu_symbol(void *lib, const char *name)
     return s;
 }
 
-/* dlopen()s the library and resolves the functions above; exits with a message on failure. */
+/* Loads the library and resolves the functions above; exits with a message on failure. */
 static fmu_api fmu_load(const char *path)
 {
     fmu_api a;
-    a.lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    a.lib = fmu_lib_open(path);
     if (!a.lib) {
-        fprintf(stderr, "cannot load %s: %s\n", path, dlerror());
+        fprintf(stderr, "cannot load %s: %s\n", path, fmu_lib_error());
         exit(1);
     }
 #define FMU_SYM(field, name) *(void **)&a.field = fmu_symbol(a.lib, name)

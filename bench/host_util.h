@@ -19,12 +19,23 @@ static inline void bench_logger(fmi2ComponentEnvironment env, fmi2String name, f
         fprintf(stderr, "FMU error: %s\n", message);
 }
 
+#ifdef _WIN32
+#include <windows.h>
+static inline double bench_now(void)
+{
+    LARGE_INTEGER f, c;
+    QueryPerformanceFrequency(&f);
+    QueryPerformanceCounter(&c);
+    return (double)c.QuadPart / (double)f.QuadPart;
+}
+#else
 static inline double bench_now(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
+#endif
 
 /* The connections of a closed loop, by value reference: the measured outputs of the
  * plant and the matching controller inputs, the controller's commands and the matching

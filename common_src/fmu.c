@@ -41,6 +41,7 @@ struct fmu_instance {
     int stop_defined;
     int started;              /* start() has run since the last parameter change */
     int outputs_dirty;        /* an input changed since the outputs were computed */
+    int strict_vr;            /* value reference of the model's strict_warnings, or -1 */
     double *v;                /* variable values                          */
     void *data;               /* the model's plain-data state             */
     unsigned char *states;    /* FMU states it allocated and not yet freed: a list
@@ -138,6 +139,19 @@ static int allowed(fmu_instance *inst, const char *func, int mask)
         return 1;
     log_error(inst, "%s may not be called in state %s", func, state_name(inst->state));
     return 0;
+}
+
+/* The warning-status policy.  A warning-level condition (say, the approach to a Type-2
+ * singularity) is always logged with status fmi2Warning in category logStatusWarning, but
+ * the call that met it returns fmi2OK: strict hosts (the Reference-FMUs' fmusim, FMI4j)
+ * stop at the first non-OK status, and a warning is no reason to stop a simulation.  A model
+ * with an Integer parameter strict_warnings gives the host the choice: 1 returns
+ * fmi2Warning as well. */
+static fmi2Status warning_policy(const fmu_instance *inst, fmi2Status s)
+{
+    if (s == fmi2Warning && !(inst->strict_vr >= 0 && inst->v[inst->strict_vr] != 0.0))
+        return fmi2OK;
+    return s;
 }
 
 /* Records the status a model callback returned: an error stops the
@@ -252,6 +266,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     strcpy(inst->name, instanceName);
+    inst->strict_vr = -1;
+    for (int i = 0; i < m->nvars; ++i)
+        if (strcmp(m->vars[i].name, "strict_warnings") == 0)
+            inst->strict_vr = i;
     inst->logging_on = loggingOn ? 1 : 0;
     inst->categories = (1u << N_CATEGORIES) - 1u;
     reset_values(inst);
@@ -381,7 +399,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     if (s > fmi2Warning)
         return model_status(inst, s);
     inst->state = ST_STEP_COMPLETE;
-    return s;
+    return warning_policy(inst, s);
 }
 
 fmi2Status fmi2Terminate(fmi2Component c)
@@ -455,7 +473,7 @@ static fmi2Status get_values(fmu_instance *inst, const char *func, const fmi2Val
         else
             dst_int[i] = (fmi2Integer)inst->v[vr[i]];
     }
-    return s;
+    return warning_policy(inst, s);
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -536,7 +554,7 @@ static fmi2Status set_values(fmu_instance *inst, const char *func, const fmi2Val
         const fmi2Status s = refresh_outputs(inst);
         if (s > fmi2Warning)
             return model_status(inst, s);
-        return s;
+        return warning_policy(inst, s);
     }
     return fmi2OK;
 }
@@ -949,63 +967,70 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
      * whichever comes first: a master that sets inputs before reading evaluates a model
      * with direct feedthrough once per communication point, not twice. */
     inst->outputs_dirty = 1;
-    return s;
+    return warning_policy(inst, s);
 }
 
-/* Asynchronous stepping is not supported: every status query answers for
- * the last, completed step. */
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+/* Asynchronous stepping is not supported (fmi2DoStep never returns fmi2Pending), so the
+ * status queries answer only what is defined without it: fmi2LastSuccessfulTime and
+ * fmi2Terminated.  Every other kind, and fmi2GetStatus, fmi2GetIntegerStatus and
+ * fmi2GetStringStatus as a whole, return fmi2Discard (FMI 2.0.4, section 4.2.3: the
+ * information is not available), logged at fmi2OK level under logAll. */
+static fmi2Status status_query(fmu_instance *inst, const char *func, const void *value)
 {
-    (void)s;
-    if (!c)
+    if (!inst)
         return fmi2Error;
     if (!value)
-        return log_error(c, "fmi2GetStatus: value is NULL");
-    return log_error(c, "fmi2GetStatus: fmi2DoStep never returns fmi2Pending");
+        return log_error(inst, "%s: value is NULL", func);
+    return fmi2OK;
+}
+
+static fmi2Status not_available(fmu_instance *inst, const char *func, fmi2StatusKind s)
+{
+    fmu_log(inst, fmi2OK, "logAll", "%s: status kind %d is not provided (no asynchronous "
+            "stepping)", func, (int)s);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    const fmi2Status q = status_query(c, "fmi2GetStatus", value);
+    return q != fmi2OK ? q : not_available(c, "fmi2GetStatus", s);
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
     fmu_instance *inst = c;
-    if (!inst)
-        return fmi2Error;
-    if (!value)
-        return log_error(inst, "fmi2GetRealStatus: value is NULL");
+    const fmi2Status q = status_query(inst, "fmi2GetRealStatus", value);
+    if (q != fmi2OK)
+        return q;
     if (s != fmi2LastSuccessfulTime)
-        return log_error(inst, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is provided");
+        return not_available(inst, "fmi2GetRealStatus", s);
     *value = inst->time;
     return fmi2OK;
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
 {
-    (void)s;
-    (void)value;
-    if (!c)
-        return fmi2Error;
-    return log_error(c, "fmi2GetIntegerStatus: no integer status is provided");
+    const fmi2Status q = status_query(c, "fmi2GetIntegerStatus", value);
+    return q != fmi2OK ? q : not_available(c, "fmi2GetIntegerStatus", s);
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
     fmu_instance *inst = c;
-    if (!inst)
-        return fmi2Error;
-    if (!value)
-        return log_error(inst, "fmi2GetBooleanStatus: value is NULL");
+    const fmi2Status q = status_query(inst, "fmi2GetBooleanStatus", value);
+    if (q != fmi2OK)
+        return q;
     if (s != fmi2Terminated)
-        return log_error(inst, "fmi2GetBooleanStatus: only fmi2Terminated is provided");
+        return not_available(inst, "fmi2GetBooleanStatus", s);
     *value = fmi2False;
     return fmi2OK;
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
 {
-    (void)s;
-    (void)value;
-    if (!c)
-        return fmi2Error;
-    return log_error(c, "fmi2GetStringStatus: no string status is provided");
+    const fmi2Status q = status_query(c, "fmi2GetStringStatus", value);
+    return q != fmi2OK ? q : not_available(c, "fmi2GetStringStatus", s);
 }
 
 /* Model Exchange functions are not exported: co-simulation only. */

@@ -20,8 +20,29 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "fmu.h"
+
+#ifndef FIVEBAR_VERSION
+#define FIVEBAR_VERSION "unknown" /* the Makefile passes the project's version */
+#endif
+
+/* generationDateAndTime: SOURCE_DATE_EPOCH (the commit time, set by the Makefile) in UTC,
+ * so that two builds of one commit write the same XML; 0 when it is unset or not a time. */
+static int generation_time(char out[32])
+{
+    const char *e = getenv("SOURCE_DATE_EPOCH");
+    if (!e || !*e)
+        return 0;
+    char *end;
+    const long long t = strtoll(e, &end, 10);
+    if (*end || t < 0)
+        return 0;
+    const time_t tt = (time_t)t;
+    const struct tm *tm = gmtime(&tt);
+    return tm && strftime(out, 32, "%Y-%m-%dT%H:%M:%SZ", tm) > 0;
+}
 
 /* SI base-unit exponents of the units the models use. */
 typedef struct {
@@ -136,7 +157,12 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
            m->identifier, guid);
     printf("  description=\"");
     put_escaped(m->description);
-    printf("\"\n  version=\"%s\" generationTool=\"fivebar-fmi md_gen\"\n", m->version);
+    printf("\"\n  version=\"%s\" generationTool=\"fivebar-fmi %s (md_gen)\"", m->version,
+           FIVEBAR_VERSION);
+    char when[32];
+    if (generation_time(when))
+        printf(" generationDateAndTime=\"%s\"", when);
+    printf("\n");
     printf("  variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">\n\n");
     printf("  <CoSimulation modelIdentifier=\"%s\" needsExecutionTool=\"false\"\n",
            m->identifier);
@@ -238,9 +264,24 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
         printf("/>\n");
     }
     printf("    </Outputs>\n    <InitialUnknowns>\n");
-    for (int i = 0; i < m->nvars; ++i)
-        if (m->vars[i].causality == FMU_OUTPUT)
-            printf("      <Unknown index=\"%d\"/>\n", i + 1);
+    /* In Initialization Mode an output depends on the same inputs as during the run (the
+     * models compute it by the same function); on the parameters too, which are known
+     * (initial = exact) and so not listed. */
+    for (int i = 0; i < m->nvars; ++i) {
+        const fmu_variable *v = &m->vars[i];
+        if (v->causality != FMU_OUTPUT)
+            continue;
+        const char *deps = v->depends_on ? v->depends_on : "";
+        printf("      <Unknown index=\"%d\" dependencies=\"", i + 1);
+        put_dependencies(m, deps, 0);
+        printf("\"");
+        if (deps[0]) {
+            printf(" dependenciesKind=\"");
+            put_dependencies(m, deps, 1);
+            printf("\"");
+        }
+        printf("/>\n");
+    }
     printf("    </InitialUnknowns>\n  </ModelStructure>\n\n</fmiModelDescription>\n");
     return 0;
 }
@@ -355,8 +396,11 @@ static int write_html(const fmu_model *m, const char *fragment)
            "instances per process, <code>fmi2Get/SetFMUstate</code> and FMU state "
            "serialization, <code>fmi2Reset</code>; outputs valid in Initialization Mode</td>"
            "</tr>\n");
-    printf("<tr><th>files</th><td><code>binaries/</code> (exports only the <code>fmi2*</code> "
-           "functions, depends on libc and libm only), <code>sources/</code> (the C sources "
+    printf("<tr><th>files</th><td><code>binaries/</code>: <code>linux64</code> (x86_64, "
+           "glibc 2.17 or newer, libc and libm only), <code>win64</code> (x86_64 Windows 10 "
+           "or newer, system DLLs only), <code>darwin64</code> (macOS, universal x86_64 + "
+           "arm64), each exporting only the <code>fmi2*</code> functions; "
+           "<code>sources/</code> (the C sources "
            "listed in <code>SourceFiles</code>: rebuild with <code>fmpy compile</code>), "
            "<code>documentation/</code> (this page), <code>model.png</code></td></tr>\n");
     printf("</table>\n<h2>Variables</h2>\n<p>Value references are the indices of the "

@@ -15,7 +15,9 @@ with ``fmi2Reset`` (measured faster than freeing and instantiating again, see ``
 bench``).  The step loop calls fmpy's low-level ``fmi2GetReal``/``fmi2SetReal``/
 ``fmi2DoStep`` with preallocated ctypes arrays.
 
-A warning status is counted and the run goes on.  An error or fatal status, an exception or
+A warning the FMU logs (status fmi2Warning, through the FMI logger: the FMUs log warnings
+but return fmi2OK unless their ``strict_warnings`` parameter is 1) is counted and the run
+goes on.  An error or fatal status, an exception or
 a non-finite exchanged value stops the run with :class:`SimulationError`, which names the
 FMU, the time, the status and the FMU's last log messages, and carries the samples recorded
 up to then (``partial``).
@@ -194,6 +196,8 @@ class LoadedFMU:
 
     def _log(self, _env, _instance, status, _category, message) -> None:
         text = (message or b"").decode(errors="replace")
+        if status == fmi2Warning:
+            self.warnings += 1
         self.messages.append(f"[{STATUS_NAMES[status] if 0 <= status < 6 else status}] {text}")
 
     def vrs(self, names: Iterable[str]) -> ct.Array:
@@ -348,8 +352,6 @@ class Master:
                                          rows.ctypes.data, ct.addressof(rp_val),
                                          ct.addressof(rc_val), ct.byref(res))
                 r = res.rows
-                p.warnings += res.warnings[0]
-                c.warnings += res.warnings[1]
                 if res.code:
                     who = (p, c)[res.fmu]
                     t = res.step * h
@@ -373,11 +375,9 @@ class Master:
                 if k == n:
                     break
                 who = p
-                if pstep(pc, t, h, fmi2True) == fmi2Warning:
-                    p.warnings += 1
+                pstep(pc, t, h, fmi2True)
                 who = c
-                if cstep(cc, t, h, fmi2True) == fmi2Warning:
-                    c.warnings += 1
+                cstep(cc, t, h, fmi2True)
         except SimulationError:
             raise
         except FMICallException as e:

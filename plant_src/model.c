@@ -24,6 +24,7 @@ enum {
     VR_omega11, VR_omega12, VR_omega21, VR_omega22,
     VR_x, VR_y, VR_vx, VR_vy, VR_tau1, VR_tau2, VR_phi_norm,
     VR_E_kin, VR_E_pot, VR_type2_measure, VR_n_rhs, VR_n_steps, VR_n_rejected,
+    VR_strict_warnings,
     N_VARS
 };
 
@@ -77,6 +78,9 @@ static const fmu_variable kVars[N_VARS] = {
     LOCAL(type2_measure, NULL,
           "abs(sin) of the angle between the distal links: 0 at a Type-2 singularity"),
     ODE_STAT_LOCALS(VR_n_rhs),
+    FMU_PAR_INT(VR_strict_warnings, "strict_warnings", 0, 0, 1,
+                "1: a step that logs a warning returns fmi2Warning; 0: it returns fmi2OK "
+                "(the warning is logged all the same)"),
 };
 
 /* Below TYPE2_NEAR a warning is logged (once per approach); the approach ends

@@ -32,7 +32,18 @@ import time
 from collections import Counter
 
 import pytest
-from fmi2ctypes import ERROR, OK, WARNING, Instance, Library, doubles, ints, library, uints
+from fmi2ctypes import (
+    DISCARD,
+    ERROR,
+    OK,
+    WARNING,
+    Instance,
+    Library,
+    doubles,
+    ints,
+    library,
+    uints,
+)
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -174,6 +185,8 @@ class Fuzzer:
                 assert after == before, f"an illegal call changed the instance:\n{context}"
         elif expect == "ok":
             assert status in (OK, WARNING), f"legal call failed:\n{context}"
+        elif expect == "discard":
+            assert status == DISCARD, f"not answered with fmi2Discard:\n{context}"
         else:
             assert status in (OK, WARNING, ERROR), f"unexpected status:\n{context}"
             if status == ERROR:
@@ -446,8 +459,9 @@ class Fuzzer:
         out = ctype()
         legal = (not null and ((fn == "fmi2GetRealStatus" and kind == LAST_SUCCESSFUL_TIME) or
                                (fn == "fmi2GetBooleanStatus" and kind == TERMINATED)))
-        st_ = self.call(fn, "ok" if legal else "error", getattr(self.lib, fn), kind,
-                        None if null else ct.byref(out))
+        # a kind that is not provided: fmi2Discard (FMI 2.0.4, 4.2.3); a NULL value: error
+        st_ = self.call(fn, "ok" if legal else "error" if null else "discard",
+                        getattr(self.lib, fn), kind, None if null else ct.byref(out))
         if legal and st_ == OK and fn == "fmi2GetRealStatus":
             assert out.value == self.m.time, (out.value, self.m.time)
 

@@ -280,11 +280,25 @@ def test_outputs_are_valid_in_initialization_mode(plant_fmu):
     assert p.get1("x_start") == 2.0  # parameters stay readable
 
 
-def test_warning_status_on_type2_approach(plant_fmu):
-    p = make(plant_fmu, vx_start=0.0)
-    statuses = [p.step(1e-3) for _ in range(100)]
-    assert statuses.count(fmi2Warning) == 1
-    assert 85 <= statuses.index(fmi2Warning) <= 91
+def test_type2_approach_is_logged_as_a_warning_and_returns_ok_unless_strict(plant_fmu):
+    """The approach to the first Type-2 singularity (t = 0.086..0.092 s) is logged once with
+    status fmi2Warning in category logStatusWarning; the step returns fmi2OK (strict hosts
+    go on), or fmi2Warning with strict_warnings = 1."""
+    for strict in (0, 1):
+        p = make(plant_fmu, vx_start=0.0, strict_warnings=strict)
+        statuses, warned = [], []
+        for k in range(100):
+            n = len(p.messages)
+            statuses.append(p.step(1e-3))
+            if any(s == fmi2Warning and c == "logStatusWarning" and "Type-2" in m
+                   for s, c, m in p.messages[n:]):
+                warned.append(k)
+        assert len(warned) == 1 and 85 <= warned[0] <= 91, warned
+        if strict:
+            assert statuses.count(fmi2Warning) == 1 and statuses.index(fmi2Warning) == warned[0]
+        else:
+            assert set(statuses) == {fmi2OK}, statuses
+        p.free()
 
 
 def test_integration_failure_is_an_error_naming_the_time_and_cause(plant_fmu):
@@ -306,8 +320,11 @@ def test_constraint_drift_under_violent_input_is_warned(plant_fmu):
     p = make(plant_fmu)
     p.set(i1=1e8, i2=-1e8)
     statuses = [p.step(1e-3) for _ in range(10)]
-    assert fmi2Warning in statuses
+    assert set(statuses) == {fmi2OK}  # logged as a warning, returned as OK by default
     assert any("loop-closure residual" in m for m in p.warnings())
+    strict = make(plant_fmu, "strict", strict_warnings=1)
+    strict.set(i1=1e8, i2=-1e8)
+    assert fmi2Warning in [strict.step(1e-3) for _ in range(10)]
     quiet = make(plant_fmu, "quiet", vx_start=0.0)
     quiet.run(0.05, 1e-3, ["x"])
     assert not any("loop-closure" in m for m in quiet.warnings())

@@ -3,9 +3,11 @@
  * for valgrind memcheck (`make valgrind`) and the sanitizer build (`make sanitize`).
  *
  * usage: fmu_check PLANT.so PLANT_GUID CTRL.so CTRL_GUID
- *        VR_MEAS_PLANT VR_CMD_PLANT VR_MEAS_CTRL VR_CMD_CTRL [SECONDS]
+ *        VR_MEAS_PLANT VR_CMD_PLANT VR_MEAS_CTRL VR_CMD_CTRL [SECONDS [PLANT_SET CTRL_SET]]
  * (comma-separated value references of the measured outputs and the commands: the
- * five-bar or the RRR arm)
+ * five-bar or the RRR arm; PLANT_SET and CTRL_SET: Real parameters as "vr=value,...", set
+ * before every initialization, "-" for none).  Built for Linux (dlopen) and, cross-compiled,
+ * for Windows (LoadLibrary; run under Wine by tests/test_platforms.py).
  *
  * What it does, with the master's ordering (plant outputs -> controller inputs ->
  * controller outputs -> plant inputs, then fmi2DoStep of both; h = 1 ms):
@@ -17,8 +19,9 @@
  *      in the wrong state): each must return fmi2Error and log a message;
  *   4. fmi2Reset and 0.1 s again: bit-identical to the first 0.1 s;
  *   5. frees the FMU states and the instances, and checks with a counting allocator that
- *      every byte the FMUs allocated was given back, then dlcloses both libraries.
- * Exit status 0 when every check holds; it prints one summary line.
+ *      every byte the FMUs allocated was given back, then unloads both libraries.
+ * Exit status 0 when every check holds; it prints one summary line ("key value" pairs;
+ * end_outputs: the measured outputs at SECONDS, %.17g, comma-separated).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -77,10 +80,40 @@ static int failures;
         }                                                                                  \
     } while (0)
 
+/* Parameter settings "vr=value,vr=value" ("-": none). */
+#define MAX_SET 32
+typedef struct {
+    fmi2ValueReference vr[MAX_SET];
+    double value[MAX_SET];
+    size_t n;
+} param_set;
+
+static int parse_set(const char *s, param_set *out)
+{
+    out->n = 0;
+    if (strcmp(s, "-") == 0)
+        return 0;
+    while (*s) {
+        char *end;
+        const unsigned long vr = strtoul(s, &end, 10);
+        if (end == s || *end != '=' || out->n == MAX_SET)
+            return 1;
+        s = end + 1;
+        const double x = strtod(s, &end);
+        if (end == s || (*end && *end != ','))
+            return 1;
+        out->vr[out->n] = (fmi2ValueReference)vr;
+        out->value[out->n++] = x;
+        s = *end ? end + 1 : end;
+    }
+    return 0;
+}
+
 typedef struct {
     fmu_api *P, *C;
     fmi2Component p, c;
     host_wiring w;
+    param_set plant_set, ctrl_set;
 } loop;
 
 /* Measured outputs, as many as the wiring has (the rest stays zero). */
@@ -101,6 +134,9 @@ static int exchange(loop *L, double *meas)
 static int initialize(loop *L)
 {
     meas_t meas = {0};
+    if (L->P->set_real(L->p, L->plant_set.vr, L->plant_set.n, L->plant_set.value) != fmi2OK ||
+        L->C->set_real(L->c, L->ctrl_set.vr, L->ctrl_set.n, L->ctrl_set.value) != fmi2OK)
+        return 1;
     if (L->P->setup(L->p, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK ||
         L->C->setup(L->c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK ||
         L->P->enter_init(L->p) != fmi2OK || L->C->enter_init(L->c) != fmi2OK ||
@@ -151,6 +187,10 @@ int main(int argc, char **argv)
     memset(&L, 0, sizeof L);
     if (host_parse_wiring(argv + 5, &L.w))
         return 2;
+    if (argc > 11 && (parse_set(argv[10], &L.plant_set) || parse_set(argv[11], &L.ctrl_set))) {
+        fprintf(stderr, "bad parameter settings: \"vr=value,...\" or \"-\"\n");
+        return 2;
+    }
     fmu_api P = fmu_load(argv[1]), C = fmu_load(argv[3]);
     L.P = &P;
     L.C = &C;
@@ -211,10 +251,13 @@ int main(int argc, char **argv)
     C.free_instance(L.c);
     CHECK(n_outstanding == 0, "%ld blocks allocated by the FMUs were not freed",
           n_outstanding);
-    dlclose(P.lib);
-    dlclose(C.lib);
+    fmu_lib_close(P.lib);
+    fmu_lib_close(C.lib);
     printf("steps %ld first_output %.17g allocations %ld outstanding %ld errors_logged %ld "
-           "warnings_logged %ld failures %d\n", n, m_end[0], n_alloc, n_outstanding,
+           "warnings_logged %ld failures %d end_outputs ", n, m_end[0], n_alloc, n_outstanding,
            n_errors_logged, n_warnings_logged, failures);
+    for (size_t i = 0; i < L.w.n_meas; ++i)
+        printf(i ? ",%.17g" : "%.17g", m_end[i]);
+    printf("\n");
     return failures ? 1 : 0;
 }
