@@ -158,9 +158,10 @@ CC_BINS := $(FiveBarPlant_CC_BIN) $(FiveBarController_CC_BIN) $(RRRSerialPlant_C
 	$(RRRSerialController_CC_BIN)
 
 # The closed loop as one SSP 1.0 file: both FMUs, the six connections, the thesis scenario.
-fmus/FiveBarClosedLoop.ssp: fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu tools/make_ssp.py \
-		orchestration/data/table4.csv
-	$(PY) tools/make_ssp.py --plant fmus/FiveBarPlant.fmu --controller fmus/FiveBarController.fmu --out $@
+$(FMU_DIR)/FiveBarClosedLoop.ssp: $(FMU_DIR)/FiveBarPlant.fmu $(FMU_DIR)/FiveBarController.fmu \
+		tools/make_ssp.py orchestration/data/table4.csv
+	$(PY) tools/make_ssp.py --plant $(FMU_DIR)/FiveBarPlant.fmu \
+		--controller $(FMU_DIR)/FiveBarController.fmu --out $@
 
 # ... and as one FMI 2.0 FMU (fmpy's container FMU; not part of `make fmus`).
 fmus/FiveBarClosedLoop.fmu: fmus/FiveBarClosedLoop.ssp tools/make_container.py
@@ -236,7 +237,16 @@ bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_controller_step $(BUIL
 	$(PY) -m orchestration.bench
 
 # --- tests -------------------------------------------------------------------
-test: fmus $(BUILD)/fmu_check
+# The native check harness for Windows (LoadLibrary/GetProcAddress), cross-built like the
+# win64 binaries; tests/test_platforms.py runs it under Wine on the win64 DLLs.
+WIN_FMU_CHECK := $(BUILD)/zig/fmu_check.exe
+$(WIN_FMU_CHECK): tests/native/fmu_check.c bench/fmu_dlopen.h bench/host_util.h \
+		$(BUILD)/fmi-headers/.stamp $(ZIG_STAMP)
+	mkdir -p $(dir $@)
+	$(ZIG_CC) $(ZIG_TARGET_win64) -std=c11 $(WARN) -O2 -Icommon_src -I$(BUILD)/fmi-headers \
+		-Ibench tests/native/fmu_check.c -o $@
+
+test: fmus $(BUILD)/fmu_check $(WIN_FMU_CHECK)
 	$(PY) -m ruff check orchestration tests tools
 	$(PY) -m pytest -q
 
