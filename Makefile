@@ -231,7 +231,10 @@ $(BUILD)/bench_controller_step: bench/controller_step.c bench/bench_util.h bench
 $(BUILD)/bench_closed_loop: bench/closed_loop.c bench/fmu_dlopen.h bench/host_util.h $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -O2 bench/closed_loop.c -ldl $(LDLIBS) -o $@
 
-bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_controller_step $(BUILD)/bench_closed_loop
+# (build/cc/: the local cc -O2 builds of the FMU binaries, against which the shipped Zig
+# builds are timed)
+bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_controller_step $(BUILD)/bench_closed_loop \
+		$(CC_BINS)
 	$(BUILD)/bench_plant_freeswing 20
 	$(BUILD)/bench_controller_step 20
 	$(PY) -m orchestration.bench

@@ -11,7 +11,11 @@ Rows of the table (results/bench/bench.md and bench.json):
 * the same loop written with fmpy's plain ``getReal``/``setReal``/``doStep`` helpers;
 * reusing an instance: ``fmi2Reset`` against freeing and instantiating again;
 * the default sweep (``fl_feedforward``: 13 samples x 18 frequencies) with 1 and 2 workers;
-* the RRR arm's closed loop (FL + K, default parameters) through the master's native loop.
+* the RRR arm's closed loop (FL + K, default parameters) through the master's native loop;
+* the portable binaries against the local build: the native C master over the shipped
+  linux64 binaries (cross-built by Zig for baseline x86_64 and glibc 2.17) and over the
+  same sources built by the machine's ``cc -O2`` (``build/cc/``), run alternately (median
+  of 5 pairs), for both mechanisms.
 """
 
 from __future__ import annotations
@@ -57,13 +61,34 @@ def native_host_args(plant_fmu: Path = PLANT_FMU,
     return args
 
 
+def _closed_loop(host_args: list[str]) -> tuple[float, float]:
+    """bench/closed_loop.c over the given binaries: (microseconds per step, first measured
+    output at the end)."""
+    args = [str(require(BUILD_DIR / "bench_closed_loop"))] + host_args
+    out = subprocess.run(args + ["20"], capture_output=True, text=True, check=True).stdout
+    return float(out.split()[0]), float(out.split()[1])
+
+
 def native_closed_loop(plant_fmu: Path = PLANT_FMU,
                        controller_fmu: Path = CONTROLLER_FMU) -> float:
     """Microseconds per step of the native C master over the shipped binaries."""
-    args = [str(require(BUILD_DIR / "bench_closed_loop"))] + native_host_args(plant_fmu,
-                                                                              controller_fmu)
-    out = subprocess.run(args + ["20"], capture_output=True, text=True, check=True).stdout
-    return float(out.split()[0])
+    return _closed_loop(native_host_args(plant_fmu, controller_fmu))[0]
+
+
+def portable_against_cc(plant_fmu: Path = PLANT_FMU, controller_fmu: Path = CONTROLLER_FMU,
+                        pairs: int = 5) -> dict[str, float]:
+    """The native C master over the shipped linux64 binaries (Zig) and over the local
+    ``cc -O2`` builds of the same sources (build/cc/, same GUIDs), alternately: the median
+    costs, the median of the paired ratios and the largest difference of the end state."""
+    shipped = native_host_args(plant_fmu, controller_fmu)
+    local = list(shipped)
+    for i in (0, 2):
+        local[i] = str(require(BUILD_DIR / "cc" / Path(shipped[i]).name))
+    runs = [(_closed_loop(shipped), _closed_loop(local)) for _ in range(pairs)]
+    return {"zig": float(np.median([z[0] for z, _ in runs])),
+            "cc": float(np.median([c[0] for _, c in runs])),
+            "ratio": float(np.median([z[0] / c[0] for z, c in runs])),
+            "end_difference": max(abs(z[1] - c[1]) for z, c in runs)}
 
 
 def _best(fn, repeats: int = 5) -> float:
@@ -194,6 +219,13 @@ def main(argv: list[str] | None = None) -> None:
     rows["RRR arm: plant right-hand-side evaluations per step"] = \
         float(r["plant.n_rhs"][-1]) / n_steps
     rrr.close()
+    for system, fmus in (("five-bar", (PLANT_FMU, CONTROLLER_FMU)),
+                         ("RRR arm", (RRR_PLANT_FMU, RRR_CONTROLLER_FMU))):
+        pc = portable_against_cc(*fmus)
+        rows[f"{system}: native C master, shipped Zig linux64 binaries [us/step]"] = pc["zig"]
+        rows[f"{system}: native C master, local cc -O2 binaries [us/step]"] = pc["cc"]
+        rows[f"{system}: Zig / cc (paired)"] = pc["ratio"]
+        rows[f"{system}: Zig - cc, first output at 2 s [abs]"] = pc["end_difference"]
     if not args.no_sweep:
         jobs = len(_default_sweep_jobs())
         rows[f"default sweep ({jobs} runs), 1 worker [s]"] = sweep_wall(1)
