@@ -1,6 +1,7 @@
 /* fmu.c - the generic FMI 2.0 co-simulation layer; see fmu.h. */
 #include "fmu.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -470,8 +471,10 @@ static fmi2Status get_values(fmu_instance *inst, const char *func, const fmi2Val
     for (size_t i = 0; i < nvr; ++i) {
         if (dst_real)
             dst_real[i] = inst->v[vr[i]];
-        else
-            dst_int[i] = (fmi2Integer)inst->v[vr[i]];
+        else /* counts past the range of fmi2Integer saturate */
+            dst_int[i] = inst->v[vr[i]] >= (double)INT_MAX ? INT_MAX
+                         : inst->v[vr[i]] <= (double)INT_MIN ? INT_MIN
+                                                              : (fmi2Integer)inst->v[vr[i]];
     }
     return warning_policy(inst, s);
 }

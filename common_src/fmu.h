@@ -59,6 +59,9 @@ typedef struct {
     [vr] = {name, FMU_INTEGER, FMU_OUTPUT, FMU_DISCRETE, 0.0, NAN, NAN, NULL, desc, deps}
 #define FMU_LOCAL(vr, name, unit, desc) \
     [vr] = {name, FMU_REAL, FMU_LOCAL, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, NULL}
+/* a count (Integer, discrete), such as the integrator's statistics */
+#define FMU_LOCAL_INT(vr, name, desc) \
+    [vr] = {name, FMU_INTEGER, FMU_LOCAL, FMU_DISCRETE, 0.0, NAN, NAN, NULL, desc, NULL}
 
 typedef struct fmu_instance fmu_instance;
 

@@ -43,14 +43,14 @@ typedef struct {
 /* Called after every accepted step (may be NULL). */
 typedef void (*ode_step_fn)(void *ctx, double t, const double *y);
 
-/* The statistics as an FMU's local variables n_rhs, n_steps, n_rejected at value
+/* The statistics as an FMU's local Integer variables n_rhs, n_steps, n_rejected at value
  * references vr, vr + 1, vr + 2 (variable-table entries, see fmu.h), and their values. */
 #define ODE_STAT_LOCALS(vr)                                                                \
-    FMU_LOCAL(vr, "n_rhs", NULL, "number of right-hand-side evaluations since initialization"), \
-    FMU_LOCAL((vr) + 1, "n_steps", NULL, "number of accepted integrator steps since "         \
-              "initialization"),                                                            \
-    FMU_LOCAL((vr) + 2, "n_rejected", NULL, "number of rejected integrator steps since "      \
-              "initialization")
+    FMU_LOCAL_INT(vr, "n_rhs", "number of right-hand-side evaluations since initialization"), \
+    FMU_LOCAL_INT((vr) + 1, "n_steps", "number of accepted integrator steps since "           \
+                  "initialization"),                                                        \
+    FMU_LOCAL_INT((vr) + 2, "n_rejected", "number of rejected integrator steps since "        \
+                  "initialization")
 void ode_statistics(const ode_solver *s, double out[3]);
 
 /* Sets the dimension, tolerances and defaults; zeroes the statistics. */

@@ -105,6 +105,14 @@ def master_per_step(master: Master, output_interval: float | None) -> float:
     return 1e6 * _best(lambda: master.run(T_SIM, H, {}, {}, output_interval=output_interval)) / n
 
 
+def _rhs_evaluations(master: Master) -> int:
+    """The plant's right-hand-side evaluations over a T_SIM run (its Integer n_rhs, read
+    after the run)."""
+    master.run(T_SIM, H)
+    plant = master.plant
+    return plant.slave.getInteger([plant.variables["n_rhs"].valueReference])[0]
+
+
 def paired(variant, pairs: int = 5) -> tuple[float, float]:
     """Median over ``pairs`` back-to-back (native, variant) runs of the variant's cost and of
     its ratio to the native loop, so that drift of the machine cancels."""
@@ -197,9 +205,8 @@ def main(argv: list[str] | None = None) -> None:
         rows[f"{label} [us/step]"] = cost
         rows[f"{label} / native"] = ratio
     n_steps = int(round(T_SIM / H))
-    r = fast.run(T_SIM, H, {}, {}, record=("plant.n_rhs",))
     rows["plant right-hand-side evaluations per step (closed loop)"] = \
-        float(r["plant.n_rhs"][-1]) / n_steps
+        _rhs_evaluations(fast) / n_steps
     rows["simulated s per wall s (native inner loop)"] = \
         1e6 / rows["master, native inner loop (default), 12 signals every step [us/step]"] * H
     reset_ms, reinst_ms = reuse_cost(master)
@@ -215,9 +222,8 @@ def main(argv: list[str] | None = None) -> None:
         float(np.median([b for _, b in pairs]))
     rows["RRR arm: master, native inner loop / native"] = \
         float(np.median([b / a for a, b in pairs]))
-    r = rrr.run(T_SIM, H, record=("plant.n_rhs",))
     rows["RRR arm: plant right-hand-side evaluations per step"] = \
-        float(r["plant.n_rhs"][-1]) / n_steps
+        _rhs_evaluations(rrr) / n_steps
     rrr.close()
     for system, fmus in (("five-bar", (PLANT_FMU, CONTROLLER_FMU)),
                          ("RRR arm", (RRR_PLANT_FMU, RRR_CONTROLLER_FMU))):

@@ -81,7 +81,15 @@ class FmuUnderTest:
             self.slave.setInteger([self.vr(k) for k in ints], [int(v) for v in ints.values()])
 
     def get(self, *names: str) -> np.ndarray:
-        return np.array(self.slave.getReal([self.vr(n) for n in names]))
+        """Reals and Integers (the step counters) by name, as floats."""
+        out = np.empty(len(names))
+        ints = [i for i, n in enumerate(names) if self.variables[n].type == "Integer"]
+        reals = [i for i in range(len(names)) if i not in ints]
+        if reals:
+            out[reals] = self.slave.getReal([self.vr(names[i]) for i in reals])
+        if ints:
+            out[ints] = self.slave.getInteger([self.vr(names[i]) for i in ints])
+        return out
 
     def get1(self, name: str) -> float:
         return float(self.get(name)[0])
