@@ -75,6 +75,11 @@ PORT_CFLAGS := -std=c11 $(WARN) -O2 -fvisibility=hidden -ffile-prefix-map=$(CURD
 # the commit time (or SOURCE_DATE_EPOCH when set), generationTool carries the version.
 SOURCE_DATE_EPOCH ?= $(shell git log -1 --format=%ct 2>/dev/null || echo 315532800)
 export SOURCE_DATE_EPOCH
+# the time in a file that changes only with it, so that a new commit re-stamps the XML and
+# the packages (no recompilation)
+SOURCE_DATE_STAMP := $(BUILD)/source_date_epoch
+$(shell mkdir -p $(BUILD) && (echo $(SOURCE_DATE_EPOCH) | cmp -s - $(SOURCE_DATE_STAMP) || \
+	echo $(SOURCE_DATE_EPOCH) > $(SOURCE_DATE_STAMP)))
 FIVEBAR_VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' pyproject.toml)
 ZIG_STAMP := $(VENV_STAMP)
 # $(call fmu_rules,MODEL_IDENTIFIER,SOURCE_DIR); MODEL_IDENTIFIER_COMMON lists its shared sources.
@@ -124,7 +129,7 @@ $(BUILD)/md_gen_$(1): common_src/md_gen.c $$($(1)_SRC) $(HEADERS) pyproject.toml
 	$(CC) $(ALL_CFLAGS) -DFIVEBAR_VERSION='"$(FIVEBAR_VERSION)"' common_src/md_gen.c \
 		$$($(1)_SRC) $(LDLIBS) -o $$@
 
-$$($(1)_DIR)/modelDescription.xml: $(BUILD)/md_gen_$(1)
+$$($(1)_DIR)/modelDescription.xml: $(BUILD)/md_gen_$(1) $(SOURCE_DATE_STAMP)
 	mkdir -p $$(dir $$@)
 	$(BUILD)/md_gen_$(1) $$(notdir $$($(1)_SRC)) > $$@.tmp && mv $$@.tmp $$@
 
@@ -136,13 +141,18 @@ $$($(1)_DIR)/model.png: tools/fmu_icon.py $(VENV_STAMP)
 	mkdir -p $$(dir $$@)
 	$(PY) tools/fmu_icon.py $(1) $$@
 
-$$($(1)_DIR)/sources.stamp: $(COMMON_HDR) $$($(1)_SRC) $(wildcard $(2)/*.h)
+# sources/: the .c files and exactly the headers they include (the compiler's -MM list,
+# without the FMI headers, which importers have)
+$$($(1)_DIR)/sources.stamp: $(COMMON_HDR) $$($(1)_SRC) $(wildcard $(2)/*.h) \
+		$(BUILD)/fmi-headers/.stamp
 	rm -rf $$($(1)_DIR)/sources
 	mkdir -p $$($(1)_DIR)/sources
-	cp $$^ $$($(1)_DIR)/sources/
+	cp $$($(1)_SRC) $$$$($(CC) -MM -Icommon_src -I$(BUILD)/fmi-headers $$($(1)_SRC) | \
+		tr -s ' \\' '\n' | grep '\.h$$$$' | grep -v 'fmi-headers/' | sort -u) \
+		$$($(1)_DIR)/sources/
 	touch $$@
 
-$(FMU_DIR)/$(1).fmu: $$($(1)_BINS) $$($(1)_PACKAGED) tools/pack_fmu.py
+$(FMU_DIR)/$(1).fmu: $$($(1)_BINS) $$($(1)_PACKAGED) tools/pack_fmu.py $(SOURCE_DATE_STAMP)
 	mkdir -p $(FMU_DIR)
 	$(PY) tools/pack_fmu.py $$@ $$($(1)_DIR) modelDescription.xml model.png binaries sources \
 		documentation

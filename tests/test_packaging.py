@@ -74,11 +74,15 @@ def test_sources_hold_exactly_what_the_binary_is_compiled_from(fmu, request):
                         "rrr_plant_fmu": "rrr_plant_src",
                         "rrr_controller_fmu": "rrr_controller_src"}[fmu]
     common = root / "common_src"
-    # every .c is compiled (listed once), the generator is not shipped, all the headers are
+    # every .c is compiled (listed once), the generator is not shipped, and the headers are
+    # exactly those the sources include (directly or through another header)
     assert sorted(listed) == sorted(n for n in shipped if n.endswith(".c"))
     assert len(set(listed)) == len(listed) and "model.c" in listed and "fmu.c" in listed
     assert "md_gen.c" not in shipped
-    assert {n for n in shipped if n.endswith(".h")} >= {p.name for p in common.glob("*.h")}
+    included = {inc.decode() for name in shipped
+                for inc in re.findall(rb'#include\s+"([^"]+)"', _read(path, f"sources/{name}"))}
+    assert {n for n in shipped if n.endswith(".h")} == {n for n in included
+                                                        if not n.startswith("fmi2")}
     # byte for byte the files of the repository
     for name in shipped:
         origin = model_dir / name if (model_dir / name).exists() else common / name
