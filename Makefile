@@ -65,6 +65,11 @@ HEADERS := $(BUILD)/fmi-headers/.stamp $(COMMON_HDR)
 #    (build/cc/*.so, -O2 -g, compared with the shipped ones by `make bench`), the
 #    sanitizer build (make sanitize), md_gen, the libraries and the native hosts.
 ZIG_CC := $(PY) -m ziglang cc
+# Zig keeps the C libraries it builds per target (glibc stubs, MinGW's CRT, ...) in its global
+# cache, ~/.cache/zig; without a HOME, in the tree
+ifeq ($(HOME),)
+export ZIG_GLOBAL_CACHE_DIR ?= $(CURDIR)/build/zig-global-cache
+endif
 ZIG_TARGET_linux64 := -target x86_64-linux-gnu.2.17 -mcpu=baseline -fPIC
 ZIG_TARGET_win64 := -target x86_64-windows-gnu -mcpu=baseline
 ZIG_TARGET_darwin_x86_64 := -target x86_64-macos -mcpu=baseline
