@@ -1,6 +1,7 @@
 /* fmu.c - the generic FMI 2.0 co-simulation layer; see fmu.h. */
 #include "fmu.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -28,6 +29,11 @@ static const char *const kCategories[] = {"logEvents", "logStatusWarning", "logS
 #define N_CATEGORIES 4
 
 #define MSG_SIZE 512
+
+/* fmi2DoStep: |currentCommunicationPoint - time| <= COMM_POINT_ULPS eps |time| +
+ * COMM_POINT_REL h (see fmi2DoStep). */
+#define COMM_POINT_ULPS 8.0
+#define COMM_POINT_REL 1e-9
 
 struct fmu_instance {
     const fmu_model *model;
@@ -272,6 +278,7 @@ void fmi2FreeInstance(fmi2Component c)
         snapshot_header hd;
         memcpy(&hd, s, sizeof hd);
         inst->states = hd.next;
+        memset(s, 0, sizeof hd);
         free_memory(s);
     }
     free_memory(inst->data);
@@ -308,12 +315,15 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
                                fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     fmu_instance *inst = c;
-    (void)toleranceDefined;
-    (void)tolerance;
     if (!inst)
         return fmi2Error;
     if (!allowed(inst, "fmi2SetupExperiment", ST_INSTANTIATED))
         return fmi2Error;
+    /* A defined tolerance must be a relative tolerance; the integrator's own are the
+     * parameters rtol and atol (the value is checked, not applied). */
+    if (toleranceDefined && !(isfinite(tolerance) && tolerance > 0.0 && tolerance < 1.0))
+        return log_error(inst, "fmi2SetupExperiment: tolerance = %g (toleranceDefined) must "
+                         "be a relative tolerance in (0, 1)", tolerance);
     if (!isfinite(startTime))
         return log_error(inst, "fmi2SetupExperiment: startTime = %g is not finite", startTime);
     if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime))
@@ -619,7 +629,18 @@ static snapshot_header header_of(const unsigned char *buf)
     return hd;
 }
 
-/* The list of an instance's live states, linked through their headers. */
+/* The registry of an instance's live states: a list through their headers.  A pointer is
+ * only ever dereferenced after it was found in this list, so a state freed already, a
+ * stale pointer, another instance's state or any other memory is refused without being
+ * read. */
+static int is_live(const fmu_instance *inst, const void *p)
+{
+    for (const unsigned char *s = inst->states; s; s = header_of(s).next)
+        if (s == p)
+            return 1;
+    return 0;
+}
+
 static void set_links(unsigned char *buf, fmu_instance *owner, unsigned char *prev,
                       unsigned char *next)
 {
@@ -640,19 +661,26 @@ static void track(fmu_instance *inst, unsigned char *buf)
     inst->states = buf;
 }
 
-static void untrack(unsigned char *buf)
+static void untrack(fmu_instance *inst, unsigned char *buf)
 {
     const snapshot_header hd = header_of(buf);
     if (hd.prev) {
         const snapshot_header pv = header_of(hd.prev);
         set_links(hd.prev, pv.owner, pv.prev, hd.next);
-    } else if (hd.owner) {
-        hd.owner->states = hd.next;
+    } else {
+        inst->states = hd.next;
     }
     if (hd.next) {
         const snapshot_header nx = header_of(hd.next);
         set_links(hd.next, nx.owner, hd.prev, nx.next);
     }
+}
+
+/* Frees a state that is no longer in the registry; its magic is cleared first. */
+static void release(fmu_instance *inst, unsigned char *buf)
+{
+    memset(buf, 0, sizeof(snapshot_header));
+    inst->cb.freeMemory(buf);
 }
 
 /* Writes the instance's dynamic part into buf; the links of buf are kept. */
@@ -672,13 +700,106 @@ static void snapshot_write(const fmu_instance *inst, unsigned char *buf)
            inst->model->data_size);
 }
 
-static int snapshot_valid(const fmu_instance *inst, const unsigned char *buf)
+int fmu_all_finite(const double *x, size_t n)
 {
+    for (size_t i = 0; i < n; ++i)
+        if (!isfinite(x[i]))
+            return 0;
+    return 1;
+}
+
+/* The model's part of a started state: start() runs on a scratch instance with the state's
+ * parameter values (it must accept them), then the model compares the state with what
+ * start() made (fmu_model.check_state).  0 when valid, else msg says why. */
+static int model_part_valid(fmu_instance *inst, const snapshot_header *hd, const double *v,
+                            const void *data, char *msg, size_t msg_size)
+{
+    const fmu_model *m = inst->model;
+    if (!m->check_state) {
+        snprintf(msg, msg_size, "%s cannot check the model part of a state", m->identifier);
+        return 0;
+    }
+    fmu_instance scratch;
+    memset(&scratch, 0, sizeof scratch);
+    scratch.model = m;
+    scratch.cb = inst->cb;
+    scratch.cb.logger = NULL; /* its messages are reported through msg */
+    scratch.name = inst->name;
+    scratch.v = inst->cb.allocateMemory((size_t)m->nvars, sizeof(double));
+    scratch.data = inst->cb.allocateMemory(m->data_size ? m->data_size : 1, 1);
+    int ok = 0;
+    if (!scratch.v || !scratch.data) {
+        snprintf(msg, msg_size, "out of memory");
+    } else {
+        memcpy(scratch.v, v, (size_t)m->nvars * sizeof(double));
+        scratch.time = hd->time;
+        scratch.stop_time = hd->stop_time;
+        scratch.stop_defined = hd->stop_defined;
+        scratch.state = ST_INIT;
+        if (m->start(&scratch) > fmi2Warning)
+            snprintf(msg, msg_size, "its parameter values are refused by the model: %.300s",
+                     scratch.last_message);
+        else
+            ok = m->check_state(data, scratch.data, msg, msg_size) == 0;
+    }
+    if (scratch.v)
+        inst->cb.freeMemory(scratch.v);
+    if (scratch.data)
+        inst->cb.freeMemory(scratch.data);
+    return ok;
+}
+
+/* Checks every field of a state's contents (buf: the snapshot layout, 8-byte aligned) as
+ * the FMU itself would have made it: the FMI state tag, the flags, time and stop time, each
+ * variable finite, integral where it is an Integer and, for parameters and inputs, within
+ * its declared range; for a started state the model's part (model_part_valid).  Logs the
+ * offending field and returns 0 if any is wrong. */
+static int contents_valid(fmu_instance *inst, const char *func, const unsigned char *buf)
+{
+    const fmu_model *m = inst->model;
     const snapshot_header hd = header_of(buf);
+    const double *v = (const double *)(const void *)(buf + sizeof hd);
+    const void *data = buf + sizeof hd + (size_t)m->nvars * sizeof(double);
     const int s = hd.state;
-    return hd.magic == SNAPSHOT_MAGIC && hd.model == inst->model &&
-           (s == ST_INSTANTIATED || s == ST_INIT || s == ST_STEP_COMPLETE ||
-            s == ST_STEP_FAILED || s == ST_TERMINATED || s == ST_ERROR);
+    char msg[MSG_SIZE - 96];
+    msg[0] = '\0';
+    if (!(s == ST_INSTANTIATED || s == ST_INIT || s == ST_STEP_COMPLETE ||
+          s == ST_STEP_FAILED || s == ST_TERMINATED || s == ST_ERROR))
+        snprintf(msg, sizeof msg, "FMI state tag %d is not a state of the FMI state machine",
+                 s);
+    else if ((hd.started != 0 && hd.started != 1) ||
+             (hd.stop_defined != 0 && hd.stop_defined != 1))
+        snprintf(msg, sizeof msg, "flags started = %d, stopDefined = %d are not 0 or 1",
+                 hd.started, hd.stop_defined);
+    else if ((s == ST_INSTANTIATED && hd.started) ||
+             ((s & (ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)) && !hd.started))
+        snprintf(msg, sizeof msg, "state %s with started = %d is impossible", state_name(s),
+                 hd.started);
+    else if (!isfinite(hd.time))
+        snprintf(msg, sizeof msg, "time = %g is not finite", hd.time);
+    else if (hd.stop_defined && !(isfinite(hd.stop_time) &&
+                                  hd.time <= hd.stop_time +
+                                                 1e-9 * fmax(1.0, fabs(hd.stop_time))))
+        snprintf(msg, sizeof msg, "stop time %g is not finite or before the time %.17g",
+                 hd.stop_time, hd.time);
+    for (int i = 0; !msg[0] && i < m->nvars; ++i) {
+        const fmu_variable *var = &m->vars[i];
+        const double x = v[i];
+        if (!isfinite(x))
+            snprintf(msg, sizeof msg, "%s = %g is not finite", var->name, x);
+        else if (var->type == FMU_INTEGER && (x != floor(x) || fabs(x) > 2147483647.0))
+            snprintf(msg, sizeof msg, "%s = %.17g is not an Integer", var->name, x);
+        else if ((var->causality == FMU_PARAMETER || var->causality == FMU_INPUT) &&
+                 ((!isnan(var->min) && x < var->min) || (!isnan(var->max) && x > var->max)))
+            snprintf(msg, sizeof msg, "%s = %g is out of its range [%g, %g]", var->name, x,
+                     var->min, var->max);
+    }
+    if (!msg[0] && hd.started)
+        model_part_valid(inst, &hd, v, data, msg, sizeof msg);
+    if (!msg[0])
+        return 1;
+    log_error(inst, "%s: the FMU state is refused (the instance is unchanged): %s", func, msg);
+    return 0;
 }
 
 static void snapshot_read(fmu_instance *inst, const unsigned char *buf)
@@ -695,6 +816,17 @@ static void snapshot_read(fmu_instance *inst, const unsigned char *buf)
     inst->outputs_dirty = 1;
 }
 
+/* Refuses (logs, returns 0) a pointer that is not one of this instance's live states. */
+static int live_state(fmu_instance *inst, const char *func, const void *p)
+{
+    if (p && is_live(inst, p))
+        return 1;
+    log_error(inst, "%s: %s is not a live FMU state of this %s instance (freed already, "
+              "another instance's, or not an FMU state)", func, p ? "the pointer" : "NULL",
+              inst->model->identifier);
+    return 0;
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     fmu_instance *inst = c;
@@ -705,8 +837,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     if (!FMUstate)
         return log_error(inst, "fmi2GetFMUstate: FMUstate is NULL");
     unsigned char *buf = *FMUstate;
-    if (buf && !snapshot_valid(inst, buf))
-        return log_error(inst, "fmi2GetFMUstate: *FMUstate is not a state of this instance");
+    if (buf && !live_state(inst, "fmi2GetFMUstate", buf))
+        return fmi2Error;
     if (!buf) {
         buf = inst->cb.allocateMemory(1, snapshot_size(inst->model));
         if (!buf)
@@ -726,9 +858,11 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
         return fmi2Error;
     if (!allowed(inst, "fmi2SetFMUstate", ST_ANY_ALIVE))
         return fmi2Error;
-    if (!FMUstate || !snapshot_valid(inst, FMUstate))
-        return log_error(inst, "fmi2SetFMUstate: not a state of a %s instance",
-                         inst->model->identifier);
+    if (!live_state(inst, "fmi2SetFMUstate", FMUstate))
+        return fmi2Error;
+    /* The master may have written into the memory: checked like deserialized bytes. */
+    if (!contents_valid(inst, "fmi2SetFMUstate", FMUstate))
+        return fmi2Error;
     snapshot_read(inst, FMUstate);
     return fmi2OK;
 }
@@ -742,19 +876,18 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
         return log_error(inst, "fmi2FreeFMUstate: FMUstate is NULL");
     if (!*FMUstate)
         return fmi2OK;
-    if (!snapshot_valid(inst, *FMUstate))
-        return log_error(inst, "fmi2FreeFMUstate: not a state of this instance");
-    /* Freed by the instance that allocated it, with its callbacks. */
-    const snapshot_header hd = header_of(*FMUstate);
-    fmu_instance *owner = hd.owner ? hd.owner : inst;
-    untrack(*FMUstate);
-    owner->cb.freeMemory(*FMUstate);
+    if (!live_state(inst, "fmi2FreeFMUstate", *FMUstate))
+        return fmi2Error;
+    untrack(inst, *FMUstate);
+    release(inst, *FMUstate);
     *FMUstate = NULL;
     return fmi2OK;
 }
 
 /* Serialized form: a header that identifies the model build and checks the bytes, then the
- * snapshot with its pointers (model, owner, list links) left out. */
+ * snapshot with its pointers (model, owner, list links) left out.  The check sum only
+ * catches accidental corruption (anyone can recompute it): every field is validated on
+ * the way in (contents_valid). */
 #define SERIAL_MAGIC "FIVEBAR-FMU-STATE-2"
 #define SERIAL_HEADER (sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE + 2 * sizeof(uint64_t))
 
@@ -782,8 +915,10 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
     fmu_instance *inst = c;
     if (!inst)
         return fmi2Error;
-    if (!FMUstate || !snapshot_valid(inst, FMUstate) || !size)
-        return log_error(inst, "fmi2SerializedFMUstateSize: invalid FMU state or size pointer");
+    if (!live_state(inst, "fmi2SerializedFMUstateSize", FMUstate))
+        return fmi2Error;
+    if (!size)
+        return log_error(inst, "fmi2SerializedFMUstateSize: size is NULL");
     *size = SERIAL_HEADER + snapshot_size(inst->model);
     return fmi2OK;
 }
@@ -794,8 +929,10 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     fmu_instance *inst = c;
     if (!inst)
         return fmi2Error;
-    if (!FMUstate || !snapshot_valid(inst, FMUstate) || !serialized)
-        return log_error(inst, "fmi2SerializeFMUstate: invalid FMU state or buffer");
+    if (!live_state(inst, "fmi2SerializeFMUstate", FMUstate))
+        return fmi2Error;
+    if (!serialized)
+        return log_error(inst, "fmi2SerializeFMUstate: the buffer is NULL");
     const size_t need = SERIAL_HEADER + snapshot_size(inst->model);
     if (size < need)
         return log_error(inst, "fmi2SerializeFMUstate: buffer of %zu bytes, %zu needed", size,
@@ -823,49 +960,56 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serialized[],
         return fmi2Error;
     if (!serialized || !FMUstate)
         return log_error(inst, "fmi2DeSerializeFMUstate: NULL argument");
-    const size_t need = SERIAL_HEADER + snapshot_size(inst->model);
+    unsigned char *target = *FMUstate;
+    if (target && !live_state(inst, "fmi2DeSerializeFMUstate", target))
+        return fmi2Error;
+    const size_t n = snapshot_size(inst->model);
+    const size_t need = SERIAL_HEADER + n;
     char guid[FMU_GUID_SIZE];
     fmu_guid(inst->model, guid);
     const unsigned char *in = (const unsigned char *)serialized;
-    uint64_t n = 0, sum = 0;
+    uint64_t n_in = 0, sum = 0;
     if (size >= SERIAL_HEADER) {
-        memcpy(&n, in + sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE, sizeof n);
-        memcpy(&sum, in + sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE + sizeof n, sizeof sum);
+        memcpy(&n_in, in + sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE, sizeof n_in);
+        memcpy(&sum, in + sizeof(SERIAL_MAGIC) + FMU_GUID_SIZE + sizeof n_in, sizeof sum);
     }
     if (size != need || memcmp(in, SERIAL_MAGIC, sizeof(SERIAL_MAGIC)) != 0 ||
-        memcmp(in + sizeof(SERIAL_MAGIC), guid, FMU_GUID_SIZE) != 0 || n != snapshot_size(inst->model))
+        memcmp(in + sizeof(SERIAL_MAGIC), guid, FMU_GUID_SIZE) != 0 || n_in != n)
         return log_error(inst, "fmi2DeSerializeFMUstate: the %zu bytes are not a serialized "
-                         "state of this %s build", size, inst->model->identifier);
-    if (fnv1a_bytes(in + SERIAL_HEADER, (size_t)n) != sum)
+                         "state of this %s build (format tag, GUID or size)", size,
+                         inst->model->identifier);
+    if (fnv1a_bytes(in + SERIAL_HEADER, n) != sum)
         return log_error(inst, "fmi2DeSerializeFMUstate: corrupt state (check sum mismatch)");
     snapshot_header hd;
     memcpy(&hd, in + SERIAL_HEADER, sizeof hd);
+    if (hd.magic != SNAPSHOT_MAGIC)
+        return log_error(inst, "fmi2DeSerializeFMUstate: corrupt state (snapshot tag)");
+    /* Validated in an aligned copy; *FMUstate is only written once all of it passed. */
+    unsigned char *buf = inst->cb.allocateMemory(1, n);
+    if (!buf)
+        return log_error(inst, "fmi2DeSerializeFMUstate: out of memory");
     hd.model = inst->model;
-    {
-        unsigned char probe[sizeof hd];
-        memcpy(probe, &hd, sizeof hd);
-        if (!snapshot_valid(inst, probe))
-            return log_error(inst, "fmi2DeSerializeFMUstate: corrupt state");
-    }
-    unsigned char *buf = *FMUstate;
-    if (buf && !snapshot_valid(inst, buf))
-        return log_error(inst, "fmi2DeSerializeFMUstate: *FMUstate is not a state of this "
-                         "instance");
-    if (!buf) {
-        buf = inst->cb.allocateMemory(1, (size_t)n);
-        if (!buf)
-            return log_error(inst, "fmi2DeSerializeFMUstate: out of memory");
-        memset(buf, 0, sizeof(snapshot_header));
-        track(inst, buf);
-    }
-    /* Into buf, its list links kept. */
-    const snapshot_header links = header_of(buf);
-    hd.owner = links.owner;
-    hd.prev = links.prev;
-    hd.next = links.next;
+    hd.owner = NULL;
+    hd.prev = hd.next = NULL;
     memcpy(buf, &hd, sizeof hd);
-    memcpy(buf + sizeof hd, in + SERIAL_HEADER + sizeof hd, (size_t)n - sizeof hd);
-    *FMUstate = buf;
+    memcpy(buf + sizeof hd, in + SERIAL_HEADER + sizeof hd, n - sizeof hd);
+    if (!contents_valid(inst, "fmi2DeSerializeFMUstate", buf)) {
+        release(inst, buf);
+        return fmi2Error;
+    }
+    if (target) {
+        /* Into the given state, its list links kept. */
+        const snapshot_header links = header_of(target);
+        hd.owner = links.owner;
+        hd.prev = links.prev;
+        hd.next = links.next;
+        memcpy(buf, &hd, sizeof hd);
+        memcpy(target, buf, n);
+        release(inst, buf);
+    } else {
+        track(inst, buf);
+        *FMUstate = buf;
+    }
     return fmi2OK;
 }
 
@@ -931,12 +1075,18 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     if (!isfinite(h) || h <= 0.0)
         return log_error(inst, "fmi2DoStep: communication step size %g at t = %.17g must be "
                          "positive and finite", h, inst->time);
-    if (!isfinite(t) || fabs(t - inst->time) > 1e-9 * fmax(1.0, fabs(inst->time)))
+    /* The communication point must be the FMU's time up to the rounding of a master that
+     * adds its steps up differently: COMM_POINT_ULPS units in the last place of the time
+     * plus COMM_POINT_REL of the step.  Within it, the master's point is the time base: the
+     * step ends exactly at t + h, so that a master's k h never drifts from the FMU's. */
+    const double slack = COMM_POINT_ULPS * DBL_EPSILON * fabs(inst->time) + COMM_POINT_REL * h;
+    if (!isfinite(t) || fabs(t - inst->time) > slack)
         return log_error(inst, "fmi2DoStep: communication point %.17g does not match the "
-                         "FMU's time %.17g", t, inst->time);
-    /* The master's communication point is the time base (it may differ from
-     * the FMU's by rounding): the step ends exactly at t + h. */
+                         "FMU's time %.17g (allowed difference %.3g s)", t, inst->time, slack);
     const double t_end = t + h;
+    if (!(t_end > t))
+        return log_error(inst, "fmi2DoStep: the communication step size %g at t = %.17g is "
+                         "below the resolution of the time (t + h == t)", h, inst->time);
     if (inst->stop_defined &&
         t_end > inst->stop_time + 1e-9 * fmax(1.0, fabs(inst->stop_time)))
         return log_error(inst, "fmi2DoStep: step to t = %.17g goes past the stop time %.17g",

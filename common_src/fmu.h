@@ -78,6 +78,13 @@ typedef struct {
     /* Updates the outputs from the state and the current inputs (also in
      * Initialization Mode, after start()). */
     fmi2Status (*outputs)(fmu_instance *inst);
+    /* Checks the model's plain-data state `data`, read from an FMU state
+     * (fmi2SetFMUstate, fmi2DeSerializeFMUstate), against `fresh`, the state start()
+     * makes from the same parameter values: every part derived from the parameters
+     * (dimensions, counts, tables, tolerances) equal to fresh's, every dynamic value
+     * finite and in range.  Returns 0, or non-zero with the offending field named in
+     * msg.  Required: a started FMU state is refused without it. */
+    int (*check_state)(const void *data, const void *fresh, char *msg, size_t msg_size);
 } fmu_model;
 
 /* Each FMU defines this (read-only) table. */
@@ -89,6 +96,9 @@ void *fmu_data(fmu_instance *inst);         /* the model's plain-data state     
 double fmu_time(const fmu_instance *inst);
 /* 1 when the outputs were computed from the current state, time and inputs. */
 int fmu_outputs_current(const fmu_instance *inst);
+
+/* 1 when the n values are all finite. */
+int fmu_all_finite(const double *x, size_t n);
 
 /* Logs a message through the FMI logger.  Warnings and errors are always
  * passed on; fmi2OK messages only when debug logging is on for `category`

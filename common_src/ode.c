@@ -27,6 +27,12 @@ static const double E1 = 71.0 / 57600.0, E3 = -71.0 / 16695.0, E4 = 71.0 / 1920.
 #define FAC_MIN 0.2
 #define FAC_MAX 5.0
 
+/* A step below UNDERFLOW_ULPS units in the last place of the time is an underflow (it
+ * cannot resolve the time); the last sub-step of a call absorbs a remainder below
+ * SLIVER_ULPS of them (see ode_integrate), which is > 2 UNDERFLOW_ULPS. */
+#define UNDERFLOW_ULPS 16.0
+#define SLIVER_ULPS 64.0
+
 void ode_init(ode_solver *s, int n, double rtol, double atol)
 {
     memset(s, 0, sizeof *s);
@@ -73,10 +79,15 @@ ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void 
         if (s->h_max > 0.0 && h_prop > s->h_max)
             h_prop = s->h_max;
         const double remaining = t_end - *t;
-        /* Land on t_end exactly; avoid a sliver of a step after this one. */
-        const int last = h_prop >= remaining * (1.0 - 1e-12);
+        /* Land on t_end exactly.  The last sub-step absorbs any remainder below
+         * 1e-12 of the remainder plus SLIVER_ULPS units in the last place of the time, so
+         * that a step never leaves a sliver below the underflow limit (UNDERFLOW_ULPS)
+         * behind it; a communication step that is itself below that limit is taken
+         * whole. */
+        const double scale = fmax(fabs(t_end), 1.0);
+        const int last = h_prop >= remaining * (1.0 - 1e-12) - SLIVER_ULPS * DBL_EPSILON * scale;
         const double h = last ? remaining : h_prop;
-        if (h <= 16.0 * DBL_EPSILON * fmax(fabs(*t), 1.0)) {
+        if (!last && h <= UNDERFLOW_ULPS * DBL_EPSILON * fmax(fabs(*t), 1.0)) {
             snprintf(msg, msg_size, "integrator: step size underflow (h = %.3g) at t = %.17g",
                      h, *t);
             s->k1_valid = 0;
@@ -127,7 +138,7 @@ ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void 
              * cause that gets reported. */
             s->n_rejected++;
             s->h = h * FAC_MIN;
-            if (s->h <= 16.0 * DBL_EPSILON * fmax(fabs(tt), 1.0)) {
+            if (s->h <= UNDERFLOW_ULPS * DBL_EPSILON * fmax(fabs(tt), 1.0)) {
                 char cause[256];
                 snprintf(cause, sizeof cause, "%s", msg[0] ? msg : "non-finite state");
                 snprintf(msg, msg_size, "integrator failed at t = %.17g: %s", tt, cause);
@@ -152,10 +163,42 @@ ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void 
             s->h = (last && fac >= 1.0) ? fmax(h_new, h_prop) : h_new;
         } else {
             s->n_rejected++;
+            if (h <= UNDERFLOW_ULPS * DBL_EPSILON * fmax(fabs(tt), 1.0)) {
+                snprintf(msg, msg_size, "integrator: step size underflow (h = %.3g rejected) "
+                         "at t = %.17g", h, tt);
+                s->k1_valid = 0;
+                return ODE_STEP_UNDERFLOW;
+            }
             s->h = h * fmin(1.0, fac);
         }
     }
     return ODE_OK;
+}
+
+int ode_check_state(const ode_solver *s, const ode_solver *fresh, char *msg, size_t msg_size)
+{
+    if (s->n != fresh->n)
+        snprintf(msg, msg_size, "integrator dimension ode.n = %d, the model's is %d", s->n,
+                 fresh->n);
+    else if (s->rtol != fresh->rtol || s->atol != fresh->atol)
+        snprintf(msg, msg_size, "integrator tolerances (%g, %g) are not the parameters rtol, "
+                 "atol = (%g, %g)", s->rtol, s->atol, fresh->rtol, fresh->atol);
+    else if (s->h_max != fresh->h_max || s->max_steps != fresh->max_steps)
+        snprintf(msg, msg_size, "integrator limits h_max = %g, max_steps = %ld are not the "
+                 "model's (%g, %ld)", s->h_max, s->max_steps, fresh->h_max, fresh->max_steps);
+    else if (!(isfinite(s->h) && s->h >= 0.0))
+        snprintf(msg, msg_size, "integrator step proposal ode.h = %g is not finite and >= 0",
+                 s->h);
+    else if (s->n_rhs < 0 || s->n_steps < 0 || s->n_rejected < 0)
+        snprintf(msg, msg_size, "integrator statistics (%ld, %ld, %ld) are negative", s->n_rhs,
+                 s->n_steps, s->n_rejected);
+    else if (s->k1_valid != 0 && s->k1_valid != 1)
+        snprintf(msg, msg_size, "integrator flag k1_valid = %d is not 0 or 1", s->k1_valid);
+    else if (s->k1_valid && !finite_vec(s->k[0], s->n))
+        snprintf(msg, msg_size, "integrator derivative k[0] is not finite");
+    else
+        return 0;
+    return 1;
 }
 
 void ode_statistics(const ode_solver *s, double out[3])

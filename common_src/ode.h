@@ -59,6 +59,11 @@ void ode_init(ode_solver *s, int n, double rtol, double atol);
 typedef enum { ODE_OK = 0, ODE_RHS_FAILED, ODE_STEP_UNDERFLOW, ODE_TOO_MANY_STEPS,
                ODE_NOT_FINITE } ode_status;
 
+/* Checks an integrator read from an FMU state against `fresh`, the one the model's start()
+ * sets up: dimension, tolerances and limits equal, step proposal finite and >= 0,
+ * statistics >= 0, the carried derivative finite.  0, or 1 with the field named in msg. */
+int ode_check_state(const ode_solver *s, const ode_solver *fresh, char *msg, size_t msg_size);
+
 /* Integrates y from *t to t_end (> *t).  On success *t == t_end exactly.  On
  * failure y and *t hold the last accepted point and msg says why and where. */
 ode_status ode_integrate(ode_solver *s, ode_rhs_fn f, ode_step_fn on_step, void *ctx,

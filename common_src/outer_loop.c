@@ -278,3 +278,30 @@ void ol_advance(outer_loop *ol, const double *e, double h)
     }
     ol->started = 1;
 }
+
+int ol_check_state(const outer_loop *ol, const outer_loop *fresh, char *msg, size_t msg_size)
+{
+    const ol_k_realization *k = &ol->k, *kf = &fresh->k;
+    if (ol->mode != fresh->mode || ol->joints != fresh->joints || ol->lambda != fresh->lambda)
+        snprintf(msg, msg_size, "outer loop mode %d, joints %d, lambda %g are not the "
+                 "parameters' (%d, %d, %g)", ol->mode, ol->joints, ol->lambda, fresh->mode,
+                 fresh->joints, fresh->lambda);
+    else if (k->n != kf->n || memcmp(k->A, kf->A, sizeof k->A) != 0 ||
+             memcmp(k->B, kf->B, sizeof k->B) != 0 || memcmp(k->C, kf->C, sizeof k->C) != 0 ||
+             k->D != kf->D)
+        snprintf(msg, msg_size, "the realization of K(s) (order %d) is not that of the "
+                 "parameters Kb, Ka (order %d)", k->n, kf->n);
+    else if (!(isfinite(ol->h_last) && ol->h_last >= 0.0) ||
+             !fmu_all_finite(&ol->w[0][0], sizeof ol->w / sizeof ol->w[0][0]) ||
+             !fmu_all_finite(&ol->Minv[0][0], sizeof ol->Minv / sizeof ol->Minv[0][0]) ||
+             !fmu_all_finite(ol->e_sample, OL_MAX_JOINTS) || !isfinite(ol->e_time))
+        snprintf(msg, msg_size, "the state of K(s) (w, Minv, h_last, last error) is not "
+                 "finite");
+    else if ((ol->started != 0 && ol->started != 1) ||
+             (ol->has_sample != 0 && ol->has_sample != 1))
+        snprintf(msg, msg_size, "outer loop flags started = %d, has_sample = %d are not 0 or "
+                 "1", ol->started, ol->has_sample);
+    else
+        return 0;
+    return 1;
+}

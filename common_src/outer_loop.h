@@ -83,6 +83,11 @@ typedef struct {
 fmi2Status ol_setup(fmu_instance *inst, outer_loop *ol, int mode, int joints, double lambda,
                     const double b[OL_K_COEFFS], const double a[OL_K_COEFFS]);
 
+/* Checks an outer loop read from an FMU state against `fresh`, the one ol_setup made from
+ * the same parameters: mode, joints, lambda and K's realization equal, K's state finite,
+ * flags 0 or 1.  0, or 1 with the field named in msg. */
+int ol_check_state(const outer_loop *ol, const outer_loop *fresh, char *msg, size_t msg_size);
+
 /* 1 when the mode feeds the reference's velocity and acceleration forward. */
 int ol_feeds_forward(const outer_loop *ol);
 

@@ -320,6 +320,26 @@ static fmi2Status controller_do_step(fmu_instance *inst, double t, double h)
     return fmi2OK;
 }
 
+/* An FMU state's controller data against the one start() makes from the same parameters. */
+static int controller_check_state(const void *data, const void *fresh, char *msg,
+                                  size_t msg_size)
+{
+    const controller *c = data, *fr = fresh;
+    if (memcmp(&c->p, &fr->p, sizeof c->p) != 0 || c->Kt != fr->Kt || c->f != fr->f ||
+        c->r != fr->r || c->xc != fr->xc || c->yc != fr->yc || c->i_max != fr->i_max ||
+        c->model_source != fr->model_source)
+        snprintf(msg, msg_size, "the controller's parameters are not those of the variables");
+    else if (c->nodes != fr->nodes ||
+             memcmp(c->table, fr->table, (size_t)fr->nodes * sizeof c->table[0]) != 0)
+        snprintf(msg, msg_size, "the feedforward table (%d nodes) is not that of the "
+                 "parameters (%d nodes)", c->nodes, fr->nodes);
+    else if (c->sat_active != 0 && c->sat_active != 1)
+        snprintf(msg, msg_size, "flag sat_active = %d is not 0 or 1", c->sat_active);
+    else
+        return ol_check_state(&c->ol, &fr->ol, msg, msg_size);
+    return 1;
+}
+
 const fmu_model fmu_model_definition = {
     .identifier = "FiveBarController",
     .version = "0.1.0",
@@ -335,4 +355,5 @@ const fmu_model fmu_model_definition = {
     .start = controller_start,
     .do_step = controller_do_step,
     .outputs = controller_outputs,
+    .check_state = controller_check_state,
 };

@@ -283,6 +283,28 @@ static fmi2Status plant_outputs(fmu_instance *inst)
     return fmi2OK;
 }
 
+/* An FMU state's plant data against the one start() makes from the same parameters. */
+static int plant_check_state(const void *data, const void *fresh, char *msg, size_t msg_size)
+{
+    const plant *pl = data, *fr = fresh;
+    if (memcmp(&pl->p, &fr->p, sizeof pl->p) != 0 || pl->Kt != fr->Kt ||
+        pl->lambda_c != fr->lambda_c)
+        snprintf(msg, msg_size, "the mechanism's parameters are not those of the variables");
+    else if (!fmu_all_finite(pl->y, 12) || !fmu_all_finite(pl->tau, 2))
+        snprintf(msg, msg_size, "the plant state (q, dq) or torque is not finite");
+    else if (ode_check_state(&pl->ode, &fr->ode, msg, msg_size))
+        return 1;
+    else if ((pl->near_type2 != 0 && pl->near_type2 != 1) ||
+             (pl->phi_warned != 0 && pl->phi_warned != 1) || pl->type2_warnings < 0 ||
+             !isfinite(pl->type2_t) || !isfinite(pl->type2_measure) ||
+             !isfinite(pl->type2_cond))
+        snprintf(msg, msg_size, "the singularity watch (near_type2, phi_warned, last "
+                 "warning) is not a valid state");
+    else
+        return 0;
+    return 1;
+}
+
 const fmu_model fmu_model_definition = {
     .identifier = "FiveBarPlant",
     .version = "0.1.0",
@@ -297,4 +319,5 @@ const fmu_model fmu_model_definition = {
     .start = plant_start,
     .do_step = plant_do_step,
     .outputs = plant_outputs,
+    .check_state = plant_check_state,
 };

@@ -184,6 +184,21 @@ static fmi2Status controller_do_step(fmu_instance *inst, double t, double h)
     return fmi2OK;
 }
 
+/* An FMU state's controller data against the one start() makes from the same parameters. */
+static int controller_check_state(const void *data, const void *fresh, char *msg,
+                                  size_t msg_size)
+{
+    const controller *c = data, *fr = fresh;
+    if (memcmp(&c->p, &fr->p, sizeof c->p) != 0 ||
+        memcmp(c->offset, fr->offset, sizeof c->offset) != 0 ||
+        memcmp(c->amplitude, fr->amplitude, sizeof c->amplitude) != 0 || c->f != fr->f ||
+        c->model_source != fr->model_source) {
+        snprintf(msg, msg_size, "the controller's parameters are not those of the variables");
+        return 1;
+    }
+    return ol_check_state(&c->ol, &fr->ol, msg, msg_size);
+}
+
 const fmu_model fmu_model_definition = {
     .identifier = "RRRSerialController",
     .version = "0.1.0",
@@ -199,4 +214,5 @@ const fmu_model fmu_model_definition = {
     .start = controller_start,
     .do_step = controller_do_step,
     .outputs = controller_outputs,
+    .check_state = controller_check_state,
 };

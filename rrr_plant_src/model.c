@@ -154,6 +154,19 @@ static fmi2Status plant_outputs(fmu_instance *inst)
     return fmi2OK;
 }
 
+/* An FMU state's plant data against the one start() makes from the same parameters. */
+static int plant_check_state(const void *data, const void *fresh, char *msg, size_t msg_size)
+{
+    const plant *pl = data, *fr = fresh;
+    if (memcmp(&pl->p, &fr->p, sizeof pl->p) != 0)
+        snprintf(msg, msg_size, "the arm's parameters are not those of the variables");
+    else if (!fmu_all_finite(pl->y, 6) || !fmu_all_finite(pl->tau, 3))
+        snprintf(msg, msg_size, "the plant state (q, dq) or torque is not finite");
+    else
+        return ode_check_state(&pl->ode, &fr->ode, msg, msg_size);
+    return 1;
+}
+
 const fmu_model fmu_model_definition = {
     .identifier = "RRRSerialPlant",
     .version = "0.1.0",
@@ -168,4 +181,5 @@ const fmu_model fmu_model_definition = {
     .start = plant_start,
     .do_step = plant_do_step,
     .outputs = plant_outputs,
+    .check_state = plant_check_state,
 };

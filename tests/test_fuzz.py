@@ -68,7 +68,13 @@ class Model:
 
 
 def tolerance(t: float) -> float:
+    """The stop-time tolerance of fmi2DoStep."""
     return 1e-9 * max(1.0, abs(t))
+
+
+def comm_tolerance(t: float, h: float) -> float:
+    """|communication point - time| allowed by fmi2DoStep: 8 ulps of t plus 1e-9 h."""
+    return 8.0 * 2.0**-52 * abs(t) + 1e-9 * h
 
 
 class Fuzzer:
@@ -189,10 +195,14 @@ class Fuzzer:
         defined = self.draw(st.booleans(), "stop defined")
         stop = self.choice([start + 1.0, start + 0.01, start, start - 1.0, math.nan, math.inf],
                            "stop")
+        tol_defined = self.draw(st.booleans(), "tolerance defined")
+        tol = self.choice([1e-6, 1e-6, 0.0, -1e-6, 1.5, math.nan, math.inf], "tolerance")
         legal = (self.m.state == "instantiated" and math.isfinite(start) and
-                 (not defined or (math.isfinite(stop) and stop >= start)))
+                 (not defined or (math.isfinite(stop) and stop >= start)) and
+                 (not tol_defined or 0.0 < tol < 1.0))
         st_ = self.call("fmi2SetupExperiment", "ok" if legal else "illegal",
-                        self.lib.fmi2SetupExperiment, 0, 0.0, start, int(defined), stop)
+                        self.lib.fmi2SetupExperiment, int(tol_defined), tol, start,
+                        int(defined), stop)
         if legal and st_ <= WARNING:
             self.m.time, self.m.stop = start, (stop if defined else None)
 
@@ -219,14 +229,16 @@ class Fuzzer:
         self.m = Model()
 
     def op_step(self):
-        kind = self.choice(["now", "now", "now", "now", "near", "ahead", "behind", "nan", "inf"])
-        t = {"now": self.m.time, "near": self.m.time + 0.5 * tolerance(self.m.time),
-             "ahead": self.m.time + 1e-3, "behind": self.m.time - 2e-3, "nan": math.nan,
-             "inf": math.inf}[kind]
-        h = self.choice([1e-3, 1e-3, 1e-3, 2.5e-3, 1e-2, 1e-5, 0.0, -1e-3, math.nan, math.inf,
-                         -math.inf], "h")
+        kind = self.choice(["now", "now", "now", "now", "near", "off", "ahead", "behind",
+                            "nan", "inf"])
+        h = self.choice([1e-3, 1e-3, 1e-3, 2.5e-3, 1e-2, 1e-5, 1e-15, 0.0, -1e-3, math.nan,
+                         math.inf, -math.inf], "h")
+        slack = comm_tolerance(self.m.time, h) if math.isfinite(h) and h > 0 else 0.0
+        t = {"now": self.m.time, "near": self.m.time + 0.5 * slack,
+             "off": self.m.time + 3.0 * slack + 1e-300, "ahead": self.m.time + 1e-3,
+             "behind": self.m.time - 2e-3, "nan": math.nan, "inf": math.inf}[kind]
         legal = (self.m.state == "stepComplete" and math.isfinite(h) and h > 0 and
-                 math.isfinite(t) and abs(t - self.m.time) <= tolerance(self.m.time) and
+                 math.isfinite(t) and abs(t - self.m.time) <= slack and t + h > t and
                  (self.m.stop is None or t + h <= self.m.stop + tolerance(self.m.stop)))
         if self.call("fmi2DoStep", "maybe" if legal else "illegal", self.lib.fmi2DoStep,
                      t, h, 1) <= WARNING and legal:

@@ -1,0 +1,296 @@
+"""The adversary's reproductions of issue 21, each now refused or handled (raw FMI calls
+through ctypes; ``make sanitize`` runs this file on the ASan/UBSan build).
+
+Before the fixes: a crafted serialized state (integrator dimension 100000, a controller's
+joint count 100000, time NaN; check sum recomputed) was accepted and the next fmi2DoStep
+crashed; a communication step of the carried proposal + 4 eps t left a sub-step below the
+underflow limit and killed the plant; a 1e-15 s step did the same; freeing a state twice
+aborted the process; a communication point 0.9 ms off at t = 1e6 was accepted; at t = 1e17
+a step of 1 s returned OK without advancing; a NaN tolerance was ignored.
+"""
+
+from __future__ import annotations
+
+import ctypes as ct
+import math
+import struct
+
+import pytest
+from fmi2ctypes import ERROR, OK, WARNING, Instance, library
+from fmu_state_layout import (
+    STARTED,
+    STATE,
+    TIME,
+    ode_h,
+    ode_offset,
+    outer_loop_offset,
+    put,
+    values_offset,
+)
+
+EPS = 2.0**-52
+H = 1e-3
+
+
+@pytest.fixture(scope="module")
+def libs(plant_fmu, controller_fmu, rrr_plant_fmu, rrr_controller_fmu):
+    return {"plant": library(str(plant_fmu)), "controller": library(str(controller_fmu)),
+            "rrr_plant": library(str(rrr_plant_fmu)),
+            "rrr_controller": library(str(rrr_controller_fmu))}
+
+
+PLANTS = {"plant": 12, "rrr_plant": 6}          # integrator dimension
+CONTROLLERS = {"controller": 2, "rrr_controller": 3}  # joints of the outer loop
+# Inputs that keep each FMU in its operating range while it is stepped.
+INPUTS = {"controller": {"theta11": 0.5375391526183004, "theta21": 0.5375391526183004}}
+
+
+def started(lib, t0: float = 0.0, steps: int = 3) -> Instance:
+    inst = Instance(lib, "adversary")
+    assert inst.lib.fmi2SetupExperiment(inst.c, 0, 0.0, t0, 0, 0.0) == OK
+    assert inst.set_values(INPUTS.get(_name(lib), {})) == OK
+    assert lib.fmi2EnterInitializationMode(inst.c) == OK
+    assert lib.fmi2ExitInitializationMode(inst.c) <= WARNING, inst.errors()
+    t = t0
+    for _ in range(steps):
+        assert inst.do_step(t, H) <= WARNING, inst.errors()
+        t += H
+    inst.t = t
+    return inst
+
+
+def _name(lib) -> str:
+    return {"FiveBarPlant": "plant", "FiveBarController": "controller",
+            "RRRSerialPlant": "rrr_plant", "RRRSerialController": "rrr_controller"}[
+        lib.identifier]
+
+
+def refused(inst: Instance, blob: bytes, *words: str) -> None:
+    """fmi2DeSerializeFMUstate refuses blob with fmi2Error, a message with the words, and
+    the instance is unchanged (it still steps on)."""
+    before = inst.snapshot()
+    n = len(inst.messages)
+    s = ct.c_void_p()
+    assert inst.lib.fmi2DeSerializeFMUstate(inst.c, blob, len(blob), ct.byref(s)) == ERROR
+    assert s.value is None
+    text = " ".join(m for _, _, m in inst.messages[n:])
+    for w in words:
+        assert w in text, text
+    assert inst.snapshot() == before
+    assert inst.do_step(inst.t, H) <= WARNING, inst.errors()
+    inst.t += H
+
+
+def ode_at(inst: Instance, blob: bytes, n: int) -> int:
+    lib = inst.lib
+    return ode_offset(blob, lib.nvars, n, float(lib.variables["rtol"].start),
+                      float(lib.variables["atol"].start))
+
+
+# ------------------------------------------------------------------ 1. crafted states
+@pytest.mark.parametrize("which", list(PLANTS))
+def test_crafted_integrator_dimension_is_refused(libs, which):
+    """ode.n 12 -> 100000 (the five-bar), 6 -> 100000 (RRR), also 0 and -1, check sum
+    recomputed: fmi2Error naming the field (before: OK, then SIGSEGV in fmi2DoStep)."""
+    inst = started(libs[which])
+    blob = inst.snapshot()
+    at = ode_at(inst, blob, PLANTS[which])
+    for n in (100000, PLANTS[which] + 1, 0, -1):
+        refused(inst, put(blob, at, "<i", n), "integrator dimension", f"ode.n = {n}")
+    refused(inst, put(blob, at + 24, "<d", math.nan), "ode.h")  # the step proposal
+    refused(inst, put(blob, at + 8, "<d", 1e-3), "tolerances")  # rtol of the integrator
+    inst.free()
+
+
+@pytest.mark.parametrize("which", ["plant", "controller", "rrr_plant", "rrr_controller"])
+def test_crafted_header_is_refused(libs, which):
+    """time NaN/inf (before: accepted, then any communication point was taken), an unknown
+    FMI state tag, started = 7, a parameter out of its declared range, a NaN input."""
+    lib = libs[which]
+    inst = started(lib)
+    blob = inst.snapshot()
+    hd = values_offset() - 72
+    refused(inst, put(blob, hd + TIME, "<d", math.nan), "time = nan")
+    refused(inst, put(blob, hd + TIME, "<d", math.inf), "time = inf")
+    refused(inst, put(blob, hd + STATE, "<i", 1 << 9), "FMI state tag")
+    refused(inst, put(blob, hd + STARTED, "<i", 7), "started = 7")
+    par = next(v for v in lib.md.modelVariables if v.causality == "parameter" and
+               v.type == "Real" and v.max is not None)
+    refused(inst, put(blob, values_offset() + 8 * par.valueReference, "<d",
+                      float(par.max) * 2 + 1), par.name, "out of its range")
+    inp = next(v for v in lib.md.modelVariables if v.causality == "input")
+    refused(inst, put(blob, values_offset() + 8 * inp.valueReference, "<d", math.nan),
+            inp.name, "not finite")
+    inst.free()
+
+
+@pytest.mark.parametrize("which", list(CONTROLLERS))
+def test_crafted_controller_counts_are_refused(libs, which):
+    """The outer loop's joint count (2 in the five-bar controller, 3 in the RRR one) and K's
+    order set to 100000, check sum recomputed: fmi2Error (before: SIGSEGV at the next
+    step); the five-bar controller's feedforward node count too."""
+    lib = libs[which]
+    inst = started(lib)
+    blob = inst.snapshot()
+    mode = int(lib.variables["outer_loop"].start)
+    lam = float(lib.variables["lambda"].start)
+    at = outer_loop_offset(blob, lib.nvars, mode, CONTROLLERS[which], lam)
+    refused(inst, put(blob, at + 4, "<i", 100000), "joints 100000")
+    refused(inst, put(blob, at + 16, "<i", 100000), "realization of K(s)")
+    refused(inst, put(blob, at, "<i", 99), "mode 99")
+    if which == "controller":
+        nodes = int(lib.variables["ff_nodes"].start)
+        # int sat_active, int nodes after the outer loop, just before the table
+        nodes_at = next(i for i in range(at, len(blob) - 8, 4)
+                        if blob[i:i + 8] == struct.pack("<ii", 0, nodes))
+        refused(inst, put(blob, nodes_at + 4, "<i", 100000), "feedforward table")
+    inst.free()
+
+
+@pytest.mark.parametrize("which", ["plant", "controller", "rrr_plant", "rrr_controller"])
+def test_set_fmu_state_validates_memory_written_by_the_master(libs, which):
+    """fmi2SetFMUstate checks the state's contents too: a master that writes time = NaN
+    into the opaque memory of a live state gets fmi2Error, the instance unchanged."""
+    lib = libs[which]
+    inst = started(lib)
+    st, s = inst.get_state()
+    assert st == OK
+    before = inst.snapshot()
+    ct.memmove(s.value + 48, struct.pack("<d", math.nan), 8)
+    assert lib.fmi2SetFMUstate(inst.c, s) == ERROR
+    assert "time = nan" in inst.errors()[-1]
+    assert inst.snapshot() == before
+    assert lib.fmi2FreeFMUstate(inst.c, ct.byref(s)) == OK
+    inst.free()
+    assert not inst.outstanding
+
+
+def test_valid_state_still_round_trips(libs):
+    """The validation accepts what the FMU wrote: a deserialized state set into a fresh
+    instance continues bit for bit (the fuller check is tests/test_determinism.py)."""
+    for lib in libs.values():
+        a = started(lib)
+        blob = a.snapshot()
+        b = Instance(lib, "fresh")
+        s = ct.c_void_p()
+        assert lib.fmi2DeSerializeFMUstate(b.c, blob, len(blob), ct.byref(s)) == OK, \
+            b.errors()
+        assert lib.fmi2SetFMUstate(b.c, s) == OK, b.errors()
+        assert lib.fmi2FreeFMUstate(b.c, ct.byref(s)) == OK
+        for inst in (a, b):
+            assert inst.do_step(a.t, H) <= WARNING
+        assert a.snapshot() == b.snapshot()
+        a.free()
+        b.free()
+
+
+# ----------------------------------------------------- 3. double free, stale pointers
+@pytest.mark.parametrize("which", ["plant", "controller", "rrr_plant", "rrr_controller"])
+def test_double_free_and_stale_pointers_are_refused(libs, which):
+    """A state freed twice, used after its free, or another instance's: fmi2Error with a
+    message, never a crash (before: glibc "double free or corruption" in the controller,
+    heap-use-after-free under ASan in all four)."""
+    lib = libs[which]
+    a, b = started(lib), started(lib)
+    st, s = a.get_state()
+    assert st == OK
+    stale = ct.c_void_p(s.value)
+    assert lib.fmi2FreeFMUstate(a.c, ct.byref(s)) == OK and s.value is None
+    for fn, args in (("fmi2FreeFMUstate", (ct.byref(stale),)), ("fmi2SetFMUstate", (stale,)),
+                     ("fmi2SerializedFMUstateSize", (stale, ct.byref(ct.c_size_t()))),
+                     ("fmi2SerializeFMUstate", (stale, ct.create_string_buffer(64), 64)),
+                     ("fmi2GetFMUstate", (ct.byref(stale),))):
+        n = len(a.messages)
+        assert getattr(lib, fn)(a.c, *args) == ERROR, fn
+        assert "not a live FMU state" in a.messages[n][2]
+    # another instance's live state
+    st, s = a.get_state()
+    assert lib.fmi2SetFMUstate(b.c, s) == ERROR
+    assert lib.fmi2FreeFMUstate(b.c, ct.byref(s)) == ERROR and s.value is not None
+    assert lib.fmi2FreeFMUstate(a.c, ct.byref(s)) == OK
+    for inst in (a, b):
+        inst.free()
+        assert not inst.outstanding
+
+
+# --------------------------------------------------------------- 2. sliver sub-steps
+@pytest.mark.parametrize("which", list(PLANTS))
+@pytest.mark.parametrize("t0", [1.0, 10.0, 1e3, 1e6])
+def test_no_sliver_after_the_carried_proposal(libs, which, t0):
+    """A communication step equal to the integrator's carried proposal plus 4 eps t (read
+    from the serialized state, as the adversary did), 4 trials: each integrates in one
+    sub-step and the instance steps on (before: "step size underflow (h = 8.88e-16)" at
+    t = 1 and 10, 2 of 4 trials, the instance in Error for good)."""
+    lib = libs[which]
+    inst = started(lib, t0, steps=5)
+    vr = [lib.vr("n_steps"), lib.vr("n_rejected")]
+    for _ in range(4):
+        blob = inst.snapshot()
+        h_prop = ode_h(blob, ode_at(inst, blob, PLANTS[which]))
+        assert 0.0 < h_prop < 1.0
+        h = h_prop + 4 * EPS * inst.t
+        assert inst.t + h > inst.t + h_prop  # the sliver exists in floating point
+        _, (s0, r0) = inst.get_real(vr)
+        assert inst.do_step(inst.t, h) <= WARNING, inst.errors()
+        inst.t += h
+        _, (s1, r1) = inst.get_real(vr)
+        assert r1 > r0 or s1 - s0 == 1, "the remainder was taken as a second sub-step"
+        assert inst.do_step(inst.t, H) <= WARNING, inst.errors()
+        inst.t += H
+    inst.free()
+
+
+@pytest.mark.parametrize("which", list(PLANTS))
+@pytest.mark.parametrize("t0", [0.0, 1.0, 1e3])
+def test_tiny_communication_steps_integrate(libs, which, t0):
+    """1e-15 s (and 1e-300 s at t = 0) steps integrate, the time advances and the instance
+    steps on at 1 ms, its state continuous (before: "step size underflow", Error for
+    good)."""
+    lib = libs[which]
+    inst = started(lib, t0)
+    outs = [v.valueReference for v in lib.md.modelVariables if v.causality == "output"][:6]
+    _, before = inst.get_real(outs)
+    for h in (1e-15,) + ((1e-300,) if t0 == 0.0 else ()):
+        if inst.t + h == inst.t:
+            continue
+        assert inst.do_step(inst.t, h) == OK, inst.errors()
+        inst.t += h
+        st, t_now = OK, ct.c_double()
+        assert lib.fmi2GetRealStatus(inst.c, 2, ct.byref(t_now)) == st
+        assert t_now.value == inst.t
+    _, after = inst.get_real(outs)
+    assert max(abs(a - b) for a, b in zip(after, before, strict=True)) < 1e-9
+    assert inst.do_step(inst.t, H) <= WARNING, inst.errors()
+    inst.free()
+
+
+# -------------------------------------------------------- 4. communication points
+def test_loose_communication_points_are_refused(libs):
+    """At t = 1e6 a point 0.9 ms ahead with h = 1 ms is refused (before: OK and the time
+    jumped by 1.9 ms); a point a few ULPs off is taken; at t = 1e17, h = 1 (t + h == t) is
+    refused (before: OK, the time never advanced)."""
+    for lib in libs.values():
+        inst = started(lib, 1e6)
+        n = len(inst.messages)
+        assert inst.do_step(inst.t + 0.9e-3, H) == ERROR
+        assert "does not match the FMU's time" in inst.messages[n][2]
+        assert inst.do_step(inst.t + 4 * EPS * inst.t, H) <= WARNING  # rounding: taken
+        inst.t += 4 * EPS * inst.t + H
+        assert inst.do_step(inst.t + 4e-9, H) == ERROR  # beyond 8 ulps (1.8e-9) + 1e-9 h
+        inst.free()
+        inst = started(lib, 1e17, steps=0)
+        assert inst.do_step(1e17, 1.0) == ERROR
+        assert "t + h == t" in inst.errors()[-1]
+        inst.free()
+
+
+@pytest.mark.parametrize("tol", [-1e-6, 0.0, math.nan, math.inf, 1.0])
+def test_bad_tolerance_is_refused(libs, tol):
+    """toleranceDefined with a tolerance that is not in (0, 1): fmi2Error (before: ignored);
+    a valid one is accepted."""
+    for lib in libs.values():
+        inst = Instance(lib, "tol")
+        assert lib.fmi2SetupExperiment(inst.c, 1, tol, 0.0, 0, 0.0) == ERROR
+        assert "tolerance" in inst.errors()[-1]
+        assert lib.fmi2SetupExperiment(inst.c, 1, 1e-6, 0.0, 0, 0.0) == OK
+        inst.free()
