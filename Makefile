@@ -213,7 +213,8 @@ SAN_ENV     = LD_PRELOAD="$$($(CC) -print-file-name=libasan.so) $$($(CC) -print-
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 FIVEBAR_FMU_DIR=$(abspath $(SAN_BUILD)/fmus)
 SAN_TESTS  := tests/test_plant_fmu.py tests/test_controller_fmu.py tests/test_fuzz.py \
 	tests/test_bad_inputs.py tests/test_concurrency.py tests/test_determinism.py \
-	tests/test_memory.py tests/test_rrr_plant.py tests/test_rrr_controller.py
+	tests/test_memory.py tests/test_rrr_plant.py tests/test_rrr_controller.py \
+	tests/test_adversary.py
 
 define san_rules
 $(SAN_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB): $$($(1)_SRC) $(HEADERS)
@@ -240,9 +241,38 @@ $(SAN_BUILD)/fmu_check: tests/native/fmu_check.c bench/fmu_dlopen.h bench/host_u
 
 sanitize-fmus: $(addprefix $(SAN_BUILD)/,$(FMUS)) $(SAN_BUILD)/fmu_check
 
-sanitize: fmus sanitize-fmus
+# ThreadSanitizer (issue 21): the four FMU binaries and the native check harness built with
+# -fsanitize=thread into build/tsan/; tools/tsan_check.py runs the harness with 4 closed
+# loops of separate instances in 4 threads at once (five-bar, then RRR): 0 reports, each
+# loop bit-identical to the first run.  (One instance stepped from two threads at once is
+# illegal in FMI and not supported: README, "Threads".)
+TSAN_BUILD  := $(BUILD)/tsan
+TSAN_CFLAGS := -std=c11 $(WARN) -O1 -g -fsanitize=thread -fno-omit-frame-pointer \
+	-Icommon_src -I$(BUILD)/fmi-headers
+define tsan_rules
+$(TSAN_BUILD)/$(1).$(SHLIB): $$($(1)_SRC) $(HEADERS)
+	mkdir -p $$(dir $$@)
+	$(CC) $(TSAN_CFLAGS) -fPIC -fvisibility=hidden -shared $$($(1)_SRC) $(LDLIBS) -o $$@
+endef
+$(eval $(call tsan_rules,FiveBarPlant))
+$(eval $(call tsan_rules,FiveBarController))
+$(eval $(call tsan_rules,RRRSerialPlant))
+$(eval $(call tsan_rules,RRRSerialController))
+
+$(TSAN_BUILD)/fmu_check: tests/native/fmu_check.c bench/fmu_dlopen.h bench/host_util.h $(BUILD)/fmi-headers/.stamp
+	mkdir -p $(dir $@)
+	$(CC) $(TSAN_CFLAGS) -Ibench tests/native/fmu_check.c -ldl -pthread $(LDLIBS) -o $@
+
+tsan-fmus: $(addprefix $(TSAN_BUILD)/,$(addsuffix .$(SHLIB),FiveBarPlant FiveBarController \
+	RRRSerialPlant RRRSerialController)) $(TSAN_BUILD)/fmu_check
+
+tsan: fmus tsan-fmus
+	$(PY) tools/tsan_check.py --build $(TSAN_BUILD)
+
+sanitize: fmus sanitize-fmus tsan-fmus
 	$(SAN_ENV) FIVEBAR_FMU_CHECK=$(abspath $(SAN_BUILD)/fmu_check) \
 		$(PY) -m pytest -q -p no:cacheprovider $(SAN_TESTS)
+	$(PY) tools/tsan_check.py --build $(TSAN_BUILD)
 
 # make valgrind: a closed loop of 10 simulated seconds (and state round trips, illegal
 # calls, reset) under valgrind memcheck: 0 errors, 0 bytes lost after fmi2FreeInstance.
@@ -250,10 +280,16 @@ valgrind: fmus $(BUILD)/fmu_check
 	$(PY) -m pytest -q -p no:cacheprovider tests/test_memory.py
 
 # make fuzz: the fuzzed FMI call sequences of tests/test_fuzz.py with many more examples
-# (FUZZ_EXAMPLES per FMU and property; CI runs 200).
+# (FUZZ_EXAMPLES per FMU and property; CI runs 200), then the structure-aware FMU-state
+# fuzzer on the ASan/UBSan build (FUZZ_STATE_CASES per FMU, 4 FMUs: 10^5 cases; CI runs
+# 1000 per FMU in `make test` and `make sanitize`).
 FUZZ_EXAMPLES ?= 20000
-fuzz: fmus
-	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider tests/test_fuzz.py -s
+FUZZ_STATE_CASES ?= 25000
+fuzz: fmus sanitize-fmus
+	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider \
+		tests/test_fuzz.py -s -k "not structure_aware"
+	$(SAN_ENV) FUZZ_STATE_CASES=$(FUZZ_STATE_CASES) $(PY) -m pytest -q -p no:cacheprovider \
+		tests/test_fuzz.py -s -k structure_aware
 
 # make bad-inputs: regenerate docs/bad_inputs.md (the bad-input specification).
 bad-inputs: fmus
@@ -265,4 +301,4 @@ SOAK_SECONDS ?= 3600
 soak: fmus
 	$(PY) tools/soak.py --seconds $(SOAK_SECONDS) --out results/soak
 
-.PHONY: sanitize sanitize-fmus valgrind fuzz bad-inputs soak
+.PHONY: sanitize sanitize-fmus tsan tsan-fmus valgrind fuzz bad-inputs soak

@@ -763,8 +763,11 @@ static int contents_valid(fmu_instance *inst, const char *func, const unsigned c
     const int s = hd.state;
     char msg[MSG_SIZE - 96];
     msg[0] = '\0';
-    if (!(s == ST_INSTANTIATED || s == ST_INIT || s == ST_STEP_COMPLETE ||
-          s == ST_STEP_FAILED || s == ST_TERMINATED || s == ST_ERROR))
+    if (hd.magic != SNAPSHOT_MAGIC)
+        snprintf(msg, sizeof msg, "snapshot tag %#x is not %#x", (unsigned)hd.magic,
+                 (unsigned)SNAPSHOT_MAGIC);
+    else if (!(s == ST_INSTANTIATED || s == ST_INIT || s == ST_STEP_COMPLETE ||
+               s == ST_STEP_FAILED || s == ST_TERMINATED || s == ST_ERROR))
         snprintf(msg, sizeof msg, "FMI state tag %d is not a state of the FMI state machine",
                  s);
     else if ((hd.started != 0 && hd.started != 1) ||
@@ -982,8 +985,6 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serialized[],
         return log_error(inst, "fmi2DeSerializeFMUstate: corrupt state (check sum mismatch)");
     snapshot_header hd;
     memcpy(&hd, in + SERIAL_HEADER, sizeof hd);
-    if (hd.magic != SNAPSHOT_MAGIC)
-        return log_error(inst, "fmi2DeSerializeFMUstate: corrupt state (snapshot tag)");
     /* Validated in an aligned copy; *FMUstate is only written once all of it passed. */
     unsigned char *buf = inst->cb.allocateMemory(1, n);
     if (!buf)

@@ -3,7 +3,7 @@
  * for valgrind memcheck (`make valgrind`) and the sanitizer build (`make sanitize`).
  *
  * usage: fmu_check PLANT.so PLANT_GUID CTRL.so CTRL_GUID
- *        VR_MEAS_PLANT VR_CMD_PLANT VR_MEAS_CTRL VR_CMD_CTRL [SECONDS]
+ *        VR_MEAS_PLANT VR_CMD_PLANT VR_MEAS_CTRL VR_CMD_CTRL [SECONDS [THREADS]]
  * (comma-separated value references of the measured outputs and the commands: the
  * five-bar or the RRR arm)
  *
@@ -16,12 +16,18 @@
  *   3. a few illegal calls (step size -1, an unknown value reference, a NaN input, a call
  *      in the wrong state): each must return fmi2Error and log a message;
  *   4. fmi2Reset and 0.1 s again: bit-identical to the first 0.1 s;
- *   5. frees the FMU states and the instances, and checks with a counting allocator that
+ *   5. with THREADS (a 10th argument), THREADS more closed loops, each with its own two
+ *      instances, in as many threads at once over the same SECONDS: each must end
+ *      bit-identical to the first run (the ThreadSanitizer run of `make sanitize`; separate
+ *      instances share nothing; one instance must never be stepped from two threads);
+ *   6. frees the FMU states and the instances, and checks with a counting allocator that
  *      every byte the FMUs allocated was given back, then dlcloses both libraries.
  * Exit status 0 when every check holds; it prints one summary line.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -31,7 +37,8 @@
 #include "fmu_dlopen.h"
 #include "host_util.h"
 
-static long n_alloc, n_outstanding, n_errors_logged, n_warnings_logged;
+/* Atomic: the threads of step 5 allocate and log at once. */
+static atomic_long n_alloc, n_outstanding, n_errors_logged, n_warnings_logged;
 
 /* Allocations are counted: every block the FMUs take must come back. */
 static void *counting_calloc(size_t n, size_t size)
@@ -65,7 +72,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
         fprintf(stderr, "[%d] %s: %s\n", (int)status, name, message);
 }
 
-static int failures;
+static atomic_int failures;
 
 #define CHECK(cond, ...)                                                                   \
     do {                                                                                   \
@@ -140,6 +147,40 @@ static fmi2FMUstate round_trip(fmu_api *A, fmi2Component c, fmi2FMUstate s)
     return out;
 }
 
+/* Step 5: one closed loop with its own instances, in its own thread. */
+typedef struct {
+    loop L;
+    long n;
+    double h;
+    const char *guid_p, *guid_c;
+    const meas_t *expected;
+    int shared; /* the illegal case: all threads step one pair of instances (L) */
+    int ok;
+} thread_job;
+
+static void *thread_loop(void *arg)
+{
+    thread_job *j = arg;
+    loop *L = &j->L;
+    const fmi2CallbackFunctions cb = {logger, counting_calloc, counting_free, NULL, NULL};
+    meas_t m = {0};
+    if (j->shared) {
+        run(L, 0, j->n, j->h, m); /* statuses and values meaningless: races */
+        return NULL;
+    }
+    L->p = L->P->instantiate("plant", fmi2CoSimulation, j->guid_p, "", &cb, fmi2False,
+                             fmi2False);
+    L->c = L->C->instantiate("controller", fmi2CoSimulation, j->guid_c, "", &cb, fmi2False,
+                             fmi2False);
+    j->ok = L->p && L->c && initialize(L) == 0 && run(L, 0, j->n, j->h, m) == 0 &&
+            memcmp(m, *j->expected, sizeof m) == 0;
+    if (L->p)
+        L->P->free_instance(L->p);
+    if (L->c)
+        L->C->free_instance(L->c);
+    return NULL;
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 9) {
@@ -203,18 +244,52 @@ int main(int argc, char **argv)
     CHECK(run(&L, 0, early, h, m_reset) == 0, "closed loop after reset failed");
     CHECK(memcmp(m_early, m_reset, sizeof m_early) == 0,
           "after fmi2Reset first output %.17g, fresh %.17g", m_reset[0], m_early[0]);
-    /* 5. Free everything; every allocation must have been returned. */
+    /* 5. Separate closed loops in threads at once: each bit-identical to the first run. */
+    /* A negative THREADS: |THREADS| threads step the same two instances at once, which FMI
+     * forbids; only to show that ThreadSanitizer sees those races (tools/tsan_check.py). */
+    int threads = argc > 10 ? atoi(argv[10]) : 0;
+    const int shared = threads < 0;
+    if (shared) {
+        threads = -threads;
+        CHECK(P.reset(L.p) == fmi2OK && C.reset(L.c) == fmi2OK && initialize(&L) == 0,
+              "initialization for the shared threads failed");
+    }
+    if (threads > 0) {
+        thread_job *jobs = calloc((size_t)threads, sizeof *jobs);
+        pthread_t *ids = calloc((size_t)threads, sizeof *ids);
+        CHECK(jobs && ids, "out of memory");
+        for (int i = 0; jobs && ids && i < threads; ++i) {
+            jobs[i].L = L;
+            jobs[i].n = n;
+            jobs[i].h = h;
+            jobs[i].guid_p = argv[2];
+            jobs[i].guid_c = argv[4];
+            jobs[i].expected = (const meas_t *)&m_end;
+            jobs[i].shared = shared;
+            CHECK(pthread_create(&ids[i], NULL, thread_loop, &jobs[i]) == 0,
+                  "pthread_create failed");
+        }
+        for (int i = 0; jobs && ids && i < threads; ++i) {
+            pthread_join(ids[i], NULL);
+            CHECK(shared || jobs[i].ok, "closed loop in thread %d failed or differs from the first run",
+                  i);
+        }
+        free(jobs);
+        free(ids);
+    }
+    /* 6. Free everything; every allocation must have been returned. */
     CHECK(P.free_state(L.p, &sp) == fmi2OK && P.free_state(L.p, &dp) == fmi2OK &&
           C.free_state(L.c, &sc) == fmi2OK && C.free_state(L.c, &dc) == fmi2OK,
           "fmi2FreeFMUstate failed");
     P.free_instance(L.p);
     C.free_instance(L.c);
     CHECK(n_outstanding == 0, "%ld blocks allocated by the FMUs were not freed",
-          n_outstanding);
+          (long)n_outstanding);
     dlclose(P.lib);
     dlclose(C.lib);
     printf("steps %ld first_output %.17g allocations %ld outstanding %ld errors_logged %ld "
-           "warnings_logged %ld failures %d\n", n, m_end[0], n_alloc, n_outstanding,
-           n_errors_logged, n_warnings_logged, failures);
+           "warnings_logged %ld threads %d failures %d\n", n, m_end[0], (long)n_alloc,
+           (long)n_outstanding, (long)n_errors_logged, (long)n_warnings_logged, threads,
+           (int)failures);
     return failures ? 1 : 0;
 }
