@@ -8,6 +8,8 @@
  * bit-identical): at each t_k > 0 plant outputs -> controller inputs -> controller outputs
  * -> plant inputs; the record at every `every`-th step; then fmi2DoStep of both.  It checks
  * every status and every exchanged value, and stops at the first failure, saying where.
+ * Its arguments are checked first (arguments_valid): a bad one makes no call and returns
+ * COSIM_BAD_ARGUMENT.  The buffers must hold n / every + 1 rows (the caller's duty).
  */
 #include <math.h>
 #include <stddef.h>
@@ -80,6 +82,40 @@ static int all_finite(const fmi2Real *x, size_t n)
     return 1;
 }
 
+static int fmu_valid(const cosim_fmu *f)
+{
+    return f && f->get_real && f->set_real && f->do_step && f->component;
+}
+
+/* Every pointer the loop uses is set, h > 0 and finite, n >= 0 with n h finite,
+ * every >= 1, the exchanged counts within COSIM_MAX_EXCHANGED, the recorded columns within
+ * the row; else the loop makes no call at all (COSIM_BAD_ARGUMENT). */
+static int arguments_valid(const cosim_fmu *plant, const cosim_fmu *ctrl, const cosim_vrs *v,
+                           double h, long n, long every, const double *times,
+                           const double *rows, const double *rec_plant, const double *rec_ctrl)
+{
+    if (!fmu_valid(plant) || !fmu_valid(ctrl) || !v || !times || !rows)
+        return 0;
+    if (!(h > 0.0) || !isfinite(h) || n < 0 || !isfinite((double)n * h) || every < 1)
+        return 0;
+    if (v->n_meas > COSIM_MAX_EXCHANGED || v->n_cmd > COSIM_MAX_EXCHANGED)
+        return 0;
+    if ((v->n_meas && (!v->meas_plant || !v->meas_ctrl)) ||
+        (v->n_cmd && (!v->cur_ctrl || !v->cur_plant)))
+        return 0;
+    if ((v->n_rec_plant && (!v->rec_plant || !v->col_plant || !rec_plant)) ||
+        (v->n_rec_ctrl && (!v->rec_ctrl || !v->col_ctrl || !rec_ctrl)) ||
+        v->n_rec_plant + v->n_rec_ctrl > v->n_cols)
+        return 0;
+    for (size_t i = 0; i < v->n_rec_plant; ++i)
+        if (v->col_plant[i] < 0 || (size_t)v->col_plant[i] >= v->n_cols)
+            return 0;
+    for (size_t i = 0; i < v->n_rec_ctrl; ++i)
+        if (v->col_ctrl[i] < 0 || (size_t)v->col_ctrl[i] >= v->n_cols)
+            return 0;
+    return 1;
+}
+
 /* Runs communication steps k = 0..n (the exchange of k = 0 is already made), recording
  * row r = k / every into rows[r * n_cols ...] and times[r]. */
 COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const cosim_vrs *v,
@@ -87,10 +123,14 @@ COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const 
                            double *rec_plant, double *rec_ctrl, cosim_result *res)
 {
     fmi2Real meas[COSIM_MAX_EXCHANGED], cur[COSIM_MAX_EXCHANGED];
+    if (!res)
+        return COSIM_BAD_ARGUMENT;
     res->code = COSIM_OK;
+    res->fmu = res->call = res->status = 0;
+    res->step = 0;
     res->rows = 0;
     res->warnings[0] = res->warnings[1] = 0;
-    if (v->n_meas > COSIM_MAX_EXCHANGED || v->n_cmd > COSIM_MAX_EXCHANGED) {
+    if (!arguments_valid(plant, ctrl, v, h, n, every, times, rows, rec_plant, rec_ctrl)) {
         res->code = COSIM_BAD_ARGUMENT;
         return res->code;
     }

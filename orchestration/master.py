@@ -23,10 +23,10 @@ up to then (``partial``).
 
 from __future__ import annotations
 
-import atexit
 import ctypes as ct
 import hashlib
 import math
+import multiprocessing.util
 import os
 import shutil
 import tempfile
@@ -158,11 +158,38 @@ class Result:
         np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.17g")
 
 
+EXTRACT_PREFIX = "fivebar-"
+
+
+def _remove_stale_extractions() -> None:
+    """Remove the extraction directories of processes that no longer exist (a worker killed
+    by a signal runs no finalizer): ``fivebar-<pid>-*`` in the temp folder."""
+    root = Path(tempfile.gettempdir())
+    for d in root.glob(f"{EXTRACT_PREFIX}[0-9]*-*"):
+        pid = d.name[len(EXTRACT_PREFIX):].split("-", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(d, ignore_errors=True)
+        except OSError:  # alive, another user's
+            pass
+
+
 @cache
 def _unpacked(path: str) -> tuple[str, object, str]:
-    """Extract an FMU once per process: (directory, model description, sha256)."""
-    directory = tempfile.mkdtemp(prefix="fivebar-")
-    atexit.register(shutil.rmtree, directory, True)
+    """Extract an FMU once per process: (directory, model description, sha256).
+
+    The directory (``fivebar-<pid>-*`` in the temp folder) is removed when the process
+    exits, also in the worker processes of a pool (a ``multiprocessing`` finalizer: pool
+    workers leave through ``os._exit`` and run no ``atexit`` handler, but they do run these;
+    a forked child drops its parent's).  Directories left by processes that were killed are
+    removed at the next extraction."""
+    _remove_stale_extractions()
+    directory = tempfile.mkdtemp(prefix=f"{EXTRACT_PREFIX}{os.getpid()}-")
+    multiprocessing.util.Finalize(None, shutil.rmtree, args=(directory, True),
+                                  exitpriority=100)
     extract(path, directory)
     digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
     return directory, read_model_description(path), digest
@@ -244,6 +271,49 @@ def _split(record: Iterable[str]) -> list[tuple[str, str]]:
     return out
 
 
+# The recording limit of :meth:`Master.run`: the samples it would record (times and
+# values, 8 bytes each) are refused above this many MiB (FIVEBAR_MAX_RECORD_MIB overrides).
+MAX_RECORD_MIB = 1024.0
+
+
+def check_wiring(plant: LoadedFMU, controller: LoadedFMU, wiring: Wiring) -> None:
+    """Every plant input is driven by a controller output and every controller input by a
+    plant output, by the names of ``wiring``; each name exists on both sides with those
+    causalities.  Raises ValueError naming what is missing or wrong."""
+    problems = []
+    for side, fmu, names, causality in (
+            ("measured", plant, wiring.measured, "output"),
+            ("measured", controller, wiring.measured, "input"),
+            ("commands", controller, wiring.commands, "output"),
+            ("commands", plant, wiring.commands, "input")):
+        wrong = [n for n in names if n not in fmu.variables or
+                 fmu.variables[n].causality != causality]
+        if wrong:
+            problems.append(f"{side} {wrong} are not {causality}s of the {fmu.name} "
+                            f"({fmu.md.coSimulation.modelIdentifier})")
+    for fmu, names, by in ((plant, wiring.commands, "controller"),
+                           (controller, wiring.measured, "plant")):
+        unwired = [v.name for v in fmu.md.modelVariables
+                   if v.causality == "input" and v.name not in names]
+        if unwired:
+            problems.append(f"the {fmu.name} inputs {unwired} are not wired to {by} outputs")
+    if problems:
+        raise ValueError("incomplete or wrong wiring: " + "; ".join(problems))
+
+
+def steps_of(t_end: float, h: float) -> int:
+    """The number of communication steps h in [0, t_end].  t_end must be a multiple of h up
+    to rounding (1e-9 of a step): the master neither rounds nor shortens a last step, it
+    refuses (ValueError naming the two nearest multiples)."""
+    x = t_end / h
+    n = int(round(x))
+    if abs(x - n) > 1e-9 * max(1.0, x):
+        lo, hi = math.floor(x) * h, math.ceil(x) * h
+        raise ValueError(f"t_end = {t_end!r} is not a multiple of the communication step "
+                         f"h = {h!r} (nearest: {lo:.12g} or {hi:.12g})")
+    return n
+
+
 class Master:
     """Steps one plant and one controller instance; call :meth:`run` any number of times."""
 
@@ -260,6 +330,11 @@ class Master:
                 self.close()
                 raise ValueError(f"no wiring known for the plant {ident!r}: pass wiring=")
             wiring = WIRINGS[ident]
+        try:
+            check_wiring(self.plant, self.controller, wiring)
+        except ValueError:
+            self.close()
+            raise
         self.wiring = wiring
         if fast is None:
             fast = os.environ.get("FIVEBAR_PYTHON_LOOP", "") != "1"
@@ -274,14 +349,27 @@ class Master:
             output_interval: float | None = None) -> Result:
         """Simulate [0, t_end] at the communication step h; record every
         ``output_interval`` (a multiple of h; default every step) the names of ``record``
-        (default: the wiring's)."""
+        (default: the wiring's).
+
+        ``t_end`` must be a multiple of ``h`` (up to rounding, :func:`steps_of`): a run is
+        never silently rounded or shortened.  The record is preallocated; above
+        :data:`MAX_RECORD_MIB` (1 GiB) of samples the run is refused before it starts, with
+        the smallest ``output_interval`` that fits (ValueError)."""
         if not (h > 0 and math.isfinite(h)) or not (t_end >= 0 and math.isfinite(t_end)):
             raise ValueError(f"need h > 0 and t_end >= 0, got h = {h}, t_end = {t_end}")
-        n = int(round(t_end / h))
+        n = steps_of(t_end, h)
         every = 1 if output_interval is None else int(round(output_interval / h))
         if every < 1 or abs(every * h - (output_interval or h)) > 1e-9 * h:
             raise ValueError(f"output_interval {output_interval} is not a multiple of h = {h}")
         spec = _split(self.wiring.record if record is None else record)
+        limit = float(os.environ.get("FIVEBAR_MAX_RECORD_MIB", MAX_RECORD_MIB))
+        need = (n // every + 1) * (len(spec) + 1) * 8 / 2**20
+        if need > limit:
+            fit = math.ceil(need / limit) * every
+            raise ValueError(f"recording {len(spec)} signals every {every * h:g} s over "
+                             f"{t_end:g} s needs {need:.0f} MiB, above the limit of "
+                             f"{limit:.0f} MiB (FIVEBAR_MAX_RECORD_MIB): record less, or "
+                             f"every {fit * h:g} s (output_interval)")
         names = [f"{f}.{v}" for f, v in spec]
         p, c = self.plant, self.controller
         rec_p = [v for f, v in spec if f == "plant"]
@@ -350,6 +438,9 @@ class Master:
                 r = res.rows
                 p.warnings += res.warnings[0]
                 c.warnings += res.warnings[1]
+                if res.code == 3:  # COSIM_BAD_ARGUMENT: nothing was called
+                    raise RuntimeError("the native loop refused its arguments (h = "
+                                       f"{h}, n = {n}, every = {every})")
                 if res.code:
                     who = (p, c)[res.fmu]
                     t = res.step * h

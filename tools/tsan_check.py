@@ -5,7 +5,8 @@ on the four FMU binaries of the same build: for the five-bar and the RRR arm, th
 loop of the harness's own checks, then ``--threads`` closed loops of separate instances in
 as many threads at once, each bit-identical to the first run.  Fails on any ThreadSanitizer
 report or failed check.  A control run then steps one pair of instances from two threads
-(illegal in FMI): ThreadSanitizer must report the races, or the check itself is broken.  The GUIDs and the wiring come from the shipped FMUs
+(illegal in FMI): ThreadSanitizer must report the races, or the check itself is broken.
+The GUIDs and the wiring come from the shipped FMUs
 (:func:`orchestration.bench.native_host_args`); the binaries are replaced by the TSan ones.
 """
 
