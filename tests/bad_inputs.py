@@ -58,6 +58,13 @@ class Case:
     moment: str              # set | exit | doStep | accepted
     words: list = field(default_factory=list)
     via_real: bool = False   # an Integer variable given a non-integer value by fmi2SetReal
+    # Calls beyond values (issue 21): fmi2SetupExperiment arguments ("start", "tolerance"),
+    # the steps as (communication point - FMU time, h) replacing the one fmi2DoStep(0, 1 ms)
+    # (h "proposal+4ulp": the integrator's carried proposal + 4 eps t), and an attack on the
+    # FMU states after the steps (moment "state"; see ATTACKS).
+    setup: dict = field(default_factory=dict)
+    steps: list = field(default_factory=list)
+    attack: str | None = None
 
 
 def g(x: float) -> str:
@@ -343,6 +350,62 @@ def definiteness_cases() -> list[Case]:
     return out
 
 
+#: Attacks on FMU states, run after the steps (tests/test_bad_inputs.py): a serialized state
+#: with one field changed and its check sum recomputed, given to fmi2DeSerializeFMUstate;
+#: a state freed twice; another instance's state given to fmi2SetFMUstate.
+ATTACKS = {
+    "time=nan": "serialized state with time = NaN (check sum recomputed)",
+    "ode.n=100000": "serialized state with the integrator dimension 100000 (check sum "
+                    "recomputed)",
+    "joints=100000": "serialized state with the outer loop's joint count 100000 (check sum "
+                     "recomputed)",
+    "double-free": "fmi2FreeFMUstate twice on the same state",
+    "foreign": "fmi2SetFMUstate with another instance's state",
+}
+
+
+def call_cases(fmus) -> list[Case]:
+    """Setup, stepping and FMU-state cases of the adversary of issue 21, on every FMU."""
+    out = []
+    for fmu in fmus:
+        out += [
+            Case(fmu, "tolerance defined, negative", {}, "setup",
+                 ["tolerance = -1e-06", "relative tolerance in (0, 1)"],
+                 setup={"tolerance": -1e-6}),
+            Case(fmu, "tolerance defined, NaN", {}, "setup", ["tolerance = nan"],
+                 setup={"tolerance": math.nan}),
+            Case(fmu, "communication point 0.9 ms ahead of the FMU's time at t = 1e6", {},
+                 "doStep", ["fmi2DoStep: communication point",
+                            "does not match the FMU's time 1000000 (allowed difference"],
+                 setup={"start": 1e6}, steps=[(0.9e-3, 1e-3)]),
+            Case(fmu, "step of 1 s at t = 1e17 (t + h == t)", {}, "doStep",
+                 ["below the resolution of the time (t + h == t)"], setup={"start": 1e17},
+                 steps=[(0.0, 1.0)]),
+            Case(fmu, "communication step of 1e-15 s at t = 1, then 1 ms", {}, "accepted",
+                 setup={"start": 1.0}, steps=[(0.0, 1e-15), (0.0, 1e-3)]),
+            Case(fmu, ATTACKS["time=nan"], {}, "state", ["the FMU state is refused",
+                                                         "time = nan is not finite"],
+                 attack="time=nan"),
+            Case(fmu, ATTACKS["double-free"], {}, "state", ["not a live FMU state"],
+                 attack="double-free"),
+            Case(fmu, ATTACKS["foreign"], {}, "state", ["not a live FMU state"],
+                 attack="foreign"),
+        ]
+        if fmu.endswith("plant"):
+            out += [
+                Case(fmu, "communication step = carried proposal + 4 eps t at t = 10", {},
+                     "accepted", setup={"start": 10.0},
+                     steps=[(0.0, 1e-3)] * 3 + [(0.0, "proposal+4ulp"), (0.0, 1e-3)]),
+                Case(fmu, ATTACKS["ode.n=100000"], {}, "state",
+                     ["integrator dimension ode.n = 100000, the model's is "
+                      f"{12 if fmu == 'plant' else 6}"], attack="ode.n=100000"),
+            ]
+        else:
+            out.append(Case(fmu, ATTACKS["joints=100000"], {}, "state",
+                            ["outer loop mode", "joints 100000"], attack="joints=100000"))
+    return out
+
+
 def cases(fmus: dict[str, Path]) -> list[Case]:
     """Every case, for the FMUs by role: plant, controller, rrr_plant, rrr_controller."""
     out = []
@@ -352,7 +415,8 @@ def cases(fmus: dict[str, Path]) -> list[Case]:
                 moment, words = expected(fmu, v, x)
                 out.append(Case(fmu, label, {v.name: x}, moment, words,
                                 via_real=v.type == "Integer" and not math.isfinite(x)))
-    return out + geometry_cases() + (definiteness_cases() if "rrr_plant" in fmus else [])
+    return (out + geometry_cases() + (definiteness_cases() if "rrr_plant" in fmus else []) +
+            call_cases(fmus))
 
 
 def markdown(all_cases: list[Case]) -> str:
@@ -372,6 +436,13 @@ def markdown(all_cases: list[Case]) -> str:
         "each case the process is alive, and the same instance, reset, initializes with "
         "the defaults and steps.",
         "",
+        "The last rows (issue 21) vary the calls instead: `fmi2SetupExperiment`'s start time "
+        "and tolerance (moment `setup`), the steps as (communication point - the FMU's "
+        "time, h) in place of the one step (`proposal+4ulp`: the integrator's carried "
+        "step-size proposal + 4 eps t, read from the serialized state), and an attack on "
+        "the FMU states after the steps (moment `state`: the call on the crafted, freed or "
+        "foreign state must return `fmi2Error` and leave the instance unchanged).",
+        "",
         f"{len(all_cases)} cases.",
         "",
         "| FMU | case | values | moment | message contains |",
@@ -381,6 +452,13 @@ def markdown(all_cases: list[Case]) -> str:
         values = ", ".join(f"`{k}` = {g(x)}" for k, x in c.values.items())
         if c.via_real:
             values += " (by fmi2SetReal)"
+        calls = [f"`{k}` = {g(x)}" for k, x in c.setup.items()]
+        if c.steps:
+            calls.append("steps " + ", ".join(
+                f"({g(dt)}, {h if isinstance(h, str) else g(h)})" for dt, h in c.steps))
+        if c.attack:
+            calls.append(f"attack `{c.attack}`")
+        values = "; ".join([values] * bool(values) + calls)
         words = "; ".join(f"`{w}`" for w in c.words) if c.words else ""
         lines.append(f"| {c.fmu} | {c.label} | {values} | {c.moment} | {words} |")
     return "\n".join(lines) + "\n"

@@ -9,11 +9,13 @@ survives and the same instance, after fmi2Reset, initializes with the defaults a
 
 from __future__ import annotations
 
+import ctypes as ct
 import math
 
 import bad_inputs
 import pytest
 from fmi2ctypes import ERROR, OK, WARNING, Instance, library
+from fmu_state_layout import TIME, ode_h, ode_offset, outer_loop_offset, put, values_offset
 
 from orchestration.paths import ROOT
 
@@ -32,7 +34,7 @@ def test_the_table_is_up_to_date():
 
 
 def test_every_parameter_and_input_has_the_five_values():
-    cases = all_cases()
+    cases = [c for c in all_cases() if c.values]
     for fmu, path in FMUS.items():
         for v in bad_inputs.load_variables(path):
             labels = {c.label for c in cases if c.fmu == fmu and list(c.values) == [v.name]}
@@ -55,9 +57,12 @@ def run_case(case: bad_inputs.Case) -> tuple[str, list[str], Instance]:
     params = {k: x for k, x in case.values.items()
               if lib.variables[k].causality == "parameter"}
     inputs = {k: x for k, x in case.values.items() if k not in params}
-    assert inst.setup() == OK
+    tol = case.setup.get("tolerance")
+    t = case.setup.get("start", 0.0)
     moment = "accepted"
-    if params and set_values(inst, params, case.via_real) == ERROR:
+    if lib.fmi2SetupExperiment(inst.c, tol is not None, tol or 0.0, t, 0, 0.0) == ERROR:
+        moment = "setup"
+    elif params and set_values(inst, params, case.via_real) == ERROR:
         moment = "set"
     elif lib.fmi2EnterInitializationMode(inst.c) != OK:
         moment = "enter"
@@ -65,8 +70,10 @@ def run_case(case: bad_inputs.Case) -> tuple[str, list[str], Instance]:
         moment = "set"
     elif lib.fmi2ExitInitializationMode(inst.c) == ERROR:
         moment = "exit"
-    elif inst.do_step(0.0, 1e-3) == ERROR:
-        moment = "doStep"
+    elif (moment := run_steps(inst, case, t)) != "accepted":
+        pass
+    elif case.attack and attack(inst, case.attack):
+        moment = "state"
     else:
         outputs = [v.valueReference for v in lib.md.modelVariables
                    if v.causality == "output" and v.type == "Real"]
@@ -76,12 +83,64 @@ def run_case(case: bad_inputs.Case) -> tuple[str, list[str], Instance]:
     return moment, inst.errors(), inst
 
 
+def run_steps(inst: Instance, case: bad_inputs.Case, t: float) -> str:
+    """The case's steps (default: one of 1 ms from t); "doStep" at the first fmi2Error."""
+    for dt, h in case.steps or [(0.0, 1e-3)]:
+        if h == "proposal+4ulp":
+            blob = inst.snapshot()
+            n = 12 if inst.lib.identifier == "FiveBarPlant" else 6
+            at = ode_offset(blob, inst.lib.nvars, n, float(inst.lib.variables["rtol"].start),
+                            float(inst.lib.variables["atol"].start))
+            h = ode_h(blob, at) + 4 * 2.0**-52 * t
+        if inst.do_step(t + dt, h) == ERROR:
+            return "doStep"
+        t += h
+    return "accepted"
+
+
+def attack(inst: Instance, name: str) -> bool:
+    """One of bad_inputs.ATTACKS; True when it was refused (fmi2Error) with the instance
+    unchanged."""
+    lib = inst.lib
+    before = inst.snapshot()
+    if name == "double-free":
+        st, s = inst.get_state()
+        copy = ct.c_void_p(s.value)
+        assert st == OK and lib.fmi2FreeFMUstate(inst.c, ct.byref(s)) == OK
+        status = lib.fmi2FreeFMUstate(inst.c, ct.byref(copy))
+    elif name == "foreign":
+        other = Instance(lib, "other")
+        st, s = other.get_state()
+        status = lib.fmi2SetFMUstate(inst.c, s)
+        assert lib.fmi2FreeFMUstate(other.c, ct.byref(s)) == OK
+        other.free()
+    else:
+        blob = before
+        if name == "time=nan":
+            blob = put(blob, values_offset() - 72 + TIME, "<d", math.nan)
+        elif name == "ode.n=100000":
+            n = 12 if lib.identifier == "FiveBarPlant" else 6
+            at = ode_offset(blob, lib.nvars, n, float(lib.variables["rtol"].start),
+                            float(lib.variables["atol"].start))
+            blob = put(blob, at, "<i", 100000)
+        else:  # joints=100000
+            joints = 2 if lib.identifier == "FiveBarController" else 3
+            at = outer_loop_offset(blob, lib.nvars, int(lib.variables["outer_loop"].start),
+                                   joints, float(lib.variables["lambda"].start))
+            blob = put(blob, at + 4, "<i", 100000)
+        s = ct.c_void_p()
+        status = lib.fmi2DeSerializeFMUstate(inst.c, blob, len(blob), ct.byref(s))
+        assert s.value is None or status == OK
+    assert inst.snapshot() == before
+    return status == ERROR
+
+
 CASES = all_cases()
 
 
 @pytest.mark.parametrize("case", CASES, ids=[
     f"{c.fmu}:{','.join(c.values)}={','.join(bad_inputs.g(x) for x in c.values.values())}"
-    for c in CASES])
+    if c.values else f"{c.fmu}:{c.attack or c.label}" for c in CASES])
 def test_bad_input(case):
     moment, errors, inst = run_case(case)
     try:
