@@ -243,16 +243,16 @@ def test_no_sliver_after_the_carried_proposal(libs, which, t0):
 @pytest.mark.parametrize("which", list(PLANTS))
 @pytest.mark.parametrize("t0", [0.0, 1.0, 1e3])
 def test_tiny_communication_steps_integrate(libs, which, t0):
-    """1e-15 s (and 1e-300 s at t = 0) steps integrate, the time advances and the instance
-    steps on at 1 ms, its state continuous (before: "step size underflow", Error for
-    good)."""
+    """1e-15 s steps (2 ulps of t at t = 1e3, where 1e-15 is refused as t + h == t; and
+    1e-300 s at t = 0) integrate, the time advances and the instance steps on at 1 ms, its
+    state continuous (before: "step size underflow", Error for good)."""
     lib = libs[which]
-    inst = started(lib, t0)
+    inst = started(lib, t0, steps=0 if t0 == 0.0 else 3)
     outs = [v.valueReference for v in lib.md.modelVariables if v.causality == "output"][:6]
     _, before = inst.get_real(outs)
-    for h in (1e-15,) + ((1e-300,) if t0 == 0.0 else ()):
-        if inst.t + h == inst.t:
-            continue
+    if inst.t + 1e-15 == inst.t:  # at t = 1e3: below the time's resolution, refused
+        assert inst.do_step(inst.t, 1e-15) == ERROR and "t + h == t" in inst.errors()[-1]
+    for h in ((1e-300,) if t0 == 0.0 else ()) + (max(1e-15, 2 * math.ulp(inst.t)),):
         assert inst.do_step(inst.t, h) == OK, inst.errors()
         inst.t += h
         st, t_now = OK, ct.c_double()

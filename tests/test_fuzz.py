@@ -766,12 +766,15 @@ def state_mutation(rng, size: int, nvars: int) -> tuple[int, bytes, str]:
     kind = rng.random()
     if kind < 0.45 and (off - data0) % 8 == 0 or off in (48, 56) or 72 <= off < data0:
         x = rng.choice(DOUBLE_VALUES) if rng.random() < 0.8 else rng.uniform(-10, 10)
-        return off, struct.pack("<d", x), f"double {x!r} at {off}"
-    if kind < 0.9:
+        new, what = struct.pack("<d", x), f"double {x!r}"
+    elif kind < 0.9:
         x = rng.choice(INT_VALUES)
-        return off, struct.pack("<i", x), f"int {x} at {off}"
-    n = rng.randint(1, 8)
-    return off, bytes(rng.randrange(256) for _ in range(n)), f"{n} random bytes at {off}"
+        new, what = struct.pack("<i", x), f"int {x}"
+    else:
+        n = rng.randint(1, 8)
+        new, what = bytes(rng.randrange(256) for _ in range(n)), f"{n} random bytes"
+    off = min(off, size - len(new))  # within the state's memory
+    return off, new, f"{what} at {off}"
 
 
 def fuzz_states(lib: Library, cases: int, seed: int) -> Counter:
