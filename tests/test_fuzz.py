@@ -617,7 +617,7 @@ def foreign_states(libs):
 @pytest.fixture(autouse=True)
 def watchdog():
     """A hang kills the run with a traceback rather than stalling CI."""
-    faulthandler.dump_traceback_later(max(600, EXAMPLES * 0.5), exit=True)
+    faulthandler.dump_traceback_later(max(600, EXAMPLES * 0.5, STATE_CASES * 0.2), exit=True)
     yield
     faulthandler.cancel_dump_traceback_later()
 
@@ -793,12 +793,16 @@ def fuzz_states(lib: Library, cases: int, seed: int) -> Counter:
     n = size.value - 75  # the snapshot
     buf = ct.create_string_buffer(size.value)
     out = Counter()
+    blobs = []  # what the instance's snapshot is after fmi2SetFMUstate(base)
+    for base in bases:
+        assert lib.fmi2SetFMUstate(inst.c, base) == OK
+        blobs.append(inst.snapshot())
     for case in range(cases):
-        base = rng.choice(bases)
+        i = rng.randrange(len(bases))
+        base, before = bases[i], blobs[i]
         off, new, what = state_mutation(rng, n, lib.nvars)
         original = ct.string_at(base.value + off, len(new))
         assert lib.fmi2SetFMUstate(inst.c, base) == OK, inst.errors()  # a known start
-        before = inst.snapshot()
         ct.memmove(base.value + off, new, len(new))
         m0 = len(inst.messages)
         st_set = lib.fmi2SetFMUstate(inst.c, base)
