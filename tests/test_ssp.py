@@ -25,7 +25,7 @@ import pytest
 from fmpy import read_model_description
 
 from orchestration import ssp
-from orchestration.master import FIVEBAR, Master
+from orchestration.master import Master
 from orchestration.paths import FMU_DIR
 from orchestration.samples import table4
 
@@ -216,7 +216,8 @@ def test_check_finds_the_roles_whatever_the_names(ssp_file):
     assert ssp.check(ssp.parse_ssd(text)) == ("robot", "ctl")
 
 
-def test_run_refuses_unknown_parameters_and_foreign_masters(tmp_path, ssp_file, fmus):
+def test_run_refuses_unknown_parameters_and_foreign_masters(tmp_path, ssp_file, fmus,
+                                                           rrr_plant_fmu, rrr_controller_fmu):
     bad = tmp_path / "bad.ssp"
     with zipfile.ZipFile(ssp_file) as src, zipfile.ZipFile(bad, "w") as dst:
         for item in src.infolist():
@@ -226,7 +227,7 @@ def test_run_refuses_unknown_parameters_and_foreign_masters(tmp_path, ssp_file, 
             dst.writestr(item, data)
     with pytest.raises(ValueError, match="connector 'm_one' is no variable"):
         ssp.run(bad)
-    master = Master(fmus[1], fmus[1], wiring=FIVEBAR)  # not the SSP's plant
+    master = Master(rrr_plant_fmu, rrr_controller_fmu)  # not the SSP's plant
     try:
         with pytest.raises(ValueError, match="plant FMU is not the SSP's"):
             ssp.run(ssp_file, master=master)
