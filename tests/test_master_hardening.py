@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ctypes as ct
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -60,17 +61,20 @@ def test_recording_above_the_limit_is_refused_before_allocating(master):
     with pytest.raises(ValueError, match=r"needs 9918 MiB, above the limit of 1024 MiB.*"
                                          r"every 0\.01 s"):
         master.run(1e5)
-    # the suggested interval fits: the same run at that interval passes the check (not run)
-    limit = M.MAX_RECORD_MIB * 2**20
-    assert (int(1e5 / 0.01) + 1) * (len(FIVEBAR.record) + 1) * 8 <= limit
 
 
-def test_recording_limit_is_configurable(master, monkeypatch):
-    monkeypatch.setenv("FIVEBAR_MAX_RECORD_MIB", "0.001")  # 1 KiB: 0.1 s of 1 signal fails
-    with pytest.raises(ValueError, match="above the limit of 0 MiB"):
-        master.run(0.1, record=("plant.theta11",))
-    r = master.run(0.1, record=("plant.theta11",), output_interval=0.05)
-    assert len(r.time) == 3
+def test_recording_limit_is_configurable_and_the_suggestion_fits(master, monkeypatch):
+    """With a limit of 1 KiB, 0.2 s of one signal at every step (3.1 KiB) is refused; the
+    interval the message suggests runs, and its record is within the limit."""
+    monkeypatch.setenv("FIVEBAR_MAX_RECORD_MIB", str(1 / 1024))
+    with pytest.raises(ValueError, match="above the limit of 0 MiB") as e:
+        master.run(0.2, record=("plant.theta11",))
+    interval = float(re.search(r"every ([0-9.e-]+) s \(output_interval\)",
+                               str(e.value)).group(1))
+    assert interval > 1e-3
+    r = master.run(0.2, record=("plant.theta11",), output_interval=interval)
+    assert r.completed and r.time[-1] == pytest.approx(0.2)
+    assert len(r.time) * 2 * 8 <= 1024
 
 
 # -------------------------------------------------------------------- wiring
