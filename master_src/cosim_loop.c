@@ -15,6 +15,8 @@
  * one call, with no Python between them: per run fmi2Reset, fmi2SetupExperiment(t = 0),
  * the parameters, fmi2EnterInitializationMode, the exchange of t = 0, fmi2ExitInitialization
  * Mode and cosim_run, the calls the Python master makes for one run, in its order.
+ * Its arguments are checked first (arguments_valid): a bad one makes no call and returns
+ * COSIM_BAD_ARGUMENT.  The buffers must hold n / every + 1 rows (the caller's duty).
  */
 #include <math.h>
 #include <stddef.h>
@@ -108,12 +110,46 @@ COSIM_EXPORT long cosim_batch(const cosim_fmu *plant, const cosim_fmu *ctrl, con
                               const cosim_params *plant_params, const cosim_params *ctrl_params,
                               long n_runs, double h, long n, long every, double *times,
                               double *rows, double *rec_plant, double *rec_ctrl,
-                              cosim_result *res);
+                              long *current_run, cosim_result *res);
 
 static int all_finite(const fmi2Real *x, size_t n)
 {
     for (size_t i = 0; i < n; ++i)
         if (!isfinite(x[i]))
+            return 0;
+    return 1;
+}
+
+static int fmu_valid(const cosim_fmu *f)
+{
+    return f && f->get_real && f->set_real && f->do_step && f->component;
+}
+
+/* Every pointer the loop uses is set, h > 0 and finite, n >= 0 with n h finite,
+ * every >= 1, the exchanged counts within COSIM_MAX_EXCHANGED, the recorded columns within
+ * the row; else the loop makes no call at all (COSIM_BAD_ARGUMENT). */
+static int arguments_valid(const cosim_fmu *plant, const cosim_fmu *ctrl, const cosim_vrs *v,
+                           double h, long n, long every, const double *times,
+                           const double *rows, const double *rec_plant, const double *rec_ctrl)
+{
+    if (!fmu_valid(plant) || !fmu_valid(ctrl) || !v || !times || !rows)
+        return 0;
+    if (!(h > 0.0) || !isfinite(h) || n < 0 || !isfinite((double)n * h) || every < 1)
+        return 0;
+    if (v->n_meas > COSIM_MAX_EXCHANGED || v->n_cmd > COSIM_MAX_EXCHANGED)
+        return 0;
+    if ((v->n_meas && (!v->meas_plant || !v->meas_ctrl)) ||
+        (v->n_cmd && (!v->cur_ctrl || !v->cur_plant)))
+        return 0;
+    if ((v->n_rec_plant && (!v->rec_plant || !v->col_plant || !rec_plant)) ||
+        (v->n_rec_ctrl && (!v->rec_ctrl || !v->col_ctrl || !rec_ctrl)) ||
+        v->n_rec_plant + v->n_rec_ctrl > v->n_cols)
+        return 0;
+    for (size_t i = 0; i < v->n_rec_plant; ++i)
+        if (v->col_plant[i] < 0 || (size_t)v->col_plant[i] >= v->n_cols)
+            return 0;
+    for (size_t i = 0; i < v->n_rec_ctrl; ++i)
+        if (v->col_ctrl[i] < 0 || (size_t)v->col_ctrl[i] >= v->n_cols)
             return 0;
     return 1;
 }
@@ -124,15 +160,19 @@ COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const 
                            double h, long n, long every, double *times, double *rows,
                            double *rec_plant, double *rec_ctrl, cosim_result *res)
 {
+    if (!res)
+        return COSIM_BAD_ARGUMENT;
     /* The measurement (or the commands) followed by the recorded values: read in one
      * call at a record step when v->rec_plant_early. */
     fmi2ValueReference vr_p[COSIM_MAX_MERGED], vr_c[COSIM_MAX_MERGED];
     fmi2Real val_p[COSIM_MAX_MERGED], val_c[COSIM_MAX_MERGED];
     fmi2Real *const meas = val_p, *const cur = val_c;
     res->code = COSIM_OK;
+    res->fmu = res->call = res->status = 0;
+    res->step = 0;
     res->rows = 0;
     res->warnings[0] = res->warnings[1] = 0;
-    if (v->n_meas > COSIM_MAX_EXCHANGED || v->n_cmd > COSIM_MAX_EXCHANGED) {
+    if (!arguments_valid(plant, ctrl, v, h, n, every, times, rows, rec_plant, rec_ctrl)) {
         res->code = COSIM_BAD_ARGUMENT;
         return res->code;
     }
@@ -255,15 +295,22 @@ static int batch_exchange_at_start(const cosim_fmu *plant, const cosim_fmu *ctrl
 /* Runs n_runs runs of n steps each; run r records into times[r * n_rows ...] and
  * rows[r * n_rows * n_cols ...] (n_rows = n / every + 1) and reports in res[r].  A run that
  * fails is reported and the batch goes on with the next one (the instances are reset).
+ * *current_run (if not NULL) holds the index of the run being made, so that the host's
+ * logger callback can tell the runs' messages apart.
  * Returns the number of runs that failed, or -1 for bad arguments (res[0] says which). */
 COSIM_EXPORT long cosim_batch(const cosim_fmu *plant, const cosim_fmu *ctrl, const cosim_vrs *v,
                               const cosim_params *plant_params, const cosim_params *ctrl_params,
                               long n_runs, double h, long n, long every, double *times,
                               double *rows, double *rec_plant, double *rec_ctrl,
-                              cosim_result *res)
+                              long *current_run, cosim_result *res)
 {
-    if (n_runs < 1 || n < 0 || every < 1 || !(h > 0.0) || v->n_meas > COSIM_MAX_EXCHANGED ||
-        v->n_cmd > COSIM_MAX_EXCHANGED || !plant->reset || !ctrl->reset) {
+    if (!res)
+        return -1;
+    if (n_runs < 1 || !plant_params || !ctrl_params ||
+        !arguments_valid(plant, ctrl, v, h, n, every, times, rows, rec_plant, rec_ctrl) ||
+        !plant->reset || !ctrl->reset || !plant->setup_experiment || !ctrl->setup_experiment ||
+        !plant->set_integer || !ctrl->set_integer || !plant->enter_init || !ctrl->enter_init ||
+        !plant->exit_init || !ctrl->exit_init) {
         res[0].code = COSIM_BAD_ARGUMENT;
         return -1;
     }
@@ -271,6 +318,8 @@ COSIM_EXPORT long cosim_batch(const cosim_fmu *plant, const cosim_fmu *ctrl, con
     long failed = 0;
     for (long r = 0; r < n_runs; ++r) {
         cosim_result *rr = res + r;
+        if (current_run)
+            *current_run = r; /* for the host's logger: whose messages these are */
         rr->code = COSIM_OK;
         rr->rows = 0;
         rr->warnings[0] = rr->warnings[1] = 0;

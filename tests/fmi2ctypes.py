@@ -188,6 +188,11 @@ class Instance:
         st = self.lib.fmi2GetReal(self.c, uints(vrs), len(vrs), out)
         return st, list(out[:len(vrs)])
 
+    def get_integer(self, vrs: list[int]) -> tuple[int, list[int]]:
+        out = ints([0] * len(vrs))
+        st = self.lib.fmi2GetInteger(self.c, uints(vrs), len(vrs), out)
+        return st, list(out[:len(vrs)])
+
     def initialize(self, values: dict | None = None) -> int:
         st = max(self.setup(), self.set_values(values or {}))
         st = max(st, self.lib.fmi2EnterInitializationMode(self.c))

@@ -26,7 +26,7 @@ from fmpy import read_model_description
 
 from orchestration.analysis.samples import table4
 from orchestration.cosim import ssp
-from orchestration.cosim.master import FIVEBAR, Master
+from orchestration.cosim.master import Master
 from orchestration.cosim.paths import FMU_DIR
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -216,7 +216,8 @@ def test_check_finds_the_roles_whatever_the_names(ssp_file):
     assert ssp.check(ssp.parse_ssd(text)) == ("robot", "ctl")
 
 
-def test_run_refuses_unknown_parameters_and_foreign_masters(tmp_path, ssp_file, fmus):
+def test_run_refuses_unknown_parameters_and_foreign_masters(tmp_path, ssp_file, fmus,
+                                                           rrr_plant_fmu, rrr_controller_fmu):
     bad = tmp_path / "bad.ssp"
     with zipfile.ZipFile(ssp_file) as src, zipfile.ZipFile(bad, "w") as dst:
         for item in src.infolist():
@@ -226,7 +227,7 @@ def test_run_refuses_unknown_parameters_and_foreign_masters(tmp_path, ssp_file, 
             dst.writestr(item, data)
     with pytest.raises(ValueError, match="connector 'm_one' is no variable"):
         ssp.run(bad)
-    master = Master(fmus[1], fmus[1], wiring=FIVEBAR)  # not the SSP's plant
+    master = Master(rrr_plant_fmu, rrr_controller_fmu)  # not the SSP's plant
     try:
         with pytest.raises(ValueError, match="plant FMU is not the SSP's"):
             ssp.run(ssp_file, master=master)
