@@ -23,10 +23,10 @@ LDLIBS  := -lm
 
 # The shared sources each FMU is compiled from: the FMI layer, the mechanism model, the
 # integrator (plants), the outer loop (controllers) and the small solver.
-FiveBarPlant_COMMON        := fmu.c mechanism.c linalg.c ode.c
-FiveBarController_COMMON   := fmu.c mechanism.c linalg.c outer_loop.c
-RRRSerialPlant_COMMON      := fmu.c rrr.c ode.c
-RRRSerialController_COMMON := fmu.c rrr.c linalg.c outer_loop.c
+FiveBarPlant_COMMON        := fmu.c fmu_me.c mechanism.c linalg.c ode.c
+FiveBarController_COMMON   := fmu.c fmu_me.c mechanism.c linalg.c outer_loop.c
+RRRSerialPlant_COMMON      := fmu.c fmu_me.c rrr.c ode.c
+RRRSerialController_COMMON := fmu.c fmu_me.c rrr.c linalg.c outer_loop.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 

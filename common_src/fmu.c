@@ -1,5 +1,5 @@
 /* fmu.c - the generic FMI 2.0 co-simulation layer; see fmu.h. */
-#include "fmu.h"
+#include "fmu_internal.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -7,46 +7,10 @@
 #include <stdio.h>
 #include <string.h>
 
-/* States of the FMI 2.0 co-simulation state machine, as bits so that the
- * states a function is allowed in form a mask. */
-enum {
-    ST_INSTANTIATED = 1 << 0,
-    ST_INIT = 1 << 1,
-    ST_STEP_COMPLETE = 1 << 2,
-    ST_STEP_FAILED = 1 << 3,
-    ST_TERMINATED = 1 << 4,
-    ST_ERROR = 1 << 5,
-    ST_FATAL = 1 << 6
-};
-#define ST_ANY_ALIVE \
-    (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
-#define ST_READABLE (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
-
 /* Log categories (fmi2SetDebugLogging). */
 static const char *const kCategories[] = {"logEvents", "logStatusWarning", "logStatusError",
                                           "logAll"};
 #define N_CATEGORIES 4
-
-#define MSG_SIZE 512
-
-struct fmu_instance {
-    const fmu_model *model;
-    fmi2CallbackFunctions cb;
-    char *name;
-    int state;
-    int logging_on;
-    unsigned categories;      /* bit i: kCategories[i] enabled            */
-    double time;
-    double stop_time;
-    int stop_defined;
-    int started;              /* start() has run since the last parameter change */
-    int outputs_dirty;        /* an input changed since the outputs were computed */
-    double *v;                /* variable values                          */
-    void *data;               /* the model's plain-data state             */
-    unsigned char *states;    /* FMU states it allocated and not yet freed: a list
-                                 through their headers, freed by fmi2FreeInstance */
-    char last_message[MSG_SIZE];
-};
 
 /* Snapshot made by fmi2GetFMUstate: the instance's dynamic part. */
 #define SNAPSHOT_MAGIC 0x46425354u /* "FBST" */
@@ -136,7 +100,10 @@ static int allowed(fmu_instance *inst, const char *func, int mask)
 {
     if (inst->state & mask)
         return 1;
-    log_error(inst, "%s may not be called in state %s", func, state_name(inst->state));
+    const char *name = state_name(inst->state);
+    if (inst->type == fmi2ModelExchange && inst->state == ST_STEP_COMPLETE)
+        name = inst->me_continuous ? "Continuous-Time Mode" : "Event Mode";
+    log_error(inst, "%s may not be called in state %s", func, name);
     return 0;
 }
 
@@ -222,8 +189,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         log_error(&tmp, "fmi2Instantiate: missing instance name");
         return NULL;
     }
-    if (fmuType != fmi2CoSimulation) {
+    if (fmuType == fmi2ModelExchange && !m->me) {
         log_error(&tmp, "fmi2Instantiate: %s supports co-simulation only", m->identifier);
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
+        log_error(&tmp, "fmi2Instantiate: unknown fmuType %d", (int)fmuType);
         return NULL;
     }
     char guid[FMU_GUID_SIZE];
@@ -252,6 +223,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     strcpy(inst->name, instanceName);
+    inst->type = fmuType;
     inst->logging_on = loggingOn ? 1 : 0;
     inst->categories = (1u << N_CATEGORIES) - 1u;
     reset_values(inst);
@@ -381,6 +353,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     if (s > fmi2Warning)
         return model_status(inst, s);
     inst->state = ST_STEP_COMPLETE;
+    inst->me_continuous = 0; /* Model Exchange: Event Mode */
     return s;
 }
 
@@ -925,6 +898,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!inst)
         return fmi2Error;
+    if (inst->type != fmi2CoSimulation)
+        return log_error(inst, "fmi2DoStep: instance '%s' was instantiated for Model Exchange",
+                         inst->name);
     if (!allowed(inst, "fmi2DoStep", ST_STEP_COMPLETE))
         return fmi2Error;
     const double t = currentCommunicationPoint, h = communicationStepSize;
@@ -1008,4 +984,6 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     return log_error(c, "fmi2GetStringStatus: no string status is provided");
 }
 
-/* Model Exchange functions are not exported: co-simulation only. */
+/* ------------------------------------------- shared with fmu_me.c */
+
+fmi2Status fmu_refresh_outputs(fmu_instance *inst) { return refresh_outputs(inst); }

@@ -1,5 +1,6 @@
 /*
- * fmu.h - the generic FMI 2.0 co-simulation layer.
+ * fmu.h - the generic FMI 2.0 layer: co-simulation, and Model Exchange for models
+ * with continuous states (fmu_me.c).
  *
  * One implementation of the fmi2* functions, shared by every FMU of the
  * project.  A model plugs in by defining `fmu_model_definition` (its
@@ -41,7 +42,8 @@ typedef struct {
     double min, max;         /* declared bounds, checked on every set; NAN: none */
     const char *unit;        /* one of the units known to the XML generator, or NULL */
     const char *description;
-    const char *depends_on;  /* outputs: the inputs they depend on directly, as a
+    const char *depends_on;  /* outputs and derivatives: the inputs and continuous
+                                states (Model Exchange) they depend on directly, as a
                                 space-separated list of names; "" for none       */
 } fmu_variable;
 
@@ -59,8 +61,31 @@ typedef struct {
     [vr] = {name, FMU_INTEGER, FMU_OUTPUT, FMU_DISCRETE, 0.0, NAN, NAN, NULL, desc, deps}
 #define FMU_LOCAL(vr, name, unit, desc) \
     [vr] = {name, FMU_REAL, FMU_LOCAL, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, NULL}
+/* The derivative of a continuous state (Model Exchange): a local variable; deps lists the
+ * states and inputs it depends on (see depends_on). */
+#define FMU_DER(vr, name, unit, deps, desc) \
+    [vr] = {name, FMU_REAL, FMU_LOCAL, FMU_CONTINUOUS, 0.0, NAN, NAN, unit, desc, deps}
 
 typedef struct fmu_instance fmu_instance;
+
+/* Model Exchange (optional): the continuous states of a model and their derivatives.
+ * The state vector is n doubles in the model's plain-data state, at byte offset `offset`
+ * (the vector its co-simulation integrator advances); each state is the value of a
+ * variable (state_vrs) and its derivative is another (der_vrs, a local "der(...)"), both
+ * in state order, for modelDescription.xml.  The host's solver reads the derivatives
+ * through derivatives(), the same right-hand side the model's own integrator uses. */
+typedef struct {
+    int n;
+    size_t offset;
+    const int *state_vrs;
+    const int *der_vrs;
+    const double *nominals;   /* n nominal values, or NULL: 1 */
+    /* dx = f(t, x, u) at the current time, states and inputs; on failure logs the time
+     * and the cause and returns fmi2Error.  Also used by outputs() for der(...). */
+    fmi2Status (*derivatives)(fmu_instance *inst, double *dx);
+    /* After each completed integrator step of the host (may be NULL): watches, warnings. */
+    fmi2Status (*completed_step)(fmu_instance *inst);
+} fmu_me_interface;
 
 typedef struct {
     const char *identifier;   /* modelIdentifier: the binary's name            */
@@ -78,6 +103,9 @@ typedef struct {
     /* Updates the outputs from the state and the current inputs (also in
      * Initialization Mode, after start()). */
     fmi2Status (*outputs)(fmu_instance *inst);
+    /* Model Exchange: NULL for a co-simulation-only model (fmi2Instantiate refuses
+     * fmi2ModelExchange). */
+    const fmu_me_interface *me;
 } fmu_model;
 
 /* Each FMU defines this (read-only) table. */

@@ -99,12 +99,31 @@ static int index_of(const fmu_model *m, const char *name, size_t len)
     return -1;
 }
 
+/* Model Exchange: the position of variable i in the state vector, or -1. */
+static int state_position(const fmu_model *m, int i)
+{
+    for (int k = 0; m->me && k < m->me->n; ++k)
+        if (m->me->state_vrs[k] == i)
+            return k;
+    return -1;
+}
+
+/* Model Exchange: the state whose derivative variable i is, or -1. */
+static int derivative_of(const fmu_model *m, int i)
+{
+    for (int k = 0; m->me && k < m->me->n; ++k)
+        if (m->me->der_vrs[k] == i)
+            return m->me->state_vrs[k];
+    return -1;
+}
+
 /* Writes the 1-based indices of the names in deps (or, with kinds, one
- * "dependent" per name); returns -1 for an unknown name. */
+ * "dependent" per name); returns -1 for an unknown name (not an input, nor a continuous
+ * state) or names out of the order of the variable table. */
 static int put_dependencies(const fmu_model *m, const char *deps, int kinds)
 {
     const char *p = deps;
-    int first = 1;
+    int first = 1, last = -1;
     while (*p) {
         while (*p == ' ')
             ++p;
@@ -113,8 +132,10 @@ static int put_dependencies(const fmu_model *m, const char *deps, int kinds)
             ++e;
         if (e > p) {
             const int k = index_of(m, p, (size_t)(e - p));
-            if (k < 0 || m->vars[k].causality != FMU_INPUT)
+            if (k < 0 || (m->vars[k].causality != FMU_INPUT && state_position(m, k) < 0) ||
+                k <= last) /* FMI: ascending indices */
                 return -1;
+            last = k;
             if (kinds)
                 printf(first ? "dependent" : " dependent");
             else
@@ -124,6 +145,70 @@ static int put_dependencies(const fmu_model *m, const char *deps, int kinds)
         p = e;
     }
     return 0;
+}
+
+/* <ModelExchange> for a model with continuous states (beside <CoSimulation>: one binary,
+ * the same variables and GUID). */
+static void write_model_exchange(const fmu_model *m, int nsources, char **sources)
+{
+    if (!m->me)
+        return;
+    printf("  <ModelExchange modelIdentifier=\"%s\" needsExecutionTool=\"false\"\n",
+           m->identifier);
+    printf("    completedIntegratorStepNotNeeded=\"%s\" "
+           "canBeInstantiatedOnlyOncePerProcess=\"false\"\n",
+           m->me->completed_step ? "false" : "true");
+    printf("    canNotUseMemoryManagementFunctions=\"false\" canGetAndSetFMUstate=\"false\"\n");
+    printf("    canSerializeFMUstate=\"false\" providesDirectionalDerivative=\"false\"%s>\n",
+           nsources > 0 ? "" : "/");
+    if (nsources > 0) {
+        printf("    <SourceFiles>\n");
+        for (int i = 0; i < nsources; ++i) {
+            printf("      <File name=\"");
+            put_escaped(sources[i]);
+            printf("\"/>\n");
+        }
+        printf("    </SourceFiles>\n  </ModelExchange>\n");
+    }
+}
+
+/* <Derivatives>: one Unknown per state, in state order, with the dependencies declared by
+ * the derivative variable (none declared: all knowns). */
+static int write_derivatives(const fmu_model *m)
+{
+    if (!m->me)
+        return 0;
+    printf("    <Derivatives>\n");
+    for (int k = 0; k < m->me->n; ++k) {
+        const int i = m->me->der_vrs[k];
+        const char *deps = m->vars[i].depends_on;
+        printf("      <Unknown index=\"%d\"", i + 1);
+        if (deps) {
+            printf(" dependencies=\"");
+            if (put_dependencies(m, deps, 0) != 0) {
+                fprintf(stderr, "md_gen: %s depends on an unknown input or state, or out of order, in '%s'\n",
+                        m->vars[i].name, deps);
+                return 1;
+            }
+            printf("\"");
+            if (deps[0]) {
+                printf(" dependenciesKind=\"");
+                put_dependencies(m, deps, 1);
+                printf("\"");
+            }
+        }
+        printf("/>\n");
+    }
+    printf("    </Derivatives>\n");
+    return 0;
+}
+
+/* The state derivatives among the InitialUnknowns (the states are outputs, listed
+ * already); their indices follow the outputs'. */
+static void write_derivative_initial_unknowns(const fmu_model *m)
+{
+    for (int k = 0; m->me && k < m->me->n; ++k)
+        printf("      <Unknown index=\"%d\"/>\n", m->me->der_vrs[k] + 1);
 }
 
 static int write_model_description(const fmu_model *m, int nsources, char **sources)
@@ -155,6 +240,7 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
         }
         printf("    </SourceFiles>\n  </CoSimulation>\n");
     }
+    write_model_exchange(m, nsources, sources);
     printf("\n");
 
     /* Units: each one used, once, in the order of first use. */
@@ -199,6 +285,7 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
         printf("    <!-- index %d --><ScalarVariable name=\"%s\" valueReference=\"%d\" "
                "causality=\"%s\" variability=\"%s\"", i + 1, v->name, i,
                causality_name(v->causality), variability_name(v->variability));
+        const int state = derivative_of(m, i);
         const int has_start = v->causality == FMU_PARAMETER || v->causality == FMU_INPUT;
         if (v->causality == FMU_PARAMETER)
             printf(" initial=\"exact\"");
@@ -214,6 +301,8 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
             printf(" max=\"%s\"", fmt_real(v->max, num));
         if (has_start)
             printf(" start=\"%s\"", fmt_real(v->start, num));
+        if (state >= 0)
+            printf(" derivative=\"%d\"", state + 1);
         printf("/>\n    </ScalarVariable>\n");
     }
     printf("  </ModelVariables>\n\n");
@@ -226,7 +315,7 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
         const char *deps = v->depends_on ? v->depends_on : "";
         printf("      <Unknown index=\"%d\" dependencies=\"", i + 1);
         if (put_dependencies(m, deps, 0) != 0) {
-            fprintf(stderr, "md_gen: %s depends on an unknown input in '%s'\n", v->name, deps);
+            fprintf(stderr, "md_gen: %s depends on an unknown input or state, or out of order, in '%s'\n", v->name, deps);
             return 1;
         }
         printf("\"");
@@ -237,10 +326,14 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
         }
         printf("/>\n");
     }
-    printf("    </Outputs>\n    <InitialUnknowns>\n");
+    printf("    </Outputs>\n");
+    if (write_derivatives(m) != 0)
+        return 1;
+    printf("    <InitialUnknowns>\n");
     for (int i = 0; i < m->nvars; ++i)
         if (m->vars[i].causality == FMU_OUTPUT)
             printf("      <Unknown index=\"%d\"/>\n", i + 1);
+    write_derivative_initial_unknowns(m);
     printf("    </InitialUnknowns>\n  </ModelStructure>\n\n</fmiModelDescription>\n");
     return 0;
 }
@@ -343,7 +436,13 @@ static int write_html(const fmu_model *m, const char *fragment)
         return 1;
     }
     printf("<h2>Interface</h2>\n<table>\n");
-    printf("<tr><th>standard</th><td>FMI 2.0, co-simulation</td></tr>\n");
+    printf("<tr><th>standard</th><td>FMI 2.0, co-simulation%s</td></tr>\n",
+           m->me ? " and model exchange (one binary, the same variables)" : "");
+    if (m->me)
+        printf("<tr><th>model exchange</th><td>%d continuous states (the outputs they are "
+               "named after), their derivatives <code>der(...)</code> from the same "
+               "right-hand side as the co-simulation integrator; no event indicators"
+               "</td></tr>\n", m->me->n);
     printf("<tr><th>modelIdentifier</th><td><code>%s</code></td></tr>\n", m->identifier);
     printf("<tr><th>version</th><td>%s</td></tr>\n", m->version);
     printf("<tr><th>GUID</th><td><code>%s</code> (derived from the variable table and the "

@@ -71,7 +71,10 @@ def test_interface_is_the_spec(plant_fmu):
     outputs = {md.modelVariables[u.variable.valueReference].name: u
                for u in md.outputs}
     assert [d.name for d in outputs["tau1"].dependencies] == ["i1"]
-    assert outputs["theta11"].dependencies == []
+    # The outputs that are continuous states (Model Exchange) depend on themselves only.
+    assert [d.name for d in outputs["theta11"].dependencies] == ["theta11"]
+    assert [d.name for d in outputs["phi_norm"].dependencies] == [
+        "theta11", "theta12", "theta21", "theta22", "x", "y"]
 
 
 def test_start_state_from_inverse_kinematics(plant_fmu):

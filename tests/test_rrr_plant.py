@@ -93,9 +93,15 @@ def test_interface_names_units_defaults(rrr_plant_fmu):
     assert [float(v[f"q{i}_start"].start) for i in (1, 2, 3)] == [0.0, 0.3, -0.5]
     assert [float(v[f"qd{i}_start"].start) for i in (1, 2, 3)] == [math.pi] * 3
     assert float(v["rtol"].start) == 1e-9 and float(v["atol"].start) == 1e-12
-    # No output depends directly on the torques (they act through the dynamics).
+    # No output depends directly on the torques (they act through the dynamics); each
+    # depends on continuous states only (Model Exchange), the state outputs on themselves.
+    states = {v.name for v in md.modelVariables if v.name in {"q1", "q2", "q3", "qd1", "qd2",
+                                                              "qd3"}}
     for u in md.outputs:
-        assert u.dependencies == [], u.variable.name
+        names = [d.name for d in u.dependencies]
+        assert names and set(names) <= states, u.variable.name
+        if u.variable.name in states:
+            assert names == [u.variable.name]
 
 
 def test_default_start_is_on_the_reference(rrr_plant_fmu):

@@ -41,6 +41,7 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
+    FMU2Model,
     FMU2Slave,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
@@ -176,14 +177,20 @@ def fmu_checksum(path: Path) -> str:
 class LoadedFMU:
     """One FMU instance owned by the master, reused across runs."""
 
-    def __init__(self, path: Path, name: str):
+    def __init__(self, path: Path, name: str, model_exchange: bool = False):
+        """``model_exchange``: instantiate the FMU's Model Exchange interface (``slave`` is
+        then an fmpy ``FMU2Model``, integrated by :mod:`orchestration.cosim.me`)."""
         directory, md, digest = _unpacked(str(require(path)))
         self.name, self.path, self.md, self.sha256 = name, Path(path), md, digest
         self.variables = {v.name: v for v in md.modelVariables}
         self.messages: deque[str] = deque(maxlen=20)
         self.warnings = 0
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=directory, instanceName=name,
-                               modelIdentifier=md.coSimulation.modelIdentifier)
+        if model_exchange and md.modelExchange is None:
+            raise ValueError(f"{path} has no Model Exchange interface")
+        kind, interface = ((FMU2Model, md.modelExchange) if model_exchange
+                           else (FMU2Slave, md.coSimulation))
+        self.slave = kind(guid=md.guid, unzipDirectory=directory, instanceName=name,
+                          modelIdentifier=interface.modelIdentifier)
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
         callbacks.allocateMemory = _fmpy_callbacks.allocateMemory

@@ -6,7 +6,12 @@
  * communication step by Dormand-Prince 5(4) with error control, the motor
  * currents held constant over the step, tau_i = Kt * i_i (limited to
  * +/- Kt * i_max when i_max > 0).
+ *
+ * Model Exchange (fmu_me.c): the same 12 states for the host's solver, their derivatives
+ * der(...) from the same right-hand side; the Type-2 and loop-closure watches run after
+ * each of the host's completed integrator steps.
  */
+#include <stddef.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -24,6 +29,9 @@ enum {
     VR_omega11, VR_omega12, VR_omega21, VR_omega22,
     VR_x, VR_y, VR_vx, VR_vy, VR_tau1, VR_tau2, VR_phi_norm,
     VR_E_kin, VR_E_pot, VR_type2_measure, VR_n_rhs, VR_n_steps, VR_n_rejected,
+    /* the derivatives of the 12 continuous states (Model Exchange), in state order */
+    VR_der_x, VR_der_y, VR_der_theta11, VR_der_theta12, VR_der_theta21, VR_der_theta22,
+    VR_der_vx, VR_der_vy, VR_der_omega11, VR_der_omega12, VR_der_omega21, VR_der_omega22,
     N_VARS
 };
 
@@ -32,6 +40,14 @@ enum {
 #define IN(name, unit, desc) FMU_IN(VR_##name, #name, 0.0, unit, desc)
 #define OUT(name, unit, deps, desc) FMU_OUT(VR_##name, #name, unit, deps, desc)
 #define LOCAL(name, unit, desc) FMU_LOCAL(VR_##name, #name, unit, desc)
+/* The accelerations depend on the inputs, the joint coordinates and the rates (names in
+ * the order of the table, as modelDescription.xml lists them). */
+#define ACC_DEPS "i1 i2 theta11 theta12 theta21 theta22 omega11 omega12 omega21 omega22 " \
+    "x y vx vy"
+#define DER(name, unit, deps, desc) \
+    FMU_DER(VR_der_##name, "der(" #name ")", unit, deps, desc)
+/* Outputs that depend on the joint coordinates q (Model Exchange: on those states). */
+#define Q_DEPS "theta11 theta12 theta21 theta22 x y"
 
 #define PI 3.14159265358979323846
 
@@ -57,26 +73,38 @@ static const fmu_variable kVars[N_VARS] = {
     PAR(atol, 1e-12, 1e-16, 1.0, NULL, "absolute error tolerance of the integrator"),
     IN(i1, "A", "current of the right motor (drives theta11)"),
     IN(i2, "A", "current of the left motor (drives theta21)"),
-    OUT(theta11, "rad", "", "right proximal joint angle (actuated)"),
-    OUT(theta12, "rad", "", "right distal joint angle, relative to the proximal link"),
-    OUT(theta21, "rad", "", "left proximal joint angle (actuated, mirrored frame)"),
-    OUT(theta22, "rad", "", "left distal joint angle, relative to the proximal link"),
-    OUT(omega11, "rad/s", "", "rate of theta11"),
-    OUT(omega12, "rad/s", "", "rate of theta12"),
-    OUT(omega21, "rad/s", "", "rate of theta21"),
-    OUT(omega22, "rad/s", "", "rate of theta22"),
-    OUT(x, "m", "", "end-effector x"),
-    OUT(y, "m", "", "end-effector y"),
-    OUT(vx, "m/s", "", "end-effector x velocity"),
-    OUT(vy, "m/s", "", "end-effector y velocity"),
+    OUT(theta11, "rad", "theta11", "right proximal joint angle (actuated)"),
+    OUT(theta12, "rad", "theta12", "right distal joint angle, relative to the proximal link"),
+    OUT(theta21, "rad", "theta21", "left proximal joint angle (actuated, mirrored frame)"),
+    OUT(theta22, "rad", "theta22", "left distal joint angle, relative to the proximal link"),
+    OUT(omega11, "rad/s", "omega11", "rate of theta11"),
+    OUT(omega12, "rad/s", "omega12", "rate of theta12"),
+    OUT(omega21, "rad/s", "omega21", "rate of theta21"),
+    OUT(omega22, "rad/s", "omega22", "rate of theta22"),
+    OUT(x, "m", "x", "end-effector x"),
+    OUT(y, "m", "y", "end-effector y"),
+    OUT(vx, "m/s", "vx", "end-effector x velocity"),
+    OUT(vy, "m/s", "vy", "end-effector y velocity"),
     OUT(tau1, "N.m", "i1", "torque of the right motor, Kt * i1 (after the current limit)"),
     OUT(tau2, "N.m", "i2", "torque of the left motor, Kt * i2 (after the current limit)"),
-    OUT(phi_norm, "m", "", "2-norm of the loop-closure residual phi(q)"),
+    OUT(phi_norm, "m", Q_DEPS, "2-norm of the loop-closure residual phi(q)"),
     LOCAL(E_kin, "J", "kinetic energy of the mechanism"),
     LOCAL(E_pot, "J", "potential energy of the mechanism (zero at y = 0)"),
     LOCAL(type2_measure, NULL,
           "abs(sin) of the angle between the distal links: 0 at a Type-2 singularity"),
     ODE_STAT_LOCALS(VR_n_rhs),
+    DER(x, "m/s", "vx", "derivative of x (= vx)"),
+    DER(y, "m/s", "vy", "derivative of y (= vy)"),
+    DER(theta11, "rad/s", "omega11", "derivative of theta11 (= omega11)"),
+    DER(theta12, "rad/s", "omega12", "derivative of theta12 (= omega12)"),
+    DER(theta21, "rad/s", "omega21", "derivative of theta21 (= omega21)"),
+    DER(theta22, "rad/s", "omega22", "derivative of theta22 (= omega22)"),
+    DER(vx, "m/s2", ACC_DEPS, "end-effector x acceleration (eq. 2.42)"),
+    DER(vy, "m/s2", ACC_DEPS, "end-effector y acceleration (eq. 2.42)"),
+    DER(omega11, "rad/s2", ACC_DEPS, "angular acceleration of theta11 (eq. 2.42)"),
+    DER(omega12, "rad/s2", ACC_DEPS, "angular acceleration of theta12 (eq. 2.42)"),
+    DER(omega21, "rad/s2", ACC_DEPS, "angular acceleration of theta21 (eq. 2.42)"),
+    DER(omega22, "rad/s2", ACC_DEPS, "angular acceleration of theta22 (eq. 2.42)"),
 };
 
 /* Below TYPE2_NEAR a warning is logged (once per approach); the approach ends
@@ -173,12 +201,12 @@ static double limited_current(double i, double i_max)
     return i;
 }
 
-static int plant_rhs(void *ctx, double t, const double *y, double *dydt, char *msg,
-                     size_t msg_size)
+/* The right-hand side of both interfaces: dy/dt at (t, y) under the torques tau. */
+static int dynamics(const plant *pl, const double tau[2], double t, const double *y,
+                    double *dydt, char *msg, size_t msg_size)
 {
-    plant *pl = ctx;
     memcpy(dydt, y + 6, 6 * sizeof y[0]);
-    fb_status st = fb_forward_dynamics(&pl->p, pl->lambda_c, y, y + 6, pl->tau[0], pl->tau[1],
+    fb_status st = fb_forward_dynamics(&pl->p, pl->lambda_c, y, y + 6, tau[0], tau[1],
                                        dydt + 6);
     if (st != FB_OK) {
         snprintf(msg, msg_size, "forward dynamics at t = %.17g: %s (%s)", t,
@@ -188,6 +216,14 @@ static int plant_rhs(void *ctx, double t, const double *y, double *dydt, char *m
         return 1;
     }
     return 0;
+}
+
+/* Co-simulation: the torques held over the communication step. */
+static int plant_rhs(void *ctx, double t, const double *y, double *dydt, char *msg,
+                     size_t msg_size)
+{
+    const plant *pl = ctx;
+    return dynamics(pl, pl->tau, t, y, dydt, msg, msg_size);
 }
 
 /* After each accepted integrator step: watch for Type-2 singularities. */
@@ -206,6 +242,8 @@ static void plant_on_step(void *ctx, double t, const double *y)
     }
 }
 
+static fmi2Status plant_watch(fmu_instance *inst, double t);
+
 static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
 {
     double *v = fmu_values(inst);
@@ -221,6 +259,20 @@ static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
     double tt = t;
     ode_status st = ode_integrate(&pl->ode, plant_rhs, plant_on_step, pl, &tt, t + h, pl->y,
                                   msg, sizeof msg);
+    if (st != ODE_OK) {
+        fmu_log(inst, fmi2Error, "logStatusError",
+                "integration of [%.17g, %.17g] s failed at t = %.17g s: %s (inputs i1 = %g A, "
+                "i2 = %g A)", t, t + h, tt, msg, v[VR_i1], v[VR_i2]);
+        return fmi2Error;
+    }
+    return plant_watch(inst, t + h);
+}
+
+/* Warnings of the steps since the last call (Type-2 approach; loop-closure residual at
+ * time t), after a communication step or a completed step of the host's solver. */
+static fmi2Status plant_watch(fmu_instance *inst, double t)
+{
+    plant *pl = fmu_data(inst);
     fmi2Status status = fmi2OK;
     if (pl->type2_warnings) {
         fmu_log(inst, fmi2Warning, "logStatusWarning",
@@ -229,12 +281,7 @@ static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
                 "error control", pl->type2_t, pl->type2_measure, pl->type2_cond);
         status = fmi2Warning;
     }
-    if (st != ODE_OK) {
-        fmu_log(inst, fmi2Error, "logStatusError",
-                "integration of [%.17g, %.17g] s failed at t = %.17g s: %s (inputs i1 = %g A, "
-                "i2 = %g A)", t, t + h, tt, msg, v[VR_i1], v[VR_i2]);
-        return fmi2Error;
-    }
+    pl->type2_warnings = 0;
     double phi[4];
     fb_phi(&pl->p, pl->y, phi);
     const double phi_norm = sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2] +
@@ -244,12 +291,35 @@ static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
         fmu_log(inst, fmi2Warning, "logStatusWarning",
                 "loop-closure residual |phi| = %.3g m at t = %.6f s exceeds %g m: the motion "
                 "is too violent for the tolerances (rtol = %g, atol = %g); results are "
-                "inaccurate", phi_norm, t + h, PHI_WARN, pl->ode.rtol, pl->ode.atol);
+                "inaccurate", phi_norm, t, PHI_WARN, pl->ode.rtol, pl->ode.atol);
         status = fmi2Warning;
     } else if (pl->phi_warned && phi_norm < PHI_CLEAR) {
         pl->phi_warned = 0;
     }
     return status;
+}
+
+/* Model Exchange: dx = f(t, x, u) with the torques of the current inputs. */
+static fmi2Status plant_derivatives(fmu_instance *inst, double *dx)
+{
+    const double *v = fmu_values(inst);
+    const plant *pl = fmu_data(inst);
+    const double tau[2] = {pl->Kt * limited_current(v[VR_i1], v[VR_i_max]),
+                           pl->Kt * limited_current(v[VR_i2], v[VR_i_max])};
+    char msg[384];
+    if (dynamics(pl, tau, fmu_time(inst), pl->y, dx, msg, sizeof msg) != 0) {
+        fmu_log(inst, fmi2Error, "logStatusError", "derivatives: %s (inputs i1 = %g A, i2 = "
+                "%g A)", msg, v[VR_i1], v[VR_i2]);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+static fmi2Status plant_completed_step(fmu_instance *inst)
+{
+    plant *pl = fmu_data(inst);
+    plant_on_step(pl, fmu_time(inst), pl->y);
+    return plant_watch(inst, fmu_time(inst));
 }
 
 static fmi2Status plant_outputs(fmu_instance *inst)
@@ -280,8 +350,26 @@ static fmi2Status plant_outputs(fmu_instance *inst)
     v[VR_E_pot] = ep;
     v[VR_type2_measure] = fb_type2_measure(&pl->p, q);
     ode_statistics(&pl->ode, v + VR_n_rhs);
-    return fmi2OK;
+    return plant_derivatives(inst, v + VR_der_x);
 }
+
+static const int kStateVrs[12] = {VR_x, VR_y, VR_theta11, VR_theta12, VR_theta21,
+                                  VR_theta22, VR_vx, VR_vy, VR_omega11, VR_omega12,
+                                  VR_omega21, VR_omega22};
+static const int kDerVrs[12] = {VR_der_x, VR_der_y, VR_der_theta11, VR_der_theta12,
+                                VR_der_theta21, VR_der_theta22, VR_der_vx, VR_der_vy,
+                                VR_der_omega11, VR_der_omega12, VR_der_omega21,
+                                VR_der_omega22};
+
+static const fmu_me_interface kModelExchange = {
+    .n = 12,
+    .offset = offsetof(plant, y),
+    .state_vrs = kStateVrs,
+    .der_vrs = kDerVrs,
+    .nominals = NULL,
+    .derivatives = plant_derivatives,
+    .completed_step = plant_completed_step,
+};
 
 const fmu_model fmu_model_definition = {
     .identifier = "FiveBarPlant",
@@ -297,4 +385,5 @@ const fmu_model fmu_model_definition = {
     .start = plant_start,
     .do_step = plant_do_step,
     .outputs = plant_outputs,
+    .me = &kModelExchange,
 };

@@ -5,7 +5,11 @@
  * (thesis eq. 4.1-4.7, errata corrected, common_src/rrr.c) is integrated over each
  * communication step by Dormand-Prince 5(4) with error control, the torques held
  * constant over the step.
+ *
+ * Model Exchange (fmu_me.c): the same 6 states for the host's solver, their derivatives
+ * der(...) from the same right-hand side.
  */
+#include <stddef.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -24,6 +28,8 @@ enum {
     VR_tau1, VR_tau2, VR_tau3,
     VR_q1, VR_q2, VR_q3, VR_qd1, VR_qd2, VR_qd3, VR_energy, VR_x_tip, VR_y_tip, VR_z_tip,
     VR_E_kin, VR_E_pot, VR_n_rhs, VR_n_steps, VR_n_rejected,
+    /* the derivatives of the 6 continuous states (Model Exchange), in state order */
+    VR_der_q1, VR_der_q2, VR_der_q3, VR_der_qd1, VR_der_qd2, VR_der_qd3,
     N_VARS
 };
 
@@ -32,6 +38,11 @@ enum {
 #define IN(name, unit, desc) FMU_IN(VR_##name, #name, 0.0, unit, desc)
 #define OUT(name, unit, deps, desc) FMU_OUT(VR_##name, #name, unit, deps, desc)
 #define LOCAL(name, unit, desc) FMU_LOCAL(VR_##name, #name, unit, desc)
+/* The accelerations depend on the inputs, the joint coordinates and the rates (names in
+ * the order of the table, as modelDescription.xml lists them). */
+#define ACC_DEPS "tau1 tau2 tau3 q2 q3 qd1 qd2 qd3"
+#define DER(name, unit, deps, desc) \
+    FMU_DER(VR_der_##name, "der(" #name ")", unit, deps, desc)
 
 #define PI 3.14159265358979323846
 #define PMAX 1e4 /* the bound of rrr_params_check */
@@ -52,19 +63,25 @@ static const fmu_variable kVars[N_VARS] = {
     IN(tau1, "N.m", "torque of joint 1 (column, about z0)"),
     IN(tau2, "N.m", "torque of joint 2 (shoulder)"),
     IN(tau3, "N.m", "torque of joint 3 (elbow)"),
-    OUT(q1, "rad", "", "joint angle q1: the column about the vertical z0"),
-    OUT(q2, "rad", "", "joint angle q2: the shoulder, > 0 raises link 2"),
-    OUT(q3, "rad", "", "joint angle q3: the elbow, relative to link 2"),
-    OUT(qd1, "rad/s", "", "rate of q1"),
-    OUT(qd2, "rad/s", "", "rate of q2"),
-    OUT(qd3, "rad/s", "", "rate of q3"),
-    OUT(energy, "J", "", "total mechanical energy E_kin + E_pot"),
-    OUT(x_tip, "m", "", "x0 coordinate of the tip (end of link 3)"),
-    OUT(y_tip, "m", "", "y0 coordinate of the tip (end of link 3)"),
-    OUT(z_tip, "m", "", "z0 coordinate (height) of the tip (end of link 3)"),
+    OUT(q1, "rad", "q1", "joint angle q1: the column about the vertical z0"),
+    OUT(q2, "rad", "q2", "joint angle q2: the shoulder, > 0 raises link 2"),
+    OUT(q3, "rad", "q3", "joint angle q3: the elbow, relative to link 2"),
+    OUT(qd1, "rad/s", "qd1", "rate of q1"),
+    OUT(qd2, "rad/s", "qd2", "rate of q2"),
+    OUT(qd3, "rad/s", "qd3", "rate of q3"),
+    OUT(energy, "J", "q2 q3 qd1 qd2 qd3", "total mechanical energy E_kin + E_pot"),
+    OUT(x_tip, "m", "q1 q2 q3", "x0 coordinate of the tip (end of link 3)"),
+    OUT(y_tip, "m", "q1 q2 q3", "y0 coordinate of the tip (end of link 3)"),
+    OUT(z_tip, "m", "q2 q3", "z0 coordinate (height) of the tip (end of link 3)"),
     LOCAL(E_kin, "J", "kinetic energy 1/2 dq^T M(q) dq"),
     LOCAL(E_pot, "J", "potential energy of the three links (zero at z0 = 0)"),
     ODE_STAT_LOCALS(VR_n_rhs),
+    DER(q1, "rad/s", "qd1", "derivative of q1 (= qd1)"),
+    DER(q2, "rad/s", "qd2", "derivative of q2 (= qd2)"),
+    DER(q3, "rad/s", "qd3", "derivative of q3 (= qd3)"),
+    DER(qd1, "rad/s2", ACC_DEPS, "angular acceleration of joint 1: M(q)^-1 (tau - V - G)"),
+    DER(qd2, "rad/s2", ACC_DEPS, "angular acceleration of joint 2: M(q)^-1 (tau - V - G)"),
+    DER(qd3, "rad/s2", ACC_DEPS, "angular acceleration of joint 3: M(q)^-1 (tau - V - G)"),
 };
 
 typedef struct {
@@ -95,18 +112,41 @@ static fmi2Status plant_start(fmu_instance *inst)
     return fmi2OK;
 }
 
-static int plant_rhs(void *ctx, double t, const double *y, double *dydt, char *msg,
-                     size_t msg_size)
+/* The right-hand side of both interfaces: dy/dt at (t, y) under the torques tau. */
+static int dynamics(const plant *pl, const double tau[3], double t, const double *y,
+                    double *dydt, char *msg, size_t msg_size)
 {
-    const plant *pl = ctx;
     memcpy(dydt, y + 3, 3 * sizeof y[0]);
-    if (rrr_forward_dynamics(&pl->p, y, y + 3, pl->tau, dydt + 3) != RRR_OK) {
+    if (rrr_forward_dynamics(&pl->p, y, y + 3, tau, dydt + 3) != RRR_OK) {
         snprintf(msg, msg_size, "forward dynamics at t = %.17g: state or accelerations not "
                  "finite (|dq| = %.3g rad/s)", t,
                  sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5]));
         return 1;
     }
     return 0;
+}
+
+/* Co-simulation: the torques held over the communication step. */
+static int plant_rhs(void *ctx, double t, const double *y, double *dydt, char *msg,
+                     size_t msg_size)
+{
+    const plant *pl = ctx;
+    return dynamics(pl, pl->tau, t, y, dydt, msg, msg_size);
+}
+
+/* Model Exchange: dx = f(t, x, u) with the torques of the current inputs. */
+static fmi2Status plant_derivatives(fmu_instance *inst, double *dx)
+{
+    const double *v = fmu_values(inst);
+    const plant *pl = fmu_data(inst);
+    const double tau[3] = {v[VR_tau1], v[VR_tau2], v[VR_tau3]};
+    char msg[384];
+    if (dynamics(pl, tau, fmu_time(inst), pl->y, dx, msg, sizeof msg) != 0) {
+        fmu_log(inst, fmi2Error, "logStatusError", "derivatives: %s (inputs tau1 = %g, tau2 = "
+                "%g, tau3 = %g N.m)", msg, tau[0], tau[1], tau[2]);
+        return fmi2Error;
+    }
+    return fmi2OK;
 }
 
 static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
@@ -151,8 +191,22 @@ static fmi2Status plant_outputs(fmu_instance *inst)
     v[VR_y_tip] = tip[1];
     v[VR_z_tip] = tip[2];
     ode_statistics(&pl->ode, v + VR_n_rhs);
-    return fmi2OK;
+    return plant_derivatives(inst, v + VR_der_q1);
 }
+
+static const int kStateVrs[6] = {VR_q1, VR_q2, VR_q3, VR_qd1, VR_qd2, VR_qd3};
+static const int kDerVrs[6] = {VR_der_q1, VR_der_q2, VR_der_q3, VR_der_qd1, VR_der_qd2,
+                               VR_der_qd3};
+
+static const fmu_me_interface kModelExchange = {
+    .n = 6,
+    .offset = offsetof(plant, y),
+    .state_vrs = kStateVrs,
+    .der_vrs = kDerVrs,
+    .nominals = NULL,
+    .derivatives = plant_derivatives,
+    .completed_step = NULL,
+};
 
 const fmu_model fmu_model_definition = {
     .identifier = "RRRSerialPlant",
@@ -168,4 +222,5 @@ const fmu_model fmu_model_definition = {
     .start = plant_start,
     .do_step = plant_do_step,
     .outputs = plant_outputs,
+    .me = &kModelExchange,
 };

@@ -1,0 +1,269 @@
+/*
+ * fmu_me.c - FMI 2.0 Model Exchange for the models that declare continuous states
+ * (fmu_model.me, see fmu.h): the host's solver integrates them.
+ *
+ * The state machine after fmi2ExitInitializationMode: Event Mode (fmi2NewDiscreteStates,
+ * fmi2EnterContinuousTimeMode) and Continuous-Time Mode (fmi2SetTime,
+ * fmi2SetContinuousStates, fmi2GetDerivatives, fmi2CompletedIntegratorStep,
+ * fmi2EnterEventMode); the models have no events (numberOfEventIndicators = 0).  Every
+ * call is checked: the interface the instance was made for, the mode, the sizes and
+ * pointers, finite states; the derivatives are checked finite before the host sees them.
+ * An error puts the instance in the Error state, as in co-simulation (fmu.c).
+ */
+#include "fmu_internal.h"
+
+#include <math.h>
+#include <string.h>
+
+/* Where a function may be called: a mask of states and, after initialization, a mode. */
+enum { MODE_ANY = 0, MODE_EVENT = 1, MODE_CONTINUOUS = 2 };
+
+static const char *mode_name(const fmu_instance *inst)
+{
+    switch (inst->state) {
+    case ST_INSTANTIATED: return "Instantiated";
+    case ST_INIT: return "Initialization Mode";
+    case ST_STEP_COMPLETE: return inst->me_continuous ? "Continuous-Time Mode" : "Event Mode";
+    case ST_TERMINATED: return "Terminated";
+    case ST_ERROR: return "Error";
+    case ST_FATAL: return "Fatal";
+    }
+    return "unknown";
+}
+
+static fmi2Status me_error(fmu_instance *inst, const char *func, const char *what)
+{
+    fmu_log(inst, fmi2Error, "logStatusError", "%s: %s", func, what);
+    return fmi2Error;
+}
+
+/* The instance, if `func` may be called on it now; NULL (logged) if not. */
+static fmu_instance *me_call(fmi2Component c, const char *func, int mask, int mode)
+{
+    fmu_instance *inst = c;
+    if (!inst)
+        return NULL;
+    if (inst->type != fmi2ModelExchange) {
+        fmu_log(inst, fmi2Error, "logStatusError",
+                "%s: instance '%s' was instantiated for Co-Simulation (fmi2DoStep integrates "
+                "it); Model Exchange functions need fmuType = fmi2ModelExchange", func,
+                inst->name);
+        return NULL;
+    }
+    int ok = (inst->state & mask) != 0;
+    if (ok && inst->state == ST_STEP_COMPLETE && mode != MODE_ANY)
+        ok = (mode == MODE_CONTINUOUS) == (inst->me_continuous != 0);
+    if (!ok) {
+        fmu_log(inst, fmi2Error, "logStatusError", "%s may not be called in state %s", func,
+                mode_name(inst));
+        return NULL;
+    }
+    return inst;
+}
+
+/* An error of the model stops the instance, as in fmu.c. */
+static fmi2Status me_status(fmu_instance *inst, fmi2Status s)
+{
+    if (s == fmi2Error)
+        inst->state = ST_ERROR;
+    else if (s == fmi2Fatal)
+        inst->state = ST_FATAL;
+    return s;
+}
+
+/* The model's start state exists (Initialization Mode computes it on first use). */
+static fmi2Status ensure_state(fmu_instance *inst)
+{
+    if (inst->started && inst->state != ST_INIT)
+        return fmi2OK;
+    const fmi2Status s = fmu_refresh_outputs(inst);
+    if (s > fmi2Warning)
+        return me_status(inst, s);
+    if (!inst->started)
+        return fmi2Error;
+    return s;
+}
+
+static double *state_vector(fmu_instance *inst)
+{
+    return (double *)((unsigned char *)inst->data + inst->model->me->offset);
+}
+
+/* nx must be the number of states and the array present. */
+static int check_size(fmu_instance *inst, const char *func, const void *array, size_t nx,
+                      const char *what, int expected)
+{
+    if (nx != (size_t)expected) {
+        fmu_log(inst, fmi2Error, "logStatusError", "%s: nx = %zu, but %s has %d %s", func, nx,
+                inst->model->identifier, expected, what);
+        return 0;
+    }
+    if (nx > 0 && !array) {
+        fmu_log(inst, fmi2Error, "logStatusError", "%s: NULL array with nx = %zu", func, nx);
+        return 0;
+    }
+    return 1;
+}
+
+#define AFTER_INIT (ST_INIT | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
+
+fmi2Status fmi2EnterEventMode(fmi2Component c)
+{
+    fmu_instance *inst = me_call(c, "fmi2EnterEventMode", ST_STEP_COMPLETE, MODE_CONTINUOUS);
+    if (!inst)
+        return fmi2Error;
+    inst->me_continuous = 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
+{
+    fmu_instance *inst = me_call(c, "fmi2NewDiscreteStates", ST_STEP_COMPLETE, MODE_EVENT);
+    if (!inst)
+        return fmi2Error;
+    if (!info)
+        return me_error(inst, "fmi2NewDiscreteStates", "fmi2EventInfo is NULL");
+    /* No discrete states, no events: nothing changes at an event. */
+    info->newDiscreteStatesNeeded = fmi2False;
+    info->terminateSimulation = fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->nextEventTimeDefined = fmi2False;
+    info->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+{
+    fmu_instance *inst = me_call(c, "fmi2EnterContinuousTimeMode", ST_STEP_COMPLETE,
+                                 MODE_EVENT);
+    if (!inst)
+        return fmi2Error;
+    inst->me_continuous = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c,
+                                       fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode,
+                                       fmi2Boolean *terminateSimulation)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    fmu_instance *inst = me_call(c, "fmi2CompletedIntegratorStep", ST_STEP_COMPLETE,
+                                 MODE_CONTINUOUS);
+    if (!inst)
+        return fmi2Error;
+    if (!enterEventMode || !terminateSimulation)
+        return me_error(inst, "fmi2CompletedIntegratorStep",
+                        "enterEventMode or terminateSimulation is NULL");
+    *enterEventMode = fmi2False;
+    *terminateSimulation = fmi2False;
+    if (!inst->model->me->completed_step)
+        return fmi2OK;
+    const fmi2Status s = inst->model->me->completed_step(inst);
+    return s > fmi2Warning ? me_status(inst, s) : s;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
+{
+    fmu_instance *inst = me_call(c, "fmi2SetTime", ST_STEP_COMPLETE, MODE_ANY);
+    if (!inst)
+        return fmi2Error;
+    if (!isfinite(time)) {
+        fmu_log(inst, fmi2Error, "logStatusError", "fmi2SetTime: time = %g is not finite "
+                "(the FMU's time is %.17g)", time, inst->time);
+        return fmi2Error;
+    }
+    inst->time = time;
+    inst->outputs_dirty = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    static const char func[] = "fmi2SetContinuousStates";
+    fmu_instance *inst = me_call(c, func, ST_STEP_COMPLETE, MODE_CONTINUOUS);
+    if (!inst)
+        return fmi2Error;
+    const fmu_me_interface *me = inst->model->me;
+    if (!check_size(inst, func, x, nx, "continuous states", me->n))
+        return fmi2Error;
+    /* All or nothing: a rejected call leaves the states as they were. */
+    for (int i = 0; i < me->n; ++i)
+        if (!isfinite(x[i])) {
+            fmu_log(inst, fmi2Error, "logStatusError", "%s: state %d (%s) = %g at t = %.17g "
+                    "is not a finite number", func, i, inst->model->vars[me->state_vrs[i]].name,
+                    x[i], inst->time);
+            return fmi2Error;
+        }
+    memcpy(state_vector(inst), x, nx * sizeof x[0]);
+    inst->outputs_dirty = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+{
+    static const char func[] = "fmi2GetDerivatives";
+    fmu_instance *inst = me_call(c, func, AFTER_INIT, MODE_ANY);
+    if (!inst)
+        return fmi2Error;
+    const fmu_me_interface *me = inst->model->me;
+    if (!check_size(inst, func, derivatives, nx, "continuous states", me->n))
+        return fmi2Error;
+    fmi2Status s = ensure_state(inst);
+    if (s > fmi2Warning)
+        return s;
+    double dx[64];
+    if (me->n > (int)(sizeof dx / sizeof dx[0]))
+        return me_error(inst, func, "too many states");
+    const fmi2Status sd = me->derivatives(inst, dx);
+    if (sd > fmi2Warning)
+        return me_status(inst, sd);
+    for (int i = 0; i < me->n; ++i)
+        if (!isfinite(dx[i])) {
+            fmu_log(inst, fmi2Error, "logStatusError", "%s: %s = %g at t = %.17g is not a "
+                    "finite number", func, inst->model->vars[me->der_vrs[i]].name, dx[i],
+                    inst->time);
+            return me_status(inst, fmi2Error);
+        }
+    memcpy(derivatives, dx, nx * sizeof dx[0]);
+    return sd > s ? sd : s;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
+{
+    fmu_instance *inst = me_call(c, "fmi2GetEventIndicators", AFTER_INIT, MODE_ANY);
+    if (!inst)
+        return fmi2Error;
+    return check_size(inst, "fmi2GetEventIndicators", eventIndicators, ni, "event indicators",
+                      0) ? fmi2OK : fmi2Error;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    static const char func[] = "fmi2GetContinuousStates";
+    fmu_instance *inst = me_call(c, func, AFTER_INIT, MODE_ANY);
+    if (!inst)
+        return fmi2Error;
+    if (!check_size(inst, func, x, nx, "continuous states", inst->model->me->n))
+        return fmi2Error;
+    const fmi2Status s = ensure_state(inst);
+    if (s > fmi2Warning)
+        return s;
+    memcpy(x, state_vector(inst), nx * sizeof x[0]);
+    return s;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
+{
+    static const char func[] = "fmi2GetNominalsOfContinuousStates";
+    fmu_instance *inst = me_call(c, func, ST_ANY_ALIVE, MODE_ANY);
+    if (!inst)
+        return fmi2Error;
+    const fmu_me_interface *me = inst->model->me;
+    if (!check_size(inst, func, x_nominal, nx, "continuous states", me->n))
+        return fmi2Error;
+    for (int i = 0; i < me->n; ++i)
+        x_nominal[i] = me->nominals ? me->nominals[i] : 1.0;
+    return fmi2OK;
+}
