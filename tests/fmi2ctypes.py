@@ -27,7 +27,7 @@ from fmpy.fmi2 import (
 from harness import unpacked
 
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
-CO_SIMULATION = 1
+MODEL_EXCHANGE, CO_SIMULATION = 0, 1
 
 _libc = ct.CDLL(None)
 _libc.calloc.restype = ct.c_void_p
@@ -76,6 +76,17 @@ _SIGNATURES = {
     "fmi2GetIntegerStatus": (ct.c_int, [P, ct.c_int, INTP]),
     "fmi2GetBooleanStatus": (ct.c_int, [P, ct.c_int, INTP]),
     "fmi2GetStringStatus": (ct.c_int, [P, ct.c_int, ct.POINTER(ct.c_char_p)]),
+    # Model Exchange (the plants; the controllers refuse fmi2ModelExchange)
+    "fmi2EnterEventMode": (ct.c_int, [P]),
+    "fmi2NewDiscreteStates": (ct.c_int, [P, P]),
+    "fmi2EnterContinuousTimeMode": (ct.c_int, [P]),
+    "fmi2CompletedIntegratorStep": (ct.c_int, [P, ct.c_int, INTP, INTP]),
+    "fmi2SetTime": (ct.c_int, [P, ct.c_double]),
+    "fmi2SetContinuousStates": (ct.c_int, [P, DBLP, SIZE]),
+    "fmi2GetDerivatives": (ct.c_int, [P, DBLP, SIZE]),
+    "fmi2GetEventIndicators": (ct.c_int, [P, DBLP, SIZE]),
+    "fmi2GetContinuousStates": (ct.c_int, [P, DBLP, SIZE]),
+    "fmi2GetNominalsOfContinuousStates": (ct.c_int, [P, DBLP, SIZE]),
 }
 
 
@@ -125,7 +136,7 @@ class Instance:
     message as (status, category, text)."""
 
     def __init__(self, lib: Library, name: str = "instance", logging_on: bool = False,
-                 guid: bytes | None = None):
+                 guid: bytes | None = None, fmu_type: int = CO_SIMULATION):
         self.lib = lib
         self.messages: list[tuple[int, str, str]] = []
         self.outstanding: dict[int, int] = {}  # address -> bytes, of memory given to the FMU
@@ -135,7 +146,7 @@ class Instance:
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(self._alloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(self._free)
         self._cb = cb  # the FMU keeps pointers into it
-        self.c = lib.fmi2Instantiate(name.encode(), CO_SIMULATION,
+        self.c = lib.fmi2Instantiate(name.encode(), fmu_type,
                                      lib.md.guid.encode() if guid is None else guid, b"",
                                      ct.byref(cb), 0, 1 if logging_on else 0)
 

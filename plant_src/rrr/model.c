@@ -40,7 +40,10 @@ enum {
 #define LOCAL(name, unit, desc) FMU_LOCAL(VR_##name, #name, unit, desc)
 /* The accelerations depend on the inputs, the joint coordinates and the rates (names in
  * the order of the table, as modelDescription.xml lists them). */
-#define ACC_DEPS "tau1 tau2 tau3 q2 q3 qd1 qd2 qd3"
+/* M(q) is block diagonal (the column's inertia does not couple with the shoulder and the
+ * elbow): ddq1 depends on tau1 only of the torques, ddq2 and ddq3 on tau2 and tau3. */
+#define ACC1_DEPS "tau1 q2 q3 qd1 qd2 qd3"
+#define ACC23_DEPS "tau2 tau3 q2 q3 qd1 qd2 qd3"
 #define DER(name, unit, deps, desc) \
     FMU_DER(VR_der_##name, "der(" #name ")", unit, deps, desc)
 
@@ -79,9 +82,9 @@ static const fmu_variable kVars[N_VARS] = {
     DER(q1, "rad/s", "qd1", "derivative of q1 (= qd1)"),
     DER(q2, "rad/s", "qd2", "derivative of q2 (= qd2)"),
     DER(q3, "rad/s", "qd3", "derivative of q3 (= qd3)"),
-    DER(qd1, "rad/s2", ACC_DEPS, "angular acceleration of joint 1: M(q)^-1 (tau - V - G)"),
-    DER(qd2, "rad/s2", ACC_DEPS, "angular acceleration of joint 2: M(q)^-1 (tau - V - G)"),
-    DER(qd3, "rad/s2", ACC_DEPS, "angular acceleration of joint 3: M(q)^-1 (tau - V - G)"),
+    DER(qd1, "rad/s2", ACC1_DEPS, "angular acceleration of joint 1: M(q)^-1 (tau - V - G)"),
+    DER(qd2, "rad/s2", ACC23_DEPS, "angular acceleration of joint 2: M(q)^-1 (tau - V - G)"),
+    DER(qd3, "rad/s2", ACC23_DEPS, "angular acceleration of joint 3: M(q)^-1 (tau - V - G)"),
 };
 
 typedef struct {
