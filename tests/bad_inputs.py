@@ -21,7 +21,12 @@ to date and runs every case against the FMUs.
 
 Protocol of a case: instantiate, fmi2SetupExperiment(0); a parameter is set in Instantiated,
 then fmi2EnterInitializationMode; an input is set in Initialization Mode; then
-fmi2ExitInitializationMode and one fmi2DoStep(0, 1 ms).
+fmi2ExitInitializationMode and one fmi2DoStep(0, 1 ms).  The plants' Model Exchange rows
+(``plant_me``, ``rrr_plant_me``, issue 22) follow the same protocol up to
+fmi2ExitInitializationMode, then fmi2NewDiscreteStates, fmi2EnterContinuousTimeMode,
+fmi2GetDerivatives (moment ``derivatives``) and one forward Euler step of 1 ms by hand
+(fmi2SetTime, fmi2SetContinuousStates, fmi2GetDerivatives: moment ``step``); their rules are
+the co-simulation plant's, the step's failure named by the derivative evaluation.
 """
 
 from __future__ import annotations
@@ -343,13 +348,29 @@ def definiteness_cases() -> list[Case]:
     return out
 
 
+#: The plants' Model Exchange interface, by role: the co-simulation role whose rules apply.
+ME_ROLES = {"plant_me": "plant", "rrr_plant_me": "rrr_plant"}
+
+
+def expected_me(role: str, v, x: float) -> tuple[str, list]:
+    """The Model Exchange rows: the CS plant's outcome; a failed step is the Euler step's
+    derivative evaluation, which names the inputs and says the accelerations are not
+    finite."""
+    moment, words = expected(ME_ROLES[role], v, x)
+    if moment == "doStep":
+        return "step", ["derivatives: forward dynamics at t = 0.001", "not finite",
+                        f"{v.name} = {g(x)}"]
+    return moment, words
+
+
 def cases(fmus: dict[str, Path]) -> list[Case]:
-    """Every case, for the FMUs by role: plant, controller, rrr_plant, rrr_controller."""
+    """Every case, for the FMUs by role: plant, controller, rrr_plant, rrr_controller, and
+    the plants' Model Exchange interface plant_me, rrr_plant_me."""
     out = []
     for fmu, path in fmus.items():
         for v in load_variables(path):
             for label, x in matrix_values(v):
-                moment, words = expected(fmu, v, x)
+                moment, words = (expected_me if fmu in ME_ROLES else expected)(fmu, v, x)
                 out.append(Case(fmu, label, {v.name: x}, moment, words,
                                 via_real=v.type == "Integer" and not math.isfinite(x)))
     return out + geometry_cases() + (definiteness_cases() if "rrr_plant" in fmus else [])
@@ -366,8 +387,13 @@ def markdown(all_cases: list[Case]) -> str:
         "",
         "Protocol: instantiate, `fmi2SetupExperiment(0)`; parameters are set in Instantiated, "
         "inputs in Initialization Mode; then `fmi2ExitInitializationMode` and one "
-        "`fmi2DoStep(0, 1 ms)`. **moment** is the call that must return `fmi2Error` "
-        "(`set`, `exit`, `doStep`), or `accepted` (every call succeeds and the outputs are "
+        "`fmi2DoStep(0, 1 ms)`; the Model Exchange rows (`plant_me`, `rrr_plant_me`) instead "
+        "`fmi2NewDiscreteStates`, `fmi2EnterContinuousTimeMode`, `fmi2GetDerivatives` "
+        "(`derivatives`) and one forward Euler step of 1 ms (`fmi2SetTime`, "
+        "`fmi2SetContinuousStates`, `fmi2GetDerivatives`: `step`). **moment** is the call "
+        "that must return `fmi2Error` "
+        "(`set`, `exit`, `doStep`, `derivatives`, `step`), or `accepted` (every call "
+        "succeeds and the outputs are "
         "finite). The logged message must contain every phrase of the last column. After "
         "each case the process is alive, and the same instance, reset, initializes with "
         "the defaults and steps.",
@@ -394,7 +420,9 @@ def fmu_paths() -> dict[str, Path]:
     return {"plant": paths.require(paths.PLANT_FMU),
             "controller": paths.require(paths.CONTROLLER_FMU),
             "rrr_plant": paths.require(paths.RRR_PLANT_FMU),
-            "rrr_controller": paths.require(paths.RRR_CONTROLLER_FMU)}
+            "rrr_controller": paths.require(paths.RRR_CONTROLLER_FMU),
+            "plant_me": paths.require(paths.PLANT_FMU),
+            "rrr_plant_me": paths.require(paths.RRR_PLANT_FMU)}
 
 
 def main(argv=None) -> int:

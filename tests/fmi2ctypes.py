@@ -137,7 +137,7 @@ class Instance:
 
     def __init__(self, lib: Library, name: str = "instance", logging_on: bool = False,
                  guid: bytes | None = None, fmu_type: int = CO_SIMULATION):
-        self.lib = lib
+        self.lib, self.fmu_type = lib, fmu_type
         self.messages: list[tuple[int, str, str]] = []
         self.outstanding: dict[int, int] = {}  # address -> bytes, of memory given to the FMU
         self._lock = threading.Lock()

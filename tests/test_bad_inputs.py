@@ -9,11 +9,21 @@ survives and the same instance, after fmi2Reset, initializes with the defaults a
 
 from __future__ import annotations
 
+import ctypes as ct
 import math
 
 import bad_inputs
 import pytest
-from fmi2ctypes import ERROR, OK, WARNING, Instance, library
+from fmi2ctypes import (
+    CO_SIMULATION,
+    ERROR,
+    MODEL_EXCHANGE,
+    OK,
+    WARNING,
+    Instance,
+    doubles,
+    library,
+)
 
 from orchestration.cosim.paths import ROOT
 
@@ -50,7 +60,9 @@ def run_case(case: bad_inputs.Case) -> tuple[str, list[str], Instance]:
     """The protocol of the table; returns (moment of the first error or 'accepted', error
     messages, the instance)."""
     lib = library(str(FMUS[case.fmu]))
-    inst = Instance(lib, f"bad-{case.fmu}")
+    model_exchange = case.fmu in bad_inputs.ME_ROLES
+    inst = Instance(lib, f"bad-{case.fmu}",
+                    fmu_type=MODEL_EXCHANGE if model_exchange else CO_SIMULATION)
     assert inst.c
     params = {k: x for k, x in case.values.items()
               if lib.variables[k].causality == "parameter"}
@@ -65,6 +77,8 @@ def run_case(case: bad_inputs.Case) -> tuple[str, list[str], Instance]:
         moment = "set"
     elif lib.fmi2ExitInitializationMode(inst.c) == ERROR:
         moment = "exit"
+    elif model_exchange:
+        moment = me_first_step(inst)
     elif inst.do_step(0.0, 1e-3) == ERROR:
         moment = "doStep"
     else:
@@ -74,6 +88,33 @@ def run_case(case: bad_inputs.Case) -> tuple[str, list[str], Instance]:
         assert st in (OK, WARNING)
         assert all(math.isfinite(x) for x in values), (case, values)
     return moment, inst.errors(), inst
+
+
+def me_first_step(inst: Instance) -> str:
+    """Model Exchange after initialization: derivatives, one Euler step of 1 ms, derivatives
+    again; the moment of the first error, or 'accepted'."""
+    lib, n = inst.lib, inst.lib.md.numberOfContinuousStates
+    assert lib.fmi2NewDiscreteStates(inst.c, ct.create_string_buffer(64)) == OK
+    assert lib.fmi2EnterContinuousTimeMode(inst.c) == OK
+    x, dx = doubles([0.0] * n), doubles([0.0] * n)
+    assert lib.fmi2GetContinuousStates(inst.c, x, n) == OK
+    if lib.fmi2GetDerivatives(inst.c, dx, n) == ERROR:
+        return "derivatives"
+    step = doubles([x[i] + 1e-3 * dx[i] for i in range(n)])
+    assert lib.fmi2SetTime(inst.c, 1e-3) == OK
+    if lib.fmi2SetContinuousStates(inst.c, step, n) == ERROR:
+        return "step"
+    if lib.fmi2GetDerivatives(inst.c, dx, n) == ERROR:
+        return "step"
+    assert all(math.isfinite(dx[i]) for i in range(n))
+    return "accepted"
+
+
+def advance(inst: Instance) -> int:
+    """One step after (re)initialization: fmi2DoStep, or the Model Exchange step."""
+    if inst.fmu_type == MODEL_EXCHANGE:
+        return OK if me_first_step(inst) == "accepted" else ERROR
+    return inst.do_step(0.0, 1e-3)
 
 
 CASES = all_cases()
@@ -94,7 +135,7 @@ def test_bad_input(case):
         # The process survives, and the instance, reset, works with the defaults.
         assert inst.lib.fmi2Reset(inst.c) == OK
         assert inst.initialize() in (OK, WARNING), inst.errors()
-        assert inst.do_step(0.0, 1e-3) in (OK, WARNING), inst.errors()
+        assert advance(inst) in (OK, WARNING), inst.errors()
     finally:
         inst.free()
         assert not inst.outstanding
