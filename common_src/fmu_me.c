@@ -79,8 +79,11 @@ static fmi2Status ensure_state(fmu_instance *inst)
     const fmi2Status s = fmu_refresh_outputs(inst);
     if (s > fmi2Warning)
         return me_status(inst, s);
-    if (!inst->started)
+    if (!inst->started) {
+        fmu_log(inst, fmi2Error, "logStatusError", "%s has no start state: it could not be "
+                "computed from the parameters (see the earlier error)", inst->name);
         return fmi2Error;
+    }
     return s;
 }
 
