@@ -218,7 +218,8 @@ SAN_ENV     = LD_PRELOAD="$$($(CC) -print-file-name=libasan.so) $$($(CC) -print-
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 FIVEBAR_FMU_DIR=$(abspath $(SAN_BUILD)/fmus)
 SAN_TESTS  := tests/test_plant_fmu.py tests/test_controller_fmu.py tests/test_fuzz.py \
 	tests/test_bad_inputs.py tests/test_concurrency.py tests/test_determinism.py \
-	tests/test_memory.py tests/test_rrr_plant.py tests/test_rrr_controller.py
+	tests/test_memory.py tests/test_rrr_plant.py tests/test_rrr_controller.py \
+	tests/test_model_exchange.py tests/test_fuzz_me.py
 
 define san_rules
 $(SAN_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB): $$($(1)_SRC) $(HEADERS)
@@ -254,11 +255,13 @@ sanitize: fmus sanitize-fmus
 valgrind: fmus $(BUILD)/fmu_check
 	$(PY) -m pytest -q -p no:cacheprovider tests/test_memory.py
 
-# make fuzz: the fuzzed FMI call sequences of tests/test_fuzz.py with many more examples
+# make fuzz: the fuzzed FMI call sequences of tests/test_fuzz.py (and the Model Exchange ones of
+# tests/test_fuzz_me.py) with many more examples
 # (FUZZ_EXAMPLES per FMU and property; CI runs 200).
 FUZZ_EXAMPLES ?= 20000
 fuzz: fmus
-	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider tests/test_fuzz.py -s
+	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider tests/test_fuzz.py \
+		tests/test_fuzz_me.py -s
 
 # make bad-inputs: regenerate docs/bad_inputs.md (the bad-input specification).
 bad-inputs: fmus

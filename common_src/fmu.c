@@ -310,6 +310,22 @@ static fmi2Status ensure_started(fmu_instance *inst)
     return s;
 }
 
+/* Outputs and local variables are finite (a Model Exchange host may set any finite
+ * state, e.g. one whose loop-closure residual overflows); else logs the first that is not. */
+static int outputs_finite(fmu_instance *inst)
+{
+    const fmu_model *m = inst->model;
+    for (int i = 0; i < m->nvars; ++i)
+        if ((m->vars[i].causality == FMU_OUTPUT || m->vars[i].causality == FMU_LOCAL) &&
+            !isfinite(inst->v[i])) {
+            log_error(inst, "%s = %g at t = %.17g is not a finite number (the state of %s "
+                      "is out of the model's range)", m->vars[i].name, inst->v[i], inst->time,
+                      inst->name);
+            return 0;
+        }
+    return 1;
+}
+
 /* Brings the outputs up to date with the state and the inputs. */
 static fmi2Status refresh_outputs(fmu_instance *inst)
 {
@@ -323,6 +339,8 @@ static fmi2Status refresh_outputs(fmu_instance *inst)
         const fmi2Status so = inst->model->outputs(inst);
         if (so > fmi2Warning)
             return so;
+        if (!outputs_finite(inst))
+            return fmi2Error;
         inst->outputs_dirty = 0;
         if (so > s)
             s = so;

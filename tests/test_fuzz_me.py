@@ -34,7 +34,8 @@ from hypothesis import strategies as st
 
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "200"))
 MAX_CALLS = 40
-SETTINGS = settings(max_examples=EXAMPLES, deadline=None, database=None,
+# Derandomized: the same sequences on every run (FUZZ_EXAMPLES changes them).
+SETTINGS = settings(max_examples=EXAMPLES, deadline=None, database=None, derandomize=True,
                     suppress_health_check=list(HealthCheck), print_blob=True)
 
 CALLS: Counter = Counter()  # (plant, function, 'legal' | 'illegal', status) -> calls
@@ -141,7 +142,7 @@ class MEFuzzer:
         self.call("fmi2SetTime", "ok" if legal else "illegal", self.lib.fmi2SetTime, t)
 
     def _count(self):
-        return self.choice([self.n, self.n, self.n, 0, self.n - 1, self.n + 1], "nx")
+        return self.choice([self.n] * 6 + [0, self.n - 1, self.n + 1], "nx")
 
     def op_set_states(self):
         nx = self._count()
@@ -153,7 +154,7 @@ class MEFuzzer:
         base = list(x[:n_got]) if status == OK else [0.1] * n_got
         values = [b + self.choice([0.0, 1e-3, -1e-2, 1.0]) for b in base] + [0.0]
         k = self.draw(st.integers(0, n_got - 1), "k")
-        values[k] = self.choice([values[k], values[k], 1e300, math.nan, math.inf, -math.inf])
+        values[k] = self.choice([values[k]] * 5 + [1e300, math.nan, math.inf, -math.inf])
         arr = None if null else doubles(values)
         legal = (self.state == "continuous" and nx == self.n and not null and
                  all(math.isfinite(v) for v in values[:self.n]))
