@@ -30,7 +30,7 @@ RRRSerialController_COMMON := fmu.c fmu_me.c rrr.c linalg.c outer_loop.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing timedomain sweep design rrr reproduce update-reference test lint bench clean distclean venv
+.PHONY: all fmus freeswing timedomain sweep design rrr model-exchange reproduce update-reference test lint bench clean distclean venv
 
 all: reproduce
 
@@ -155,6 +155,11 @@ design: fmus
 # The RRR arm of section 4.1 (Figs 11-12): results/rrr/.  Options: make rrr FREQS=0.5,1,2
 rrr: fmus
 	$(PY) -m orchestration rrr $(if $(FREQS),--freqs $(FREQS))
+
+# The plants' Model Exchange interface under fmpy's CVode against their own integrator (CS):
+# agreement, step counts, paired wall times; results/model_exchange/.
+model-exchange: fmus
+	$(PY) -m orchestration model-exchange
 
 # The whole study and its report (results/report/index.html); QUICK=1 for a first look.
 reproduce: fmus

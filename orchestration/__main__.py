@@ -141,6 +141,11 @@ def _main(argv: list[str] | None = None) -> int:
     rr.add_argument("--t-end", type=float, default=2.0, help="simulated time per run [s]")
     rr.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
 
+    mx = sub.add_parser("model-exchange", help="the plants' Model Exchange interface under "
+                        "fmpy's CVode against their CS integrator: agreement, steps, wall time")
+    mx.add_argument("--out", type=Path, default=RESULTS_DIR / "model_exchange")
+    mx.add_argument("--repeats", type=int, default=3, help="paired runs per case (median)")
+
     lhs = sub.add_parser("samples", help="generate a Latin-hypercube parameter set (CSV)")
     lhs.add_argument("--out", type=Path, default=RESULTS_DIR / "samples.csv")
     lhs.add_argument("--n", type=int, default=10, help="Latin-hypercube samples")
@@ -206,6 +211,12 @@ def _main(argv: list[str] | None = None) -> int:
         print((args.out / "table.md").read_text())
         print(f"{r['runs']} runs, {r['failed']} failed; wrote {args.out}/table.md, rmse.csv, "
               "improvement.csv, samples.csv, fig11_*.png, fig12_*.png, summary.json")
+    elif args.scenario == "model-exchange":
+        from orchestration.scenarios import model_exchange
+
+        model_exchange.run(args.out, args.repeats)
+        print((args.out / "summary.md").read_text())
+        print(f"wrote {args.out}/summary.json, summary.md")
     elif args.scenario == "samples":
         from orchestration.analysis import samples
 
