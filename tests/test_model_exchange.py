@@ -405,3 +405,19 @@ def test_host_solver_statistics_are_counted(plant_fmu):
     assert euler.steps == 1000 and euler.derivatives == 1000
     with pytest.raises(ValueError, match="solver"):
         me.free_motion(plant_fmu, 0.1, 1e-2, ["theta11"], solver="RK4")
+
+
+def test_the_readme_example_runs(plant_fmu):
+    """README, "Model Exchange or Co-Simulation": the five-line fmpy example."""
+    import re
+    import subprocess
+    import sys
+
+    blocks = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+    code = [b for b in blocks if 'fmi_type="ModelExchange"' in b]
+    assert len(code) == 1
+    out = subprocess.run([sys.executable, "-c", code[0]], cwd=ROOT, capture_output=True,
+                         text=True, timeout=300, check=True).stdout.split()
+    theta11, y = float(out[-2]), float(out[-1])
+    cs = _cs(plant_fmu, 1.0, ["theta11", "y"], {"vx_start": 0.0}, rtol=1e-12)
+    assert abs(theta11 - cs["theta11"][-1]) < 1e-5 and abs(y - cs["y"][-1]) < 1e-6
