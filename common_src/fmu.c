@@ -439,6 +439,10 @@ static fmi2Status get_values(fmu_instance *inst, const char *func, const fmi2Val
             if (inst->model->vars[vr[i]].causality != FMU_PARAMETER)
                 return model_status(inst, s) == fmi2Fatal ? fmi2Fatal : fmi2Error;
         s = fmi2OK;
+    } else if (inst->model->me) {
+        const fmi2Status sd = fmu_me_derivative_variables(inst, vr, nvr);
+        if (sd > fmi2Warning)
+            return model_status(inst, sd) == fmi2Fatal ? fmi2Fatal : fmi2Error;
     }
     for (size_t i = 0; i < nvr; ++i) {
         if (dst_real)

@@ -81,7 +81,8 @@ typedef struct {
     const int *der_vrs;
     const double *nominals;   /* n nominal values, or NULL: 1 */
     /* dx = f(t, x, u) at the current time, states and inputs; on failure logs the time
-     * and the cause and returns fmi2Error.  Also used by outputs() for der(...). */
+     * and the cause and returns fmi2Error.  Also gives the values of der(...) when they are
+     * read (in both interfaces; not at every output evaluation). */
     fmi2Status (*derivatives)(fmu_instance *inst, double *dx);
     /* After each completed integrator step of the host (may be NULL): watches, warnings. */
     fmi2Status (*completed_step)(fmu_instance *inst);

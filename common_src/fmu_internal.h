@@ -55,6 +55,11 @@ struct fmu_instance {
  * computes the start state first); fmu.c. */
 fmi2Status fmu_refresh_outputs(fmu_instance *inst);
 
+/* Model Exchange models: if any of the nvr value references is a derivative variable
+ * der(...), computes the derivatives into those variables (checked finite); fmu_me.c. */
+fmi2Status fmu_me_derivative_variables(fmu_instance *inst, const fmi2ValueReference vr[],
+                                       size_t nvr);
+
 #if defined(__GNUC__) && !defined(FIVEBAR_EXPORT_INTERNALS)
 #pragma GCC visibility pop
 #endif

@@ -299,7 +299,8 @@ static fmi2Status plant_watch(fmu_instance *inst, double t)
     return status;
 }
 
-/* Model Exchange: dx = f(t, x, u) with the torques of the current inputs. */
+/* Model Exchange, and der(...) when read: dx = f(t, x, u) with the torques of the current
+ * inputs. */
 static fmi2Status plant_derivatives(fmu_instance *inst, double *dx)
 {
     const double *v = fmu_values(inst);
@@ -350,7 +351,7 @@ static fmi2Status plant_outputs(fmu_instance *inst)
     v[VR_E_pot] = ep;
     v[VR_type2_measure] = fb_type2_measure(&pl->p, q);
     ode_statistics(&pl->ode, v + VR_n_rhs);
-    return plant_derivatives(inst, v + VR_der_x);
+    return fmi2OK; /* der(...): computed when read (fmu_me.c), not at every step */
 }
 
 static const int kStateVrs[12] = {VR_x, VR_y, VR_theta11, VR_theta12, VR_theta21,

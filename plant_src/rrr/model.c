@@ -137,7 +137,8 @@ static int plant_rhs(void *ctx, double t, const double *y, double *dydt, char *m
     return dynamics(pl, pl->tau, t, y, dydt, msg, msg_size);
 }
 
-/* Model Exchange: dx = f(t, x, u) with the torques of the current inputs. */
+/* Model Exchange, and der(...) when read: dx = f(t, x, u) with the torques of the current
+ * inputs. */
 static fmi2Status plant_derivatives(fmu_instance *inst, double *dx)
 {
     const double *v = fmu_values(inst);
@@ -194,7 +195,7 @@ static fmi2Status plant_outputs(fmu_instance *inst)
     v[VR_y_tip] = tip[1];
     v[VR_z_tip] = tip[2];
     ode_statistics(&pl->ode, v + VR_n_rhs);
-    return plant_derivatives(inst, v + VR_der_q1);
+    return fmi2OK; /* der(...): computed when read (fmu_me.c), not at every step */
 }
 
 static const int kStateVrs[6] = {VR_q1, VR_q2, VR_q3, VR_qd1, VR_qd2, VR_qd3};
