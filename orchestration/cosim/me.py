@@ -17,6 +17,7 @@ held (restarted at t_k, since the right-hand side jumps there) and the controlle
 from __future__ import annotations
 
 import ctypes as ct
+import inspect
 import math
 import time as _time
 from collections.abc import Iterable, Mapping
@@ -59,7 +60,7 @@ class _NoInput:
 
 
 def _cvode_steps(cvode_mem) -> int:
-    from fmpy.sundials.libraries import sundials_cvode
+    from fmpy.sundials.cvode import sundials_cvode  # fmpy's CVode library (not wrapped)
 
     n = ct.c_long(0)
     sundials_cvode.CVodeGetNumSteps(ct.c_void_p(cvode_mem), ct.byref(n))
@@ -111,9 +112,11 @@ class HostSolver:
         if solver == "CVode":
             from fmpy.sundials import CVodeSolver
 
+            if "maxNumSteps" in inspect.signature(CVodeSolver).parameters:
+                args["maxNumSteps"] = 100000  # per communication interval (fmpy: 500)
             self.solver = CVodeSolver(get_nominals=m.getNominalsOfContinuousStates,
                                       set_time=m.setTime, startTime=t0, maxStep=max_step,
-                                      relativeTolerance=rtol, maxNumSteps=100000, **args)
+                                      relativeTolerance=rtol, **args)
         else:
             self.solver = ForwardEuler(**args)
 
