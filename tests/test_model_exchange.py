@@ -4,9 +4,11 @@ Numbers (measured on the FMUs of this commit; bounds a small factor above):
 * free motion, fmpy's CVode (rtol 1e-12) against the CS plant at rtol 1e-12 over 1 s:
   five-bar from rest 9.8e-9 rad, RRR arm 2.2e-10 rad; the five-bar's default start (which
   passes |sin| = 0.002 of a Type-2 singularity) needs rtol 1e-13: 3.5e-8 rad;
-* against the stored reference (tests/reference/plant_freeswing.csv, 0.3 s): see the test;
+* against the stored reference (tests/reference/plant_freeswing.csv, 0.3 s, CS at rtol
+  1e-9): 7.0e-11 rad, 1.1e-11 m;
 * fmpy's forward Euler converges with order 1 (the error halves with the step);
-* energy drift under CVode (rtol 1e-12, 1 s, no input): RRR arm 3.7e-8 J of 730 J;
+* energy drift under CVode (rtol 1e-12, 1 s, no input): RRR arm 3.7e-8 J of 730 J,
+  five-bar from rest 4.0e-10 J;
 * the ME plant inside the CS loop (CVode restarted at every 1 ms communication point)
   against the CS closed loop: five-bar 8.4e-11 rad over 1 s, RRR arm 1.6e-11 rad.
 """
@@ -227,7 +229,7 @@ def test_fivebar_energy_under_cvode(plant_fmu):
     got = _me(plant_fmu, 1.0, names, {"vx_start": 0.0}, 1e-12)
     e = got["E_kin"] + got["E_pot"]
     drift = float(np.max(np.abs(e - e[0])))
-    assert drift < 1e-9, drift  # J; measured in the closing note
+    assert drift < 1e-9, drift  # J; measured 4.0e-10
     assert float(np.max(got["phi_norm"])) < 1e-9
 
 
@@ -237,8 +239,10 @@ def test_fivebar_against_the_stored_reference(plant_fmu):
     names = ANGLES + ["x", "y"]
     got = _me(plant_fmu, 0.3, names, {"vx_start": 0.0}, 1e-12)
     assert np.allclose(got["time"], ref["time"], rtol=0, atol=1e-12)
-    assert _max_diff(got, ref, ANGLES) < 1e-7  # the reference's TOL_ANGLE
-    assert _max_diff(got, ref, ["x", "y"]) < 1e-8  # TOL_POSITION
+    # The reference's own tolerances (TOL_ANGLE, TOL_POSITION); measured 7.0e-11 rad and
+    # 1.1e-11 m, so tighter bounds hold too.
+    assert _max_diff(got, ref, ANGLES) < 1e-9
+    assert _max_diff(got, ref, ["x", "y"]) < 1e-10
 
 
 @pytest.mark.parametrize("which", ["plant", "rrr"])
