@@ -25,14 +25,14 @@ LDLIBS  := -lm
 
 # The shared sources each FMU is compiled from: the FMI layer, the mechanism model, the
 # integrator (plants), the outer loop (controllers) and the small solver.
-FiveBarPlant_COMMON        := fmu.c mechanism.c linalg.c ode.c
-FiveBarController_COMMON   := fmu.c mechanism.c linalg.c outer_loop.c
-RRRSerialPlant_COMMON      := fmu.c rrr.c ode.c
-RRRSerialController_COMMON := fmu.c rrr.c linalg.c outer_loop.c
+FiveBarPlant_COMMON        := fmu.c fmu_me.c mechanism.c linalg.c ode.c
+FiveBarController_COMMON   := fmu.c fmu_me.c mechanism.c linalg.c outer_loop.c
+RRRSerialPlant_COMMON      := fmu.c fmu_me.c rrr.c ode.c
+RRRSerialController_COMMON := fmu.c fmu_me.c rrr.c linalg.c outer_loop.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing timedomain sweep design rrr reproduce update-reference test lint bench clean distclean venv
+.PHONY: all fmus freeswing timedomain sweep design rrr model-exchange reproduce update-reference test lint bench clean distclean venv
 
 all: reproduce
 
@@ -228,6 +228,11 @@ design: fmus
 rrr: fmus
 	$(PY) -m orchestration rrr $(if $(FREQS),--freqs $(FREQS))
 
+# The plants' Model Exchange interface under fmpy's CVode against their own integrator (CS):
+# agreement, step counts, paired wall times; results/model_exchange/.
+model-exchange: fmus
+	$(PY) -m orchestration model-exchange
+
 # The whole study and its report (results/report/index.html); QUICK=1 for a first look.
 reproduce: fmus
 	$(PY) -m orchestration reproduce $(if $(QUICK),--quick) $(if $(JOBS),--jobs $(JOBS))
@@ -302,7 +307,7 @@ SAN_ENV     = LD_PRELOAD="$$($(CC) -print-file-name=libasan.so) $$($(CC) -print-
 SAN_TESTS  := tests/test_plant_fmu.py tests/test_controller_fmu.py tests/test_fuzz.py \
 	tests/test_bad_inputs.py tests/test_concurrency.py tests/test_determinism.py \
 	tests/test_memory.py tests/test_rrr_plant.py tests/test_rrr_controller.py \
-	tests/test_adversary.py
+	tests/test_adversary.py tests/test_model_exchange.py tests/test_fuzz_me.py
 
 define san_rules
 $(SAN_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB): $$($(1)_SRC) $(HEADERS)
@@ -367,15 +372,16 @@ sanitize: fmus sanitize-fmus tsan-fmus
 valgrind: fmus $(BUILD)/fmu_check
 	$(PY) -m pytest -q -p no:cacheprovider tests/test_memory.py
 
-# make fuzz: the fuzzed FMI call sequences of tests/test_fuzz.py with many more examples
-# (FUZZ_EXAMPLES per FMU and property; CI runs 200), then the structure-aware FMU-state
-# fuzzer on the ASan/UBSan build (FUZZ_STATE_CASES per FMU, 4 FMUs: 10^5 cases; CI runs
-# 1000 per FMU in `make test` and `make sanitize`).
+# make fuzz: the fuzzed FMI call sequences of tests/test_fuzz.py (and the Model Exchange
+# ones of tests/test_fuzz_me.py) with many more examples (FUZZ_EXAMPLES per FMU and
+# property; CI runs 200), then the structure-aware FMU-state fuzzer on the ASan/UBSan build
+# (FUZZ_STATE_CASES per FMU, 4 FMUs: 10^5 cases; CI runs 1000 per FMU in `make test` and
+# `make sanitize`).
 FUZZ_EXAMPLES ?= 20000
 FUZZ_STATE_CASES ?= 25000
 fuzz: fmus sanitize-fmus
 	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider \
-		tests/test_fuzz.py -s -k "not structure_aware"
+		tests/test_fuzz.py tests/test_fuzz_me.py -s -k "not structure_aware"
 	$(SAN_ENV) FUZZ_STATE_CASES=$(FUZZ_STATE_CASES) $(PY) -m pytest -q -p no:cacheprovider \
 		tests/test_fuzz.py -s -k structure_aware
 

@@ -1,5 +1,5 @@
 /* fmu.c - the generic FMI 2.0 co-simulation layer; see fmu.h. */
-#include "fmu.h"
+#include "fmu_internal.h"
 
 #include <float.h>
 #include <limits.h>
@@ -9,52 +9,15 @@
 #include <stdio.h>
 #include <string.h>
 
-/* States of the FMI 2.0 co-simulation state machine, as bits so that the
- * states a function is allowed in form a mask. */
-enum {
-    ST_INSTANTIATED = 1 << 0,
-    ST_INIT = 1 << 1,
-    ST_STEP_COMPLETE = 1 << 2,
-    ST_STEP_FAILED = 1 << 3,
-    ST_TERMINATED = 1 << 4,
-    ST_ERROR = 1 << 5,
-    ST_FATAL = 1 << 6
-};
-#define ST_ANY_ALIVE \
-    (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
-#define ST_READABLE (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
-
 /* Log categories (fmi2SetDebugLogging). */
 static const char *const kCategories[] = {"logEvents", "logStatusWarning", "logStatusError",
                                           "logAll"};
 #define N_CATEGORIES 4
 
-#define MSG_SIZE 512
-
 /* fmi2DoStep: |currentCommunicationPoint - time| <= COMM_POINT_ULPS eps |time| +
  * COMM_POINT_REL h (see fmi2DoStep). */
 #define COMM_POINT_ULPS 8.0
 #define COMM_POINT_REL 1e-9
-
-struct fmu_instance {
-    const fmu_model *model;
-    fmi2CallbackFunctions cb;
-    char *name;
-    int state;
-    int logging_on;
-    unsigned categories;      /* bit i: kCategories[i] enabled            */
-    double time;
-    double stop_time;
-    int stop_defined;
-    int started;              /* start() has run since the last parameter change */
-    int outputs_dirty;        /* an input changed since the outputs were computed */
-    int strict_vr;            /* value reference of the model's strict_warnings, or -1 */
-    double *v;                /* variable values                          */
-    void *data;               /* the model's plain-data state             */
-    unsigned char *states;    /* FMU states it allocated and not yet freed: a list
-                                 through their headers, freed by fmi2FreeInstance */
-    char last_message[MSG_SIZE];
-};
 
 /* Snapshot made by fmi2GetFMUstate: the instance's dynamic part. */
 #define SNAPSHOT_MAGIC 0x46425354u /* "FBST" */
@@ -144,7 +107,10 @@ static int allowed(fmu_instance *inst, const char *func, int mask)
 {
     if (inst->state & mask)
         return 1;
-    log_error(inst, "%s may not be called in state %s", func, state_name(inst->state));
+    const char *name = state_name(inst->state);
+    if (inst->type == fmi2ModelExchange && inst->state == ST_STEP_COMPLETE)
+        name = inst->me_continuous ? "Continuous-Time Mode" : "Event Mode";
+    log_error(inst, "%s may not be called in state %s", func, name);
     return 0;
 }
 
@@ -243,8 +209,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         log_error(&tmp, "fmi2Instantiate: missing instance name");
         return NULL;
     }
-    if (fmuType != fmi2CoSimulation) {
+    if (fmuType == fmi2ModelExchange && !m->me) {
         log_error(&tmp, "fmi2Instantiate: %s supports co-simulation only", m->identifier);
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
+        log_error(&tmp, "fmi2Instantiate: unknown fmuType %d", (int)fmuType);
         return NULL;
     }
     char guid[FMU_GUID_SIZE];
@@ -273,6 +243,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     strcpy(inst->name, instanceName);
+    inst->type = fmuType;
     inst->strict_vr = -1;
     for (int i = 0; i < m->nvars; ++i)
         if (strcmp(m->vars[i].name, "strict_warnings") == 0)
@@ -367,6 +338,22 @@ static fmi2Status ensure_started(fmu_instance *inst)
     return s;
 }
 
+/* Outputs and local variables are finite (a Model Exchange host may set any finite
+ * state, e.g. one whose loop-closure residual overflows); else logs the first that is not. */
+static int outputs_finite(fmu_instance *inst)
+{
+    const fmu_model *m = inst->model;
+    for (int i = 0; i < m->nvars; ++i)
+        if ((m->vars[i].causality == FMU_OUTPUT || m->vars[i].causality == FMU_LOCAL) &&
+            !isfinite(inst->v[i])) {
+            log_error(inst, "%s = %g at t = %.17g is not a finite number (the state of %s "
+                      "is out of the model's range)", m->vars[i].name, inst->v[i], inst->time,
+                      inst->name);
+            return 0;
+        }
+    return 1;
+}
+
 /* Brings the outputs up to date with the state and the inputs. */
 static fmi2Status refresh_outputs(fmu_instance *inst)
 {
@@ -380,6 +367,8 @@ static fmi2Status refresh_outputs(fmu_instance *inst)
         const fmi2Status so = inst->model->outputs(inst);
         if (so > fmi2Warning)
             return so;
+        if (!outputs_finite(inst))
+            return fmi2Error;
         inst->outputs_dirty = 0;
         if (so > s)
             s = so;
@@ -410,6 +399,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     if (s > fmi2Warning)
         return model_status(inst, s);
     inst->state = ST_STEP_COMPLETE;
+    inst->me_continuous = 0; /* Model Exchange: Event Mode */
     return warning_policy(inst, s);
 }
 
@@ -477,6 +467,10 @@ static fmi2Status get_values(fmu_instance *inst, const char *func, const fmi2Val
             if (inst->model->vars[vr[i]].causality != FMU_PARAMETER)
                 return model_status(inst, s) == fmi2Fatal ? fmi2Fatal : fmi2Error;
         s = fmi2OK;
+    } else if (inst->model->me) {
+        const fmi2Status sd = fmu_me_derivative_variables(inst, vr, nvr);
+        if (sd > fmi2Warning)
+            return model_status(inst, sd) == fmi2Fatal ? fmi2Fatal : fmi2Error;
     }
     for (size_t i = 0; i < nvr; ++i) {
         if (dst_real)
@@ -1091,6 +1085,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!inst)
         return fmi2Error;
+    if (inst->type != fmi2CoSimulation)
+        return log_error(inst, "fmi2DoStep: instance '%s' was instantiated for Model Exchange",
+                         inst->name);
     if (!allowed(inst, "fmi2DoStep", ST_STEP_COMPLETE))
         return fmi2Error;
     const double t = currentCommunicationPoint, h = communicationStepSize;
@@ -1187,4 +1184,6 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     return q != fmi2OK ? q : not_available(c, "fmi2GetStringStatus", s);
 }
 
-/* Model Exchange functions are not exported: co-simulation only. */
+/* ------------------------------------------- shared with fmu_me.c */
+
+fmi2Status fmu_refresh_outputs(fmu_instance *inst) { return refresh_outputs(inst); }

@@ -42,6 +42,12 @@ FMI2_FUNCTIONS = {
     "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives", "fmi2DoStep",
     "fmi2CancelStep", "fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus",
     "fmi2GetBooleanStatus", "fmi2GetStringStatus",
+    # Model Exchange (the generic layer's fmu_me.c, linked into every FMU; the controllers
+    # refuse fmi2ModelExchange at fmi2Instantiate)
+    "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep", "fmi2SetTime", "fmi2SetContinuousStates",
+    "fmi2GetDerivatives", "fmi2GetEventIndicators", "fmi2GetContinuousStates",
+    "fmi2GetNominalsOfContinuousStates",
 }
 GLIBC_FLOOR = (2, 17)
 WINE_TOL = 1e-9  # rad (angles); velocities: relative to max(1, |value|)
@@ -62,8 +68,8 @@ def _objdump(data: bytes, tmp_path: Path, *flags: str) -> str:
                           check=True).stdout
 
 
-def test_fmi2_functions_are_the_34_of_the_standard():
-    assert len(FMI2_FUNCTIONS) == 34
+def test_fmi2_functions_are_the_44_of_the_standard():
+    assert len(FMI2_FUNCTIONS) == 44  # all of FMI 2.0's: 34 common and CS, 10 ME
 
 
 @pytest.mark.parametrize("fmu", FMUS)
