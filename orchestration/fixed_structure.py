@@ -105,7 +105,8 @@ class Structure:
         return {1: 2 + self.free_pole, 2: 4}[self.order]
 
     def tf(self, x: np.ndarray, p0: float) -> tuple[np.ndarray, np.ndarray]:
-        e = np.exp(np.asarray(x, dtype=float))
+        """(num, den) of K, descending powers; the logs are clipped to +/-60."""
+        e = np.exp(np.clip(np.asarray(x, dtype=float), -60.0, 60.0))
         if self.order == 1:
             p = e[2] if self.free_pole else p0
             return e[0] * np.array([1.0, e[1]]), np.array([1.0, p])
@@ -113,7 +114,7 @@ class Structure:
 
     def poles(self, x: np.ndarray, p0: float) -> np.ndarray:
         """The (real) poles of K: -p0 or -p, and -q for the second order."""
-        e = np.exp(np.asarray(x, dtype=float))
+        e = np.exp(np.clip(np.asarray(x, dtype=float), -60.0, 60.0))
         if self.order == 1:
             return -np.array([e[2] if self.free_pole else p0])
         return -np.array([p0, e[3]])
@@ -235,8 +236,11 @@ def _objective(prob: Problem, st: Structure, counter: list, coarse: bool = False
             return 1e6
         if not stable(prob, num, den):
             return 1e6
-        ns, ts, eff = loop_values(prob, num, den, grid)
+        with np.errstate(all="ignore"):
+            ns, ts, eff = loop_values(prob, num, den, grid)
         rp = float(np.max(ns + ts))
+        if not math.isfinite(rp):
+            return 1e6
         if prob.effort_max is not None:
             excess = float(np.max(eff)) - prob.effort_max
             if excess > 0:
@@ -327,7 +331,8 @@ def _polish(prob: Problem, st: Structure, x0: np.ndarray, counter: list,
     return x
 
 
-def synthesize(prob: Problem, order: int = 1, free_pole: bool = False, n_starts: int = 12,
+def synthesize(prob: Problem, order: int = 1, free_pole: bool = False,
+               n_starts: int | None = None,
                seed: int = 0, n_polish: int = 3) -> Result:
     """Minimise the RP peak over the structure (see the module docstring).
 
@@ -340,7 +345,8 @@ def synthesize(prob: Problem, order: int = 1, free_pole: bool = False, n_starts:
     free_pole : bool
         First order only: the pole free in [p0, pole_max].
     n_starts, seed : int
-        Seeded multistart of Nelder-Mead.
+        Seeded multistart of Nelder-Mead (default 12 starts for the first order, 6 for
+        the second).
     n_polish : int
         How many of the best starts are polished by the exchange method.
 
@@ -355,6 +361,7 @@ def synthesize(prob: Problem, order: int = 1, free_pole: bool = False, n_starts:
         When no start gives a stable loop within the constraints.
     """
     st = Structure(order, free_pole)
+    n_starts = n_starts or {1: 12, 2: 6}[order]
     rng = np.random.default_rng(seed)
     counter = [0]
     f = _objective(prob, st, counter)
@@ -373,11 +380,16 @@ def synthesize(prob: Problem, order: int = 1, free_pole: bool = False, n_starts:
     best_x, best_v = found[0][1], found[0][0]
     for _, x in found[:n_polish]:
         xp = _polish(prob, st, x, counter)
-        # a final Nelder-Mead from the polished point irons out the last grid effects
-        res = minimize(f, xp, method="Nelder-Mead",
-                       options={"xatol": 1e-9, "fatol": 1e-11, "maxiter": 2000})
-        xp = res.x if res.fun < f(xp) else xp
         v = f(xp)
+        # Nelder-Mead restarted on the dense grid (a fresh simplex each time) until it
+        # stops improving: it walks along the kinks of the max where one simplex stalls
+        for _ in range(6):
+            res = minimize(f, xp, method="Nelder-Mead",
+                           options={"xatol": 1e-9, "fatol": 1e-11, "maxiter": 2000,
+                                    "adaptive": st.n_params > 2})
+            if res.fun >= v - 1e-9:
+                break
+            xp, v = res.x, float(res.fun)
         if v < best_v:
             best_x, best_v = xp, v
     num, den = st.tf(best_x, prob.p0)
