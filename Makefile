@@ -150,7 +150,7 @@ sweep: fmus
 	$(PY) -m orchestration sweep --config $(CONFIG) $(if $(FREQS),--freqs $(FREQS)) $(if $(JOBS),--jobs $(JOBS))
 
 design: fmus
-	$(PY) -m orchestration design $(if $(JOBS),--jobs $(JOBS))
+	$(PY) -m orchestration design $(if $(JOBS),--jobs $(JOBS)) $(if $(REDUCTION),--reduction $(REDUCTION))
 
 # The RRR arm of section 4.1 (Figs 11-12): results/rrr/.  Options: make rrr FREQS=0.5,1,2
 rrr: fmus

@@ -110,16 +110,28 @@ def _main(argv: list[str] | None = None) -> int:
     ds.add_argument("--plant-order", type=int, default=2, help="poles of the centric G")
     ds.add_argument("--centre", choices=("relative-minimax", "log-ls", "minimax"),
                     default="relative-minimax", help="criterion of the centric fit")
-    ds.add_argument("--wdelta-order", type=int, default=1, help="order of w_delta")
-    ds.add_argument("--wdelta-hf-max", type=float, default=1.0,
-                    help="cap of abs(w_delta) above the swept band (0: none)")
+    ds.add_argument("--wdelta-order", type=int, default=2, help="order of w_delta")
+    ds.add_argument("--wdelta-hf-max", type=float, default=2.0,
+                    help="cap of abs(w_delta) above the identified band (0: none)")
+    ds.add_argument("--wdelta-margin", type=float, default=0.10,
+                    help="w_delta covers (1 + margin) lm at the fitted frequencies")
     ds.add_argument("--gamma-tol", type=float, default=0.01,
                     help="synthesize at gamma_opt * (1 + tol)")
-    ds.add_argument("--reduction", choices=("residualize", "truncate"),
-                    default="residualize", help="balanced reduction method")
-    ds.add_argument("--order", type=int, default=1, help="order of the reduced controller")
-    ds.add_argument("--fmu-controller", choices=("reduced", "full", "thesis"),
-                    default="reduced", help="the controller written to controller.json")
+    ds.add_argument("--reduction", choices=("fixed-structure", "residualize", "truncate"),
+                    default="fixed-structure",
+                    help="the shipped candidates: the RP-optimal fixed-structure first and "
+                    "second order, or a balanced reduction of orders 1 and 2 (then the full "
+                    "K)")
+    ds.add_argument("--order", type=int, default=1,
+                    help="order of the 'reduced' controller (--fmu-controller reduced)")
+    ds.add_argument("--fmu-controller", choices=("shipped", "reduced", "full", "thesis"),
+                    default="shipped", help="the controller written to controller.json "
+                    "(shipped: the lowest order passing both gates)")
+    ds.add_argument("--lm-grid", choices=("dense", "family"), default="dense",
+                    help="lm on the dense 0.2-30 Hz identification grid (its own sweep) or "
+                    "on the family sweep's frequencies")
+    ds.add_argument("--no-twotone", action="store_true",
+                    help="skip the two-tone identification of the 2x2 uncertainty")
     ds.add_argument("--no-verify", action="store_true",
                     help="skip the co-simulated verification")
     ds.add_argument("--jobs", type=int, default=None, help="worker processes")
@@ -185,15 +197,22 @@ def _main(argv: list[str] | None = None) -> int:
         r = design.run(args.out, args.sweep_dir, args.A, args.M, args.wB, args.wu,
                        args.plant_order, args.centre, args.wdelta_order, args.gamma_tol,
                        args.wdelta_hf_max or None, args.reduction, args.order,
-                       args.fmu_controller, not args.no_verify, args.jobs)
+                       args.fmu_controller, not args.no_verify, args.jobs,
+                       lm_freqs=design.LM_FREQS if args.lm_grid == "dense" else None,
+                       wdelta_margin=args.wdelta_margin,
+                       twotone_pairs=() if args.no_twotone else design.TWOTONE_PAIRS)
         print(f"centric G = {r['centric_plant']}, w_delta = {r['w_delta']}, "
               f"gamma_opt = {r['gamma_opt']:.4f}, synthesized at {r['gamma']:.4f}")
         for name, c in r["controllers"].items():
             n = r["norms"][name]
             print(f"  {name}: {c['zpk']}: NP {n.get('NP', math.nan):.4f} "
                   f"RS {n.get('RS', math.nan):.4f} RP {n.get('RP', math.nan):.4f}")
-        print(f"wrote {args.out}/controller.json ({r['fmu_controller']['name']}), norms.md, "
-              "design figures, summary.json")
+        cert = r["certificate"]
+        print(f"shipped {cert['controller']['name']} = {cert['controller']['zpk']}: gate (a) "
+              f"RP {cert['gate_a']['value']:.4f}, gate (b) {cert['gate_b']['value']:.4f}: "
+              f"{'passes' if cert['passed'] else 'does NOT pass'} both gates")
+        print(f"wrote {args.out}/controller.json ({r['fmu_controller']['name']}), "
+              "certificate.md, norms.md, design figures, summary.json")
     elif args.scenario == "reproduce":
         from . import report
 

@@ -29,8 +29,8 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from . import robust, sweep, timedomain
-from .fitting import fit_centric_plant, fit_uncertainty_weight, worst_case_uncertainty
+from . import certificate, fixed_structure, robust, sweep, timedomain, uncertainty
+from .fitting import fit_centric_plant, worst_case_uncertainty
 from .paths import RESULTS_DIR
 from .provenance import write_summary
 
@@ -64,7 +64,8 @@ def _bode(ax_mag, ax_ph, sys, w, **kw):
         ax_ph.semilogx(w / (2 * np.pi), np.degrees(np.unwrap(np.angle(g))), **kw)
 
 
-def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_name, S, T):
+def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_name, S, T,
+             ident: dict, two: dict):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -87,7 +88,16 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     plt.close(fig)
     # Fig. 23: lm and its bound.
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.loglog(freqs, lm, "o", color="tab:red", label="lm(w), eq. 3.15")
+    fh, held = ident["freqs"], ident["held"]
+    ax.loglog(fh[~held], ident["lm"][~held], "o", ms=4, color="tab:red",
+              label="lm(w), eq. 3.15, circle sweep (fitted)")
+    ax.loglog(fh[held], ident["lm"][held], "s", ms=5, mfc="none", color="tab:red",
+              label="lm, held out")
+    for (key, rel), mk in zip(two.items(), ("^", "v", "d"), strict=False):
+        ax.loglog(rel["freqs_hz"], rel["lm_2x2"], mk, color="tab:green",
+                  label=f"two-tone, {key} rad: sigma_max of the 2x2 relative error")
+        ax.loglog(rel["freqs_hz"], rel["lm_per_joint"], mk, mfc="none", color="tab:olive",
+                  label=f"two-tone, {key} rad: per joint")
     ax.loglog(w / (2 * np.pi), np.abs(wdelta(1j * w)), "b", label=f"w_delta = {wdelta}")
     ax.loglog(w / (2 * np.pi), np.abs(robust.THESIS_W_DELTA(1j * w)), "k--",
               label="thesis eq. 4.16")
@@ -135,44 +145,197 @@ def _norm_row(name: str, r: dict) -> str:
     return f"| {name} | " + " | ".join(cells) + " |"
 
 
+#: The identification grid of lm: about 60 in-band frequencies 0.2-30 Hz (|T| < 0.1 above
+#: about 30 Hz), every 4th held out of the fit of w_delta.
+LM_FREQS = uncertainty.dense_freqs(0.2, 30.3, 60)
+#: Two-tone pairs (joint 1's and joint 2's tone, then swapped) [Hz], 1/(N h) each.
+TWOTONE_PAIRS = ((2.0, 2.5), (5.0, 6.25), (10.0, 12.5), (15.625, 20.0), (25.0, 31.25))
+#: Tone amplitudes [rad]: the largest that keeps the square q0 +/- a clear of the
+#: singularity (the circle's 0.45 rad per joint is not assemblable with independent tones)
+#: and a small one.
+TWOTONE_AMPLITUDES = (0.25, 0.1)
+REDUCTIONS = ("fixed-structure", "residualize", "truncate")
+#: Bound of abs(w_delta) from the top identified frequency up: lm reaches 0.95 at 30 Hz and
+#: still rises, so the old cap at 1 is below the data; nothing is measured above 30 Hz,
+#: where |T| < 0.1, and a second-order weight left free climbs to its root bound (gain 100).
+WDELTA_HF_MAX = 2.0
+
+
+def _identification(out: Path, freqs, resp, G_zpk, lm_freqs, heldout_every: int,
+                    samples_ids, workers, progress) -> dict:
+    """lm on the dense grid (its own FL sweep) split into fitted and held-out frequencies;
+    with ``lm_freqs=None`` the family's own frequencies."""
+    if lm_freqs is None:
+        f_all, lm_all = np.asarray(freqs), worst_case_uncertainty(freqs, resp, G_zpk)
+    else:
+        fam = out / "family"
+        sweep.run(fam, FAMILY_CONFIG, freqs=tuple(lm_freqs), sample_ids=samples_ids,
+                  workers=workers, progress=progress)
+        f_all, r_all = load_family(fam, workers, progress)
+        lm_all = worst_case_uncertainty(f_all, r_all, G_zpk)
+    fit, held = uncertainty.split_heldout(f_all, heldout_every)
+    return {"freqs": f_all, "lm": lm_all, "fit": fit, "held": held}
+
+
+def _twotone(G_zpk, pairs, amplitudes, sample_ids, workers) -> dict:
+    from . import twotone
+    from .samples import table4
+
+    out = {}
+    for a in amplitudes:
+        ident = twotone.identify(table4(), sample_ids, list(pairs), a, workers=workers)
+        rel = twotone.relative_errors(ident, G_zpk)
+        out[f"{a:g}"] = rel | {"amplitude": a, "failed": len(ident["failed"]),
+                               "failures": [f"sample {s}, {f}: {e}" for s, f, e in
+                                            ident["failed"]][:5],
+                               "i_peak": ident["i_peak"]}
+    return out
+
+
+def _candidates(G, wP, wdelta, wu: float, syn, pole_max: float) -> dict:
+    """The controllers: full, the balanced reductions (orders 1, 2), the fixed-structure
+    designs (orders 1, 2, the second under the full K's effort budget), the thesis's."""
+    controllers = {"full": ct.ss(syn.K)}
+    for method in ("residualize", "truncate"):
+        for k in (1, 2):
+            controllers[f"{method}-{k}"] = robust.reduce(syn.K, k, method)
+    full_effort = certificate.effort(G, syn.K, wu)[0]
+    prob = fixed_structure.Problem(G, wP, wdelta, wu=wu, pole_max=pole_max,
+                                   p0=float(np.real(-ct.poles(wP)[0])))
+    info = {}
+    for k in (1, 2):
+        prob.effort_max = full_effort if k == 2 else None
+        try:
+            res = fixed_structure.synthesize(prob, order=k)
+        except ValueError as e:
+            info[f"fixed-{k}"] = str(e)
+            continue
+        controllers[f"fixed-{k}"] = ct.ss(res.K)
+        info[f"fixed-{k}"] = {"evaluations": res.evaluations, "starts": res.starts,
+                              "effort_max": prob.effort_max, "pole_max": pole_max}
+    controllers["thesis"] = ct.ss(robust.THESIS_K)
+    return controllers, info, full_effort
+
+
+def _order(K) -> int:
+    return int(ct.ss(K).nstates)
+
+
 def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "sweep" /
         FAMILY_CONFIG, A: float = 0.001, M: float = 3.0, wB: float = 25.13, wu: float = 0.1,
-        plant_order: int = 2, centre: str = "relative-minimax", wdelta_order: int = 1,
-        gamma_tol: float = 0.01, wdelta_hf_max: float | None = 1.0,
-        reduction: str = "residualize", order: int = 1,
-        fmu_controller: str = "reduced", verify: bool = True, workers: int | None = None,
+        plant_order: int = 2, centre: str = "relative-minimax", wdelta_order: int = 2,
+        gamma_tol: float = 0.01, wdelta_hf_max: float | None = WDELTA_HF_MAX,
+        reduction: str = "fixed-structure", order: int = 1,
+        fmu_controller: str = "shipped", verify: bool = True, workers: int | None = None,
         progress: bool = True, verify_freqs=sweep.DEFAULT_FREQS,
-        verify_samples: list[int] | None = None) -> dict:
+        verify_samples: list[int] | None = None, lm_freqs=LM_FREQS,
+        heldout_every: int = 4, wdelta_margin: float = 0.10,
+        twotone_pairs=TWOTONE_PAIRS, twotone_amplitudes=TWOTONE_AMPLITUDES,
+        pole_max: float = 500.0, gate_b_all: bool = True) -> dict:
     """The whole design; writes results/design/ and returns the summary's results.
 
-    ``verify_freqs``, ``verify_samples``: the grid of the co-simulated verification sweep
-    (default: the full grid over every sample)."""
+    ``verify_freqs``, ``verify_samples``: the grid of the co-simulated gate (b) sweeps and
+    of the identification runs (default: every sample).  ``lm_freqs``: the grid of lm
+    (None: the family sweep's own frequencies), every ``heldout_every``-th held out of the
+    fit of w_delta, which covers (1 + ``wdelta_margin``) lm.  ``twotone_pairs``: the
+    two-tone identification of the 2x2 uncertainty (empty: none), whose largest singular
+    values join the fitted lm.  ``reduction``: the family of shipped candidates
+    (``fixed-structure``: the RP-optimal first and second order; ``residualize`` or
+    ``truncate``: the balanced reductions of orders 1 and 2), then the full K.
+    ``fmu_controller``: ``shipped`` (the lowest order passing both gates), or
+    ``reduced`` (the candidate of order ``order``), ``full``, ``thesis``.
+    ``pole_max``: the fixed-structure controllers' fastest pole [rad/s] (0.5/h at the
+    1 ms controller step).  ``gate_b_all``: run gate (b) for the alternatives too."""
+    if reduction not in REDUCTIONS:
+        raise ValueError(f"reduction {reduction!r}: one of {', '.join(REDUCTIONS)}")
+    if fmu_controller not in ("shipped", "reduced", "full", "thesis"):
+        raise ValueError(f"fmu_controller {fmu_controller!r}: one of shipped, reduced, full, "
+                         "thesis")
     out.mkdir(parents=True, exist_ok=True)
     freqs, resp = load_family(sweep_dir, workers, progress)
     G_zpk = fit_centric_plant(freqs, resp, order=plant_order, method=centre)
     G = G_zpk.to_tf()
     lm = worst_case_uncertainty(freqs, resp, G_zpk)
-    wdelta, margins = fit_uncertainty_weight(freqs, lm, order=wdelta_order,
-                                             hf_gain_max=wdelta_hf_max)
+    ids = verify_samples if verify_samples is not None else list(range(1, 13))
+    ids = [i for i in ids if i >= 1]
+    ident = _identification(out, freqs, resp, G_zpk, lm_freqs, heldout_every, ids,
+                            workers, progress)
+    two = _twotone(G_zpk, twotone_pairs, twotone_amplitudes, ids, workers) \
+        if twotone_pairs else {}
+    # the fitted lm: the circle's at its fitted frequencies and the 2x2's largest singular
+    # values at every tone frequency and amplitude
+    f_fit = list(ident["freqs"][ident["fit"]])
+    lm_fit = list(ident["lm"][ident["fit"]])
+    for rel in two.values():
+        for fk, v in zip(rel["freqs_hz"], rel["lm_2x2"], strict=True):
+            if np.isfinite(v):
+                f_fit.append(fk)
+                lm_fit.append(v)
+    order_idx = np.argsort(f_fit)
+    f_fit, lm_fit = np.asarray(f_fit)[order_idx], np.asarray(lm_fit)[order_idx]
+    wdelta, wcheck = uncertainty.fit_with_margin(
+        f_fit, lm_fit, ident["freqs"][ident["held"]], ident["lm"][ident["held"]],
+        margin=wdelta_margin, order=wdelta_order, hf_gain_max=wdelta_hf_max)
+    margins = {"min_margin_db": 20 * math.log10(wcheck["fit_min_ratio"])}
     wP = robust.performance_weight(A, M, wB)
     wPr = robust.performance_weight(A, M, wB, rounded=True)
     wu_tf = ct.tf(wu, 1)
-    syn = robust.synthesize(G, wP, wu_tf, wdelta.to_tf(), gamma_rel_tol=gamma_tol)
-    controllers = {"full": ct.ss(syn.K)}
-    for k in sorted({order, 2}):
-        controllers[f"{reduction}-{k}"] = robust.reduce(syn.K, k, reduction)
-    controllers["thesis"] = ct.ss(robust.THESIS_K)
-    names = {"reduced": f"{reduction}-{order}", "full": "full", "thesis": "thesis"}
-    if fmu_controller not in names:
-        raise ValueError(f"fmu_controller {fmu_controller!r}: one of {', '.join(names)}")
-    fmu_name = names[fmu_controller]
-    lm_w = (2 * np.pi * freqs, lm)
-    norms = {name: robustness_or_nan(G, K, wP, wdelta.to_tf(), lm_w)
+    wd_tf = wdelta.to_tf()
+    syn = robust.synthesize(G, wP, wu_tf, wd_tf, gamma_rel_tol=gamma_tol)
+    controllers, fs_info, full_effort = _candidates(G, wP, wd_tf, wu, syn,
+                                                     pole_max)
+    prefix = "fixed" if reduction == "fixed-structure" else reduction
+    ladder = [n for n in (f"{prefix}-1", f"{prefix}-2", "full") if n in controllers]
+    lm_w = (2 * np.pi * ident["freqs"], ident["lm"])
+    norms = {name: robustness_or_nan(G, K, wP, wd_tf, lm_w)
              for name, K in controllers.items()}
+    assessed = {name: certificate.assess(G, K, wP, wd_tf, wu, _order(K))
+                for name, K in controllers.items()}
+
+    def gate_b(name: str) -> dict:
+        params = robust.fmu_coefficients(controllers[name])
+        _, T = robust.loop_functions(G, controllers[name])
+        points = sweep.run(out / "gates" / name, "closed_loop", freqs=verify_freqs,
+                           sample_ids=verify_samples, workers=workers, progress=progress,
+                           controller=params, model=T)
+        return certificate.gate_b(points, wP) | {"points": points}
+
+    shipped, gb = None, {}
+    if verify:
+        for name in ladder:
+            if not assessed[name]["gate_a"]["passed"]:
+                continue
+            gb[name] = gate_b(name)
+            if gb[name]["passed"]:
+                shipped = name
+                break
+        if gate_b_all:
+            for name in controllers:
+                if name not in gb and assessed[name].get("stable") and _order(
+                        controllers[name]) <= 8:
+                    gb[name] = gate_b(name)
+    for name, g in gb.items():
+        assessed[name]["gate_b"] = {k: v for k, v in g.items() if k != "points"}
+    rule = (f"the lowest order of {', '.join(ladder)} passing (a) RP <= 0.95 (first order) "
+            "or 0.90 (second order and up) against the disc and (b) max abs(wP (1 - T_i)) < 1 "
+            "over the co-simulated family with the controller in the FMU")
+    if shipped is None:  # nothing passes (or no verification): the best RP of the ladder
+        best = min(ladder, key=lambda n: assessed[n].get("RP", math.inf))
+        rule += f"; none passes{' (gate (b) not run)' if not verify else ''}: {best} (the " \
+                "lowest RP) is shipped, marked as failing"
+        shipped = best
+    names = {"shipped": shipped, "reduced": f"{prefix}-{order}", "full": "full",
+             "thesis": "thesis"}
+    fmu_name = names[fmu_controller]
+    if fmu_name not in controllers:
+        raise ValueError(f"no controller {fmu_name!r} was designed")
+    K_fmu = controllers[fmu_name]
     reproduction = robust.robustness(robust.THESIS_G, robust.THESIS_K, wPr,
                                      robust.THESIS_W_DELTA)
-    S, T = robust.loop_functions(G, controllers[fmu_name])
-    _figures(out, freqs, resp, G_zpk, lm, wdelta, wP, wu_tf, controllers, fmu_name, S, T)
+    reproduction["sum_of_norms"] = reproduction["NP"] + reproduction["RS"]
+    S, T = robust.loop_functions(G, K_fmu)
+    _figures(out, freqs, resp, G_zpk, lm, wdelta, wP, wu_tf, controllers, fmu_name, S, T,
+             ident, two)
 
     lines = ["| controller | NP = max abs(wP S) | RS = max abs(w_delta T) | RP | RS vs lm "
              "| RP vs lm |", "|---|---|---|---|---|---|"]
@@ -182,43 +345,72 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
                  f"{reproduction['RP']:.4f} (0.9874) | | |")
     (out / "norms.md").write_text(
         "NP/RS/RP with our centric G, our w_delta and the exact wP (SPEC section 2 item 3); "
-        "'vs lm' uses the measured worst-case uncertainty instead of w_delta. Grid: "
-        f"{len(robust.NORM_GRID)} points from 1e-4 to 1e5 rad/s, peaks refined.\n\n"
+        "'vs lm' uses the measured worst-case uncertainty (dense grid) instead of w_delta. "
+        f"Grid: {len(robust.NORM_GRID)} points from 1e-4 to 1e5 rad/s, peaks refined.\n\n"
         + "\n".join(lines) + "\n")
-    params = robust.fmu_coefficients(controllers[fmu_name])
-    controller_file = {"name": fmu_name, "zpk": robust.zpk_string(controllers[fmu_name]),
+    params = robust.fmu_coefficients(K_fmu)
+    controller_file = {"name": fmu_name, "zpk": robust.zpk_string(K_fmu),
                        "parameters": params}
     (out / "controller.json").write_text(json.dumps(controller_file, indent=2) + "\n")
+    a_fmu = assessed[fmu_name]
+    cert = {
+        "controller": {"name": fmu_name, "zpk": robust.zpk_string(K_fmu)} | {
+            k: v for k, v in a_fmu.items() if k not in ("gate_a", "gate_b", "poles")},
+        "gate_a": a_fmu["gate_a"],
+        "gate_b": a_fmu.get("gate_b", {"value": math.nan, "passed": False,
+                                       "note": "not run (--no-verify)"}),
+        "rule": rule,
+        "G": dict(zip(("num", "den"), certificate.coefficients(G), strict=True)),
+        "w_delta": dict(zip(("num", "den"), certificate.coefficients(wd_tf), strict=True))
+        | {"zpk": str(wdelta)},
+        "wP": dict(zip(("num", "den"), certificate.coefficients(wP), strict=True)),
+        "wu": wu, "gamma_opt": syn.gamma_opt, "gamma": syn.gamma, "gamma_rel_tol": gamma_tol,
+        "full_effort": full_effort,
+        "grid": f"{len(robust.NORM_GRID)} log-spaced points from 1e-4 to 1e5 rad/s, each "
+                "peak refined by a bounded scalar search",
+        "w_delta_check": wcheck,
+        "alternatives": {n: {k: v for k, v in a.items() if k != "poles"}
+                         for n, a in assessed.items() if n != fmu_name},
+    }
+    cert["passed"] = bool(cert["gate_a"]["passed"] and cert["gate_b"]["passed"])
+    (out / "certificate.md").write_text(certificate.markdown(cert))
     results = {
         "centric_plant": str(G_zpk), "plant_gain": G_zpk.gain, "plant_poles": G_zpk.poles,
         "centre_criterion": centre,
-        "lm_max": float(lm.max()), "lm": lm.tolist(), "freqs_hz": freqs.tolist(),
-        "w_delta": str(wdelta), "w_delta_margins": margins,
+        "lm_max": float(ident["lm"].max()), "lm": ident["lm"].tolist(),
+        "freqs_hz": ident["freqs"].tolist(), "lm_heldout": ident["held"].tolist(),
+        "lm_family_grid": {"freqs_hz": freqs.tolist(), "lm": lm.tolist()},
+        "twotone": two,
+        "w_delta": str(wdelta), "w_delta_margins": margins, "w_delta_check": wcheck,
         "wP": robust.zpk_string(wP), "wP_rounded": robust.zpk_string(wPr), "wu": wu,
         "gamma_opt": syn.gamma_opt, "gamma": syn.gamma, "gamma_rel_tol": gamma_tol,
-        "controllers": {n: {"zpk": robust.zpk_string(K), "order": int(ct.ss(K).nstates)}
+        "controllers": {n: {"zpk": robust.zpk_string(K), "order": _order(K)}
                         for n, K in controllers.items()},
+        "fixed_structure": fs_info,
         "norms": norms, "thesis_reproduction": reproduction,
         "fmu_controller": controller_file, "S": robust.zpk_string(S),
-        "T": robust.zpk_string(T),
+        "T": robust.zpk_string(T), "certificate": cert,
     }
-    if verify:
-        print(f"design: verifying {fmu_name} = {controller_file['zpk']} in the co-simulation")
-        points = sweep.run(out / "verification", "closed_loop", freqs=verify_freqs,
-                           sample_ids=verify_samples, workers=workers, progress=progress,
-                           controller=params, model=T)
-        good = [p for p in points if not p.error and p.sample >= 1]
+    if verify and fmu_name in gb:
+        good = [p for p in gb[fmu_name]["points"] if not p.error and p.sample >= 1]
         dev = max(abs(complex(p.re, p.im) - T(2j * np.pi * p.f)) / abs(T(2j * np.pi * p.f))
                   for p in good) if good else math.nan
-        results["verification"] = {"runs": len(points) // 2,
-                                   "failed": sum(1 for p in points if p.error) // 2,
-                                   "closed_loop_deviation_max": dev}
+        pts = gb[fmu_name]["points"]
+        results["verification"] = {"runs": len(pts) // 2,
+                                   "failed": sum(1 for p in pts if p.error) // 2,
+                                   "closed_loop_deviation_max": dev,
+                                   "bode": str(out / "gates" / fmu_name / "bode.png")}
+    if verify:
         rows = timedomain.run(out / "timedomain", 11, (1.0, 2.0, 4.0), (2,), controller=params)
-        results["verification"]["timedomain"] = [vars(m) for m in rows]
+        results.setdefault("verification", {})["timedomain"] = [vars(m) for m in rows]
     write_summary(out / "summary.json",
                   {"scenario": "design", "sweep": str(sweep_dir), "A": A, "M": M, "wB": wB,
                    "wu": wu, "plant_order": plant_order, "centre": centre,
                    "wdelta_order": wdelta_order, "wdelta_hf_max": wdelta_hf_max,
+                   "wdelta_margin": wdelta_margin, "heldout_every": heldout_every,
+                   "lm_freqs": list(lm_freqs) if lm_freqs is not None else None,
+                   "twotone_pairs": [list(p) for p in twotone_pairs or ()],
+                   "twotone_amplitudes": list(twotone_amplitudes), "pole_max": pole_max,
                    "gamma_tol": gamma_tol,
                    "reduction": reduction, "order": order, "fmu_controller": fmu_controller},
                   results)

@@ -1,0 +1,187 @@
+"""The two verification gates of a designed controller and its certificate (issue 16).
+
+Gate (a), against the disc: the pointwise robust-performance peak (thesis eq. 3.36)
+``RP = max_w (|wP S| + |w_delta T|)`` with the centric G and the fitted w_delta is below a
+target with margin (0.95 for a first-order controller, 0.90 for the second order and up).
+
+Gate (b), against the co-simulated family: with the controller loaded into the controller
+FMU, every member i (uncertain sample, joint) and swept frequency w of the closed-loop sweep
+gives the measured T_i(jw) = theta / theta_ref; the gate is
+``max_{i, w} |wP(jw) (1 - T_i(jw))| < 1``, the nominal-performance test on the real loops.
+
+The certificate (``certificate.md`` and the ``certificate`` block of ``summary.json``)
+holds everything needed to recompute both: the controller's, G's, w_delta's and wP's
+num/den, NP/RS/RP with their frequencies, the thesis's sum of norms (eq. 3.41) beside the
+pointwise RP, the gain/phase/delay margins, ||wu K S||, gamma, the grid, and the gates.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+
+from . import robust
+
+#: Gate (a) targets per controller order (issue 16): RP <= 0.95 for a first order,
+#: <= 0.90 from the second order on.
+RP_TARGETS = {1: 0.95, 2: 0.90}
+
+
+def rp_target(order: int) -> float:
+    """Gate (a)'s target for a controller of the given order."""
+    return RP_TARGETS[1] if order <= 1 else RP_TARGETS[2]
+
+
+def coefficients(sys) -> tuple[list[float], list[float]]:
+    """num, den of a SISO system, descending powers, the denominator monic."""
+    tf = ct.tf(sys)
+    num = np.atleast_1d(np.asarray(tf.num[0][0], dtype=float))
+    den = np.atleast_1d(np.asarray(tf.den[0][0], dtype=float))
+    num = np.trim_zeros(num, "f") if np.any(num) else np.zeros(1)
+    return (num / den[0]).tolist(), (den / den[0]).tolist()
+
+
+def tf_from(d: dict) -> ct.TransferFunction:
+    """The transfer function of a ``{"num": [...], "den": [...]}`` entry."""
+    return ct.tf(d["num"], d["den"])
+
+
+def loop_margins(G, K) -> dict:
+    """Gain margin (factor), phase margin [deg], their frequencies [rad/s] and the delay
+    margin [s] = phase margin / crossover frequency of L = G K."""
+    gm, pm, _, wpc, wgc, _ = ct.stability_margins(ct.tf(G) * ct.tf(K))
+    gm = float(gm) if np.isfinite(gm) else math.inf
+    delay = math.radians(pm) / wgc if np.isfinite(wgc) and wgc > 0 else math.inf
+    return {"gain_margin": gm, "phase_margin_deg": float(pm),
+            "phase_crossover_rad_s": float(wpc) if np.isfinite(wpc) else None,
+            "gain_crossover_rad_s": float(wgc), "delay_margin_s": float(delay)}
+
+
+def effort(G, K, wu: float, grid: np.ndarray = robust.NORM_GRID) -> tuple[float, float]:
+    """||wu K S||_inf on the grid (and at infinity), with its frequency."""
+    S, _ = robust.loop_functions(G, K)
+    KS = ct.tf(K) * S
+    vals = wu * np.abs(KS(1j * grid))
+    k = int(np.argmax(vals))
+    hf = wu * abs(float(np.real(KS(1j * 1e12))))
+    if hf > vals[k]:
+        return hf, math.inf
+    return float(vals[k]), float(grid[k])
+
+
+def gate_a(G, K, wP, wdelta, order: int) -> dict:
+    """Gate (a): the pointwise RP against the disc and its target."""
+    r = robust.robustness(G, K, wP, wdelta)
+    target = rp_target(order)
+    return {"value": r["RP"], "target": target, "passed": bool(r["stable"]
+                                                              and r["RP"] <= target)}
+
+
+def gate_b(points, wP) -> dict:
+    """Gate (b) from a closed-loop sweep's points (sweep.Point): max over members (samples
+    >= 1, both joints) and frequencies of |wP (1 - T_i)|, with where it is reached."""
+    good = [p for p in points if p.sample >= 1 and not p.error]
+    failed = sorted({(p.sample, p.f) for p in points if p.error})
+    if not good:
+        return {"value": math.inf, "passed": False, "runs_failed": len(failed),
+                "worst": None}
+    vals = [abs(wP(2j * math.pi * p.f) * (1 - complex(p.re, p.im))) for p in good]
+    k = int(np.argmax(vals))
+    worst = good[k]
+    return {"value": float(vals[k]), "target": 1.0,
+            "passed": bool(vals[k] < 1.0 and not failed), "runs_failed": len(failed),
+            "worst": {"sample": worst.sample, "joint": worst.joint, "f_hz": worst.f},
+            "members": len({(p.sample, p.joint) for p in good}),
+            "freqs_hz": sorted({p.f for p in good})}
+
+
+def assess(G, K, wP, wdelta, wu: float, order: int) -> dict:
+    """NP/RS/RP with their frequencies, the sum of norms (eq. 3.41), margins, effort and
+    gate (a) of one controller (gate (b) needs a co-simulation: :func:`gate_b`)."""
+    r = robust.robustness(G, K, wP, wdelta)
+    out = {"order": order, "stable": r["stable"]}
+    if not r["stable"]:
+        return out | {"gate_a": {"value": math.inf, "target": rp_target(order),
+                                 "passed": False}}
+    out |= {k: r[k] for k in ("NP", "NP_w", "RS", "RS_w", "RP", "RP_w")}
+    out["sum_of_norms"] = r["NP"] + r["RS"]
+    out["effort"], out["effort_w"] = effort(G, K, wu)
+    out["margins"] = loop_margins(G, K)
+    num, den = coefficients(K)
+    out["num"], out["den"] = num, den
+    out["poles"] = [complex(p) for p in np.roots(den)]
+    target = rp_target(order)
+    out["gate_a"] = {"value": r["RP"], "target": target, "passed": r["RP"] <= target}
+    return out
+
+
+def _fmt_poly(c) -> str:
+    return "[" + ", ".join(f"{v:.10g}" for v in c) + "]"
+
+
+def markdown(cert: dict) -> str:
+    """certificate.md from the certificate block."""
+    c = cert["controller"]
+    a, b = cert["gate_a"], cert["gate_b"]
+    m = c["margins"]
+    verdict = "PASSES both gates" if cert["passed"] else "does NOT pass both gates"
+    lines = [
+        f"# Certificate of the shipped controller: {c['name']}",
+        "",
+        f"K(s) = {c['zpk']} (order {c['order']}) {verdict}.",
+        "",
+        f"Shipping rule: {cert['rule']}",
+        "",
+        "| gate | value | target | passed |",
+        "|---|---|---|---|",
+        f"| (a) RP = max_w (abs(wP S) + abs(w_delta T)) against the disc | {a['value']:.4f} | "
+        f"<= {a['target']:.2f} | {a['passed']} |",
+        f"| (b) max over the co-simulated family of abs(wP (1 - T_i)) | {b['value']:.4f} | "
+        f"< 1 | {b['passed']} |",
+        "",
+        "| quantity | value |",
+        "|---|---|",
+        f"| NP = max abs(wP S) | {c['NP']:.4f} at {c['NP_w']:.4g} rad/s |",
+        f"| RS = max abs(w_delta T) | {c['RS']:.4f} at {c['RS_w']:.4g} rad/s |",
+        f"| RP (pointwise, eq. 3.36) | {c['RP']:.4f} at {c['RP_w']:.4g} rad/s |",
+        f"| NP + RS (sum of norms, eq. 3.41) | {c['sum_of_norms']:.4f} |",
+        f"| max abs(wu K S) | {c['effort']:.4f} at {c['effort_w']:.4g} rad/s |",
+        f"| gain margin | {m['gain_margin']:.4g} |",
+        f"| phase margin | {m['phase_margin_deg']:.2f} deg at "
+        f"{m['gain_crossover_rad_s']:.4g} rad/s |",
+        f"| delay margin | {1e3 * m['delay_margin_s']:.2f} ms |",
+        f"| gamma_opt / gamma (tolerance) of the full-order synthesis | "
+        f"{cert['gamma_opt']:.4f} / {cert['gamma']:.4f} ({cert['gamma_rel_tol']:g}) |",
+        f"| norm grid | {cert['grid']} |",
+        f"| gate (b) family | {b.get('members', 0)} members x {len(b.get('freqs_hz', []))} "
+        f"frequencies, worst {b.get('worst')}, failed runs {b.get('runs_failed')} |",
+        "",
+        "Transfer functions (descending powers of s):",
+        "",
+        f"- K: num {_fmt_poly(c['num'])}, den {_fmt_poly(c['den'])}",
+    ]
+    for key in ("G", "w_delta", "wP"):
+        lines.append(f"- {key}: num {_fmt_poly(cert[key]['num'])}, "
+                     f"den {_fmt_poly(cert[key]['den'])}")
+    lines += ["", "The alternatives (same G, w_delta, wP):", "",
+              "| controller | order | NP | RS | RP | NP + RS | max abs(wu K S) | gate (a) | "
+              "gate (b) |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, alt in cert["alternatives"].items():
+        if not alt.get("stable"):
+            lines.append(f"| {name} | {alt['order']} | unstable | | | | | False | |")
+            continue
+        gb = alt.get("gate_b")
+        gbs = f"{gb['value']:.4f} ({gb['passed']})" if gb else "not run"
+        lines.append(f"| {name} | {alt['order']} | {alt['NP']:.4f} | {alt['RS']:.4f} | "
+                     f"{alt['RP']:.4f} | {alt['sum_of_norms']:.4f} | {alt['effort']:.4f} | "
+                     f"{alt['gate_a']['value']:.4f} ({alt['gate_a']['passed']}) | {gbs} |")
+    if "w_delta_check" in cert:
+        w = cert["w_delta_check"]
+        lines += ["", f"w_delta = {cert['w_delta']['zpk']}: fitted with a margin of "
+                  f"{100 * w['margin']:.0f} % over lm at {w['n_fit']} frequencies; on "
+                  f"{w['n_heldout']} held-out frequencies abs(w_delta) / lm >= "
+                  f"{w['heldout_min_ratio']:.3f} (at {w['heldout_min_f_hz']:.4g} Hz): "
+                  f"{'covered with the stated margin' if w['passed'] else 'NOT covered'}."]
+    return "\n".join(lines) + "\n"
