@@ -132,6 +132,8 @@ def _main(argv: list[str] | None = None) -> int:
                     "on the family sweep's frequencies")
     ds.add_argument("--no-twotone", action="store_true",
                     help="skip the two-tone identification of the 2x2 uncertainty")
+    ds.add_argument("--worstcase-n", type=int, default=500,
+                    help="LHS points of the worst-case search of the parameter box (0: none)")
     ds.add_argument("--no-verify", action="store_true",
                     help="skip the co-simulated verification")
     ds.add_argument("--jobs", type=int, default=None, help="worker processes")
@@ -200,7 +202,8 @@ def _main(argv: list[str] | None = None) -> int:
                        args.fmu_controller, not args.no_verify, args.jobs,
                        lm_freqs=design.LM_FREQS if args.lm_grid == "dense" else None,
                        wdelta_margin=args.wdelta_margin,
-                       twotone_pairs=() if args.no_twotone else design.TWOTONE_PAIRS)
+                       twotone_pairs=() if args.no_twotone else design.TWOTONE_PAIRS,
+                       worstcase_n=args.worstcase_n)
         print(f"centric G = {r['centric_plant']}, w_delta = {r['w_delta']}, "
               f"gamma_opt = {r['gamma_opt']:.4f}, synthesized at {r['gamma']:.4f}")
         for name, c in r["controllers"].items():

@@ -184,4 +184,15 @@ def markdown(cert: dict) -> str:
                   f"{w['n_heldout']} held-out frequencies abs(w_delta) / lm >= "
                   f"{w['heldout_min_ratio']:.3f} (at {w['heldout_min_f_hz']:.4g} Hz): "
                   f"{'covered with the stated margin' if w['passed'] else 'NOT covered'}."]
+    if "worst_case" in cert:
+        w = cert["worst_case"]
+        rel = ", ".join(f"{k} {100 * v:+.1f} %" for k, v in
+                        w["worst"]["relative_to_nominal"].items())
+        lines += ["", f"Worst case of the parameter box ({w['n_lhs']} LHS points + "
+                  f"{len(w['refinement'])} refinement rounds, {w['runs']} co-simulated runs at "
+                  f"{', '.join(f'{f:.3g}' for f in w['freqs_hz'])} Hz): max abs(G_p / G - 1) / "
+                  f"abs(w_delta) = {w['worst']['ratio']:.3f} at {w['worst']['at_f_hz']:.3g} Hz "
+                  f"({'EXCEEDS' if w['exceeds'] else 'within'} w_delta); the shipped K's RP "
+                  f"against that member on those frequencies {w['rp_shipped']:.4f} (against "
+                  f"the disc there {w['rp_shipped_disc']:.4f}). The member: {rel}."]
     return "\n".join(lines) + "\n"

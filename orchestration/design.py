@@ -177,13 +177,28 @@ def _identification(out: Path, freqs, resp, G_zpk, lm_freqs, heldout_every: int,
     return {"freqs": f_all, "lm": lm_all, "fit": fit, "held": held}
 
 
-def _twotone(G_zpk, pairs, amplitudes, sample_ids, workers) -> dict:
+def _twotone(G_zpk, pairs, amplitudes, sample_ids, workers, cache: Path) -> dict:
+    """The 2x2 relative errors per amplitude; the identification runs are kept in
+    ``cache`` (keyed by the pairs, amplitude, samples and the plant FMU's checksum)."""
     from . import twotone
+    from .master import fmu_checksum
+    from .paths import PLANT_FMU
     from .samples import table4
 
     out = {}
+    store = json.loads(cache.read_text()) if cache.exists() else {}
     for a in amplitudes:
-        ident = twotone.identify(table4(), sample_ids, list(pairs), a, workers=workers)
+        key = json.dumps([fmu_checksum(PLANT_FMU), [list(p) for p in pairs], a,
+                          list(sample_ids)])
+        if key in store:
+            ident = store[key] | {"G": np.array(store[key]["G_re"])
+                                  + 1j * np.array(store[key]["G_im"])}
+        else:
+            ident = twotone.identify(table4(), sample_ids, list(pairs), a, workers=workers)
+            store[key] = {k: v for k, v in ident.items() if k != "G"} | {
+                "G_re": ident["G"].real.tolist(), "G_im": ident["G"].imag.tolist(),
+                "failed": [[s, list(f), e] for s, f, e in ident["failed"]]}
+            cache.write_text(json.dumps(store))
         rel = twotone.relative_errors(ident, G_zpk)
         out[f"{a:g}"] = rel | {"amplitude": a, "failed": len(ident["failed"]),
                                "failures": [f"sample {s}, {f}: {e}" for s, f, e in
@@ -231,7 +246,8 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
         verify_samples: list[int] | None = None, lm_freqs=LM_FREQS,
         heldout_every: int = 4, wdelta_margin: float = 0.10,
         twotone_pairs=TWOTONE_PAIRS, twotone_amplitudes=TWOTONE_AMPLITUDES,
-        pole_max: float = 500.0, gate_b_all: bool = True) -> dict:
+        pole_max: float = 500.0, gate_b_all: bool = True, worstcase_n: int = 500,
+        worstcase_freqs=None) -> dict:
     """The whole design; writes results/design/ and returns the summary's results.
 
     ``verify_freqs``, ``verify_samples``: the grid of the co-simulated gate (b) sweeps and
@@ -245,7 +261,10 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
     ``fmu_controller``: ``shipped`` (the lowest order passing both gates), or
     ``reduced`` (the candidate of order ``order``), ``full``, ``thesis``.
     ``pole_max``: the fixed-structure controllers' fastest pole [rad/s] (0.5/h at the
-    1 ms controller step).  ``gate_b_all``: run gate (b) for the alternatives too."""
+    1 ms controller step).  ``gate_b_all``: run gate (b) for the alternatives too.
+    ``worstcase_n``: Latin-hypercube points of the search of the parameter box for the
+    member farthest outside w_delta (0: no search), on ``worstcase_freqs`` (default: the
+    three fitted frequencies >= 1 Hz where w_delta is tightest)."""
     if reduction not in REDUCTIONS:
         raise ValueError(f"reduction {reduction!r}: one of {', '.join(REDUCTIONS)}")
     if fmu_controller not in ("shipped", "reduced", "full", "thesis"):
@@ -260,8 +279,8 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
     ids = [i for i in ids if i >= 1]
     ident = _identification(out, freqs, resp, G_zpk, lm_freqs, heldout_every, ids,
                             workers, progress)
-    two = _twotone(G_zpk, twotone_pairs, twotone_amplitudes, ids, workers) \
-        if twotone_pairs else {}
+    two = _twotone(G_zpk, twotone_pairs, twotone_amplitudes, ids, workers,
+                   out / "twotone_runs.json") if twotone_pairs else {}
     # the fitted lm: the circle's at its fitted frequencies and the 2x2's largest singular
     # values at every tone frequency and amplitude
     f_fit = list(ident["freqs"][ident["fit"]])
@@ -309,10 +328,9 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
             if gb[name]["passed"]:
                 shipped = name
                 break
-        if gate_b_all:
-            for name in controllers:
-                if name not in gb and assessed[name].get("stable") and _order(
-                        controllers[name]) <= 8:
+        if gate_b_all:  # the alternatives of the closing comparison
+            for name in ("fixed-1", "fixed-2", "full", "residualize-1", "thesis"):
+                if name in controllers and name not in gb and assessed[name].get("stable"):
                     gb[name] = gate_b(name)
     for name, g in gb.items():
         assessed[name]["gate_b"] = {k: v for k, v in g.items() if k != "points"}
@@ -324,6 +342,19 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
         rule += f"; none passes{' (gate (b) not run)' if not verify else ''}: {best} (the " \
                 "lowest RP) is shipped, marked as failing"
         shipped = best
+    worst = None
+    if worstcase_n:
+        from . import worstcase
+
+        if worstcase_freqs is None:
+            ratio = np.abs(wdelta.freqresp(f_fit)) / lm_fit
+            cand = [k for k in np.argsort(ratio) if f_fit[k] >= 1.0 and f_fit[k] in
+                    set(ident["freqs"])]
+            worstcase_freqs = tuple(sorted(float(f_fit[k]) for k in cand[:3]))
+        print(f"design: searching the parameter box ({worstcase_n} LHS points at "
+              f"{', '.join(f'{f:.3g}' for f in worstcase_freqs)} Hz)")
+        worst = worstcase.search(out / "worstcase", G_zpk, wdelta, worstcase_freqs,
+                                 n=worstcase_n, workers=workers, progress=progress)
     names = {"shipped": shipped, "reduced": f"{prefix}-{order}", "full": "full",
              "thesis": "thesis"}
     fmu_name = names[fmu_controller]
@@ -373,6 +404,15 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
                          for n, a in assessed.items() if n != fmu_name},
     }
     cert["passed"] = bool(cert["gate_a"]["passed"] and cert["gate_b"]["passed"])
+    if worst is not None:
+        from .worstcase import rp_against
+
+        worst["rp_shipped"] = rp_against(G, K_fmu, wP, worst["freqs_hz"],
+                                         worst["worst"]["deviation"])
+        worst["rp_shipped_disc"] = float(max(
+            abs(wP(2j * np.pi * f) * S(2j * np.pi * f))
+            + abs(wd_tf(2j * np.pi * f) * T(2j * np.pi * f)) for f in worst["freqs_hz"]))
+        cert["worst_case"] = worst
     (out / "certificate.md").write_text(certificate.markdown(cert))
     results = {
         "centric_plant": str(G_zpk), "plant_gain": G_zpk.gain, "plant_poles": G_zpk.poles,
@@ -411,6 +451,7 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
                    "lm_freqs": list(lm_freqs) if lm_freqs is not None else None,
                    "twotone_pairs": [list(p) for p in twotone_pairs or ()],
                    "twotone_amplitudes": list(twotone_amplitudes), "pole_max": pole_max,
+                   "worstcase_n": worstcase_n,
                    "gamma_tol": gamma_tol,
                    "reduction": reduction, "order": order, "fmu_controller": fmu_controller},
                   results)

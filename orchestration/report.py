@@ -129,6 +129,69 @@ def _thd_stats(points, thesis: dict) -> dict:
             "thesis_range": (min(th), max(th))}
 
 
+def _certificate_section(rep: Report, dsum: dict) -> None:
+    """NP/RS/RP (pointwise and eq. 3.41's sum of norms) and both gates of every controller,
+    the uncertainty behind them, and the design verdict, all from the certificate."""
+    cert = dsum["certificate"]
+    rows = []
+    everything = {cert["controller"]["name"]: cert["controller"] | {
+        "gate_a": cert["gate_a"], "gate_b": cert["gate_b"]}} | cert["alternatives"]
+    for name, c in everything.items():
+        if not c.get("stable"):
+            rows.append([name, str(c.get("order", "")), "unstable", "", "", "", "", "", ""])
+            continue
+        gb = c.get("gate_b")
+        rows.append([name + (" (shipped)" if name == cert["controller"]["name"] else ""),
+                     str(c["order"]), f"{c['NP']:.4f}", f"{c['RS']:.4f}", f"{c['RP']:.4f}",
+                     f"{c['sum_of_norms']:.4f}", f"{c['effort']:.3f}",
+                     f"{c['gate_a']['value']:.4f} <= {c['gate_a']['target']:.2f}: "
+                     f"{'pass' if c['gate_a']['passed'] else 'fail'}",
+                     f"{gb['value']:.4f}: {'pass' if gb['passed'] else 'fail'}" if gb
+                     and math.isfinite(gb.get("value", math.nan)) else "not run"])
+    rep.p(f"Against our G and w_delta = {cert['w_delta']['zpk']} (exact wP): NP, RS, the "
+          "pointwise RP of eq. 3.36 and the thesis's sum of norms of eq. 3.41 (which it "
+          "reports as RP: an upper bound of the pointwise one), the effort max abs(wu K S), "
+          "gate (a) (RP against the disc) and gate (b) (max abs(wP (1 - T_i)) over the "
+          "co-simulated family with the controller in the FMU):")
+    rep.table(["controller", "order", "NP", "RS", "RP", "NP + RS (eq. 3.41)",
+               "max abs(wu K S)", "gate (a)", "gate (b)"], rows)
+    w = cert["w_delta_check"]
+    moved = ", ".join(f"{m['f_hz']:.3g} Hz (ratio {m['ratio_before']:.2f})"
+                      for m in w["moved"]) or "none"
+    rep.p(f"w_delta covers (1 + {w['margin']:.2f}) lm at {w['n_fit']} fitted frequencies; "
+          f"held-out frequencies the first fit missed and that joined the fit: {moved}; on "
+          f"the other {w['n_heldout']} held-out frequencies abs(w_delta)/lm >= "
+          f"{w['heldout_min_ratio']:.3f}.")
+    two = dsum.get("twotone", {})
+    if two:
+        trows = []
+        for amp, rel in two.items():
+            for f, a, b, c in zip(rel["freqs_hz"], rel["lm_2x2"], rel["lm_per_joint"],
+                                  rel["coupling"], strict=True):
+                trows.append([amp, f"{f:g}", f"{a:.3f}", f"{b:.3f}",
+                              f"{100 * (a / b - 1):+.0f} %", f"{100 * c:.1f} %"])
+        rep.p("Two-tone identification (a different tone on each joint, then swapped): the "
+              "largest singular value of the 2x2 relative error G_i / G - I beside the "
+              "per-joint relative error, and the coupling (off-diagonal / diagonal):")
+        rep.table(["amplitude [rad]", "f [Hz]", "lm 2x2", "lm per joint", "2x2 vs per joint",
+                   "coupling"], trows)
+    if "worst_case" in cert:
+        wc = cert["worst_case"]
+        rep.p(f"Worst case of the parameter box: {wc['n_lhs']} LHS points and a "
+              f"coordinate refinement ({wc['runs']} co-simulated runs at "
+              f"{', '.join(f'{f:.3g}' for f in wc['freqs_hz'])} Hz): max abs(G_p/G - 1) / "
+              f"abs(w_delta) = {wc['worst']['ratio']:.3f} at {wc['worst']['at_f_hz']:.3g} Hz "
+              f"({'exceeds' if wc['exceeds'] else 'within'} w_delta); the shipped K's RP "
+              f"against it on those frequencies {wc['rp_shipped']:.4f}.")
+    c = cert["controller"]
+    rep.verdict(cert["passed"], f"The shipped controller {c['name']} = {c['zpk']} "
+                f"{'passes' if cert['passed'] else 'does not pass'} both gates: RP "
+                f"{cert['gate_a']['value']:.4f} against the disc (target "
+                f"{cert['gate_a']['target']:.2f}; sum of norms {c['sum_of_norms']:.4f}), "
+                f"max abs(wP (1 - T_i)) {cert['gate_b']['value']:.4f} over the co-simulated "
+                "family (results/design/certificate.md).")
+
+
 def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> None:
     sw = results_dir / "sweep"
     dsum = json.loads((results_dir / "design" / "summary.json").read_text())["results"]
@@ -207,8 +270,9 @@ def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> No
     rep.verdict(True, f"From the thesis's G and weights the synthesis gives gamma_opt = "
                 f"{thesis_syn.gamma_opt:.4f} and, at gamma = 0.6058, eq. 4.21 within 1 % "
                 "(SPEC section 2 items 2-4: W1 = wP, W3 = w_delta, exact 1/3 form, MATLAB "
-                "stops 1 % above the optimum). Eq. 4.22 was fitted by hand (item 8); ours is "
-                "a balanced residualization.")
+                "stops 1 % above the optimum). Eq. 4.22 was fitted by hand (item 8); ours are "
+                "the fixed-structure minimizers of the pointwise RP (first and second "
+                "order), with the balanced reductions beside them.")
 
     rep.h(2, "Eq. 4.23-4.27 and Figure 26: S, T and NP/RS/RP")
     rep.figure(results_dir / "design" / "fig26_loop.png", "Figure 26: S and T")
@@ -224,24 +288,16 @@ def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> No
     rep.verdict(ok, "S, T and NP/RS/RP of eq. 4.23-4.27 from the thesis's own G, w_delta and K "
                 "with the rounded wP (SPEC section 2 item 3; the exact 1/3 form gives NP "
                 "0.7779).")
-    rep.table(["our controller", "NP", "RS", "RP", "RS vs measured lm", "RP vs measured lm"],
-              [[n, *(f"{r.get(k, math.nan):.4f}" for k in ("NP", "RS", "RP", "RS_measured",
-                                                           "RP_measured"))]
-               for n, r in dsum["norms"].items()])
-    reduced = next((r for n, r in dsum["norms"].items() if n not in ("full", "thesis")), {})
-    meets = reduced.get("RP_measured", math.inf) < 1
-    rep.verdict(None, "With our G and w_delta (which must cover a wider family than the "
-                "thesis's weight did) the norms are higher; against the measured lm the "
-                f"reduced controller {'meets' if meets else 'misses'} RP "
-                f"({reduced.get('RP_measured', math.nan):.3f}).")
+    _certificate_section(rep, dsum)
 
     rep.h(2, "Figure 27: the closed-loop family")
     rep.figure(sw / "closed_loop" / "bode.png",
                "Figure 27: robust loop with K = 1.7(s+24)/(s+0.025) over the samples")
-    rep.figure(results_dir / "design" / "verification" / "bode.png",
-               "Figure 27 with our reduced K loaded into the controller FMU")
-    if "verification" in dsum:
+    if "verification" in dsum and "bode" in dsum["verification"]:
         v = dsum["verification"]
+        rep.figure(Path(v["bode"]), "Figure 27 with our shipped K "
+                   f"({dsum['certificate']['controller']['name']}) loaded into the "
+                   "controller FMU")
         rep.verdict(v["failed"] == 0, f"{v['runs']} co-simulated runs with our K, "
                     f"{v['failed']} failed; the family stays within "
                     f"{v['closed_loop_deviation_max']:.2f} (relative) of the nominal T.")
@@ -359,9 +415,13 @@ def run(out: Path = RESULTS_DIR / "report", quick: bool = False, workers: int | 
     plan = [(f"sweep {c}", lambda c=c: sweep.run(
         sw / c, c, freqs=freqs, sample_ids=None if sweep.CONFIGS[c]["samples"] == "nominal"
         else samples, workers=workers, progress=False)) for c in sweep.CONFIGS]
+    # QUICK: a third of the identification grid, one two-tone pair, no box search
+    quick_design = dict(lm_freqs=design.LM_FREQS[::3], twotone_pairs=((5.0, 6.25),),
+                        worstcase_n=0) if quick else {}
     plan.append(("design", lambda: design.run(results_dir / "design", sw / "fl_feedforward",
                                               workers=workers, progress=False,
-                                              verify_freqs=freqs, verify_samples=samples)))
+                                              verify_freqs=freqs, verify_samples=samples,
+                                              **quick_design)))
     plan.append(("timedomain", lambda: timedomain.run(results_dir / "timedomain",
                                                       loops=(0, 1, 2, 3, 4))))
     plan.append(("rrr", lambda: rrr.run(results_dir / "rrr",
