@@ -150,10 +150,14 @@ def _norm_row(name: str, r: dict) -> str:
 LM_FREQS = uncertainty.dense_freqs(0.2, 30.3, 60)
 #: Two-tone pairs (joint 1's and joint 2's tone, then swapped) [Hz], 1/(N h) each.
 TWOTONE_PAIRS = ((2.0, 2.5), (5.0, 6.25), (10.0, 12.5), (15.625, 20.0), (25.0, 31.25))
-#: Tone amplitudes [rad]: the largest that keeps the square q0 +/- a clear of the
-#: singularity (the circle's 0.45 rad per joint is not assemblable with independent tones)
-#: and a small one.
+#: Tone amplitudes [rad]: the largest that keeps the square q0 +/- a assemblable and clear
+#: of the singularity (the circle's 0.45 rad per joint is not assemblable with independent
+#: tones) and a small one.
 TWOTONE_AMPLITUDES = (0.25, 0.1)
+#: The amplitudes whose 2x2 sigma_max joins the fit of w_delta: 0.1 rad keeps the poses
+#: within the circle's (Type-2 measure >= 0.72 on the square, 0.56 on the circle); the
+#: 0.25 rad square reaches 0.40, poses the operating circle never visits, and is reported.
+TWOTONE_FIT_AMPLITUDES = (0.1,)
 REDUCTIONS = ("fixed-structure", "residualize", "truncate")
 #: Bound of abs(w_delta) from the top identified frequency up: lm reaches 0.95 at 30 Hz and
 #: still rises, so the old cap at 1 is below the data; nothing is measured above 30 Hz,
@@ -246,6 +250,7 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
         verify_samples: list[int] | None = None, lm_freqs=LM_FREQS,
         heldout_every: int = 4, wdelta_margin: float = 0.10,
         twotone_pairs=TWOTONE_PAIRS, twotone_amplitudes=TWOTONE_AMPLITUDES,
+        twotone_fit_amplitudes=TWOTONE_FIT_AMPLITUDES,
         pole_max: float = 500.0, gate_b_all: bool = True, worstcase_n: int = 500,
         worstcase_freqs=None) -> dict:
     """The whole design; writes results/design/ and returns the summary's results.
@@ -254,8 +259,9 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
     of the identification runs (default: every sample).  ``lm_freqs``: the grid of lm
     (None: the family sweep's own frequencies), every ``heldout_every``-th held out of the
     fit of w_delta, which covers (1 + ``wdelta_margin``) lm.  ``twotone_pairs``: the
-    two-tone identification of the 2x2 uncertainty (empty: none), whose largest singular
-    values join the fitted lm.  ``reduction``: the family of shipped candidates
+    two-tone identification of the 2x2 uncertainty (empty: none) at
+    ``twotone_amplitudes``; the largest singular values at ``twotone_fit_amplitudes`` join
+    the fitted lm.  ``reduction``: the family of shipped candidates
     (``fixed-structure``: the RP-optimal first and second order; ``residualize`` or
     ``truncate``: the balanced reductions of orders 1 and 2), then the full K.
     ``fmu_controller``: ``shipped`` (the lowest order passing both gates), or
@@ -286,6 +292,8 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
     f_fit = list(ident["freqs"][ident["fit"]])
     lm_fit = list(ident["lm"][ident["fit"]])
     for rel in two.values():
+        if rel["amplitude"] not in twotone_fit_amplitudes:
+            continue
         for fk, v in zip(rel["freqs_hz"], rel["lm_2x2"], strict=True):
             if np.isfinite(v):
                 f_fit.append(fk)
@@ -450,7 +458,9 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
                    "wdelta_margin": wdelta_margin, "heldout_every": heldout_every,
                    "lm_freqs": list(lm_freqs) if lm_freqs is not None else None,
                    "twotone_pairs": [list(p) for p in twotone_pairs or ()],
-                   "twotone_amplitudes": list(twotone_amplitudes), "pole_max": pole_max,
+                   "twotone_amplitudes": list(twotone_amplitudes),
+                   "twotone_fit_amplitudes": list(twotone_fit_amplitudes),
+                   "pole_max": pole_max,
                    "worstcase_n": worstcase_n,
                    "gamma_tol": gamma_tol,
                    "reduction": reduction, "order": order, "fmu_controller": fmu_controller},

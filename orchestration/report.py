@@ -415,8 +415,10 @@ def run(out: Path = RESULTS_DIR / "report", quick: bool = False, workers: int | 
     plan = [(f"sweep {c}", lambda c=c: sweep.run(
         sw / c, c, freqs=freqs, sample_ids=None if sweep.CONFIGS[c]["samples"] == "nominal"
         else samples, workers=workers, progress=False)) for c in sweep.CONFIGS]
-    # QUICK: a third of the identification grid, one two-tone pair, no box search
-    quick_design = dict(lm_freqs=design.LM_FREQS[::3], twotone_pairs=((5.0, 6.25),),
+    # QUICK: lm on the family's own grid, one two-tone pair, gate (b) for the shipped
+    # controller only, no box search
+    quick_design = dict(lm_freqs=None, twotone_pairs=((5.0, 6.25),),
+                        twotone_amplitudes=(0.1,), gate_b_all=False,
                         worstcase_n=0) if quick else {}
     plan.append(("design", lambda: design.run(results_dir / "design", sw / "fl_feedforward",
                                               workers=workers, progress=False,

@@ -82,6 +82,7 @@ def test_w_delta_covers_every_measured_lm_with_the_margin(small_design):
     check = r["w_delta_check"]
     assert check["passed"] and check["n_heldout"] == held.sum() - len(check["moved"])
     for rel in r["twotone"].values():
+        assert rel["amplitude"] in design.TWOTONE_FIT_AMPLITUDES
         tw = np.abs(wd(2j * np.pi * np.array(rel["freqs_hz"]))) / np.array(rel["lm_2x2"])
         assert tw.min() >= 1.1 * (1 - 1e-9)
         # the 2x2's largest singular value bounds the per-joint relative error
