@@ -298,6 +298,14 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
             if np.isfinite(v):
                 f_fit.append(fk)
                 lm_fit.append(v)
+    # below the band lm is held at its lowest measured value: the FL loop's relative error
+    # levels off at low frequency (0.2-0.36 Hz: within 10 %), and a weight free to fall
+    # below the band would claim an accuracy no run has shown
+    f_low = float(min(f_fit))
+    lm_low = float(lm_fit[int(np.argmin(f_fit))])
+    for k in (1, 2, 3):
+        f_fit.append(f_low / 10**k)
+        lm_fit.append(lm_low)
     order_idx = np.argsort(f_fit)
     f_fit, lm_fit = np.asarray(f_fit)[order_idx], np.asarray(lm_fit)[order_idx]
     wdelta, wcheck = uncertainty.fit_with_margin(
