@@ -43,8 +43,8 @@ class Report:
     def p(self, text: str) -> None:
         self.blocks.append(("p", text))
 
-    def verdict(self, ok: bool | None, text: str) -> None:
-        label = {True: "Reproduces", False: "Differs", None: "Compare"}[ok]
+    def verdict(self, ok: bool | None, text: str, label: str | None = None) -> None:
+        label = label or {True: "Reproduces", False: "Differs", None: "Compare"}[ok]
         self.blocks.append(("verdict", (label, text)))
 
     def table(self, header: list[str], rows: list[list]) -> None:
@@ -189,7 +189,8 @@ def _certificate_section(rep: Report, dsum: dict) -> None:
                 f"{cert['gate_a']['value']:.4f} against the disc (target "
                 f"{cert['gate_a']['target']:.2f}; sum of norms {c['sum_of_norms']:.4f}), "
                 f"max abs(wP (1 - T_i)) {cert['gate_b']['value']:.4f} over the co-simulated "
-                "family (results/design/certificate.md).")
+                "family (results/design/certificate.md).",
+                label="Certified" if cert["passed"] else "Not certified")
 
 
 def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> None:
