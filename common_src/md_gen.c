@@ -35,6 +35,7 @@ static const unit_def kUnits[] = {
     {"rad/s2", 0, 0, -2, 0}, {"m/s", 0, 1, -1, 0},    {"m/s2", 0, 1, -2, 0},
     {"N.m", 1, 2, -2, 0},   {"N.m/A", 1, 2, -2, -1}, {"kg.m2", 1, 2, 0, 0},
     {"1/s", 0, 0, -1, 0},   {"J", 1, 2, -2, 0},      {"Hz", 0, 0, -1, 0},
+    {"1/s2", 0, 0, -2, 0},  {"N.m/rad", 1, 2, -2, 0}, {"N.m.s/rad", 1, 2, -1, 0},
 };
 
 static const unit_def *find_unit(const char *name)

@@ -186,6 +186,10 @@ static void k_state(const outer_loop *ol, int joint, double e, double x[OL_K_MAX
 {
     const int n = ol->k.n;
     const double h = ol->h_last;
+    if (ol->frozen) {
+        memcpy(x, ol->x_hold[joint], (size_t)n * sizeof x[0]);
+        return;
+    }
     if (h == 0.0) {
         memcpy(x, ol->w[joint], (size_t)n * sizeof x[0]);
         return;
@@ -259,9 +263,20 @@ int ol_sampled_error(const outer_loop *ol, fmu_instance *inst, double t, double 
     return 1;
 }
 
+void ol_set_hold(outer_loop *ol, int hold)
+{
+    ol->hold = hold;
+}
+
 void ol_advance(outer_loop *ol, const double *e, double h)
 {
-    if (ol_has_state(ol)) {
+    if (ol_has_state(ol) && ol->hold) {
+        /* Conditional integration: K's state stays at its value at t (x_hold). */
+        if (!ol->frozen)
+            for (int j = 0; j < ol->joints; ++j)
+                k_state(ol, j, e[j], ol->x_hold[j]);
+        ol->frozen = 1;
+    } else if (ol_has_state(ol)) {
         const int n = ol->k.n;
         for (int j = 0; j < ol->joints; ++j) {
             double x[OL_K_MAX_ORDER];
@@ -273,8 +288,50 @@ void ol_advance(outer_loop *ol, const double *e, double h)
                 ol->w[j][i] = s + 0.5 * h * ol->k.B[i] * e[j];
             }
         }
+        ol->frozen = 0;
         if (h != ol->h_last)
             discretize(ol, h);
     }
     ol->started = 1;
+}
+
+static int positive(fmu_instance *inst, const char *name, double x)
+{
+    if (x > 0.0 && isfinite(x))
+        return 1;
+    fmu_log(inst, fmi2Error, "logStatusError",
+            "parameter %s = %g is not usable by the selected law: allowed range (0, 1e6]",
+            name, x);
+    return 0;
+}
+
+fmi2Status law_check(fmu_instance *inst, int law, const law_gains *g)
+{
+    int ok = 1;
+    if (law == LAW_CTC || law == LAW_DOBC)
+        ok = positive(inst, "ctc_kp", g->kp) && positive(inst, "ctc_kd", g->kd);
+    else if (law == LAW_SMC)
+        ok = positive(inst, "smc_lambda", g->lambda) && positive(inst, "smc_k", g->k) &&
+             positive(inst, "smc_phi", g->phi);
+    return ok ? fmi2OK : fmi2Error;
+}
+
+void law_acceleration(int law, const law_gains *g, int joints, const double *q,
+                      const double *dq, const double *qref, const double *dqref,
+                      const double *ddqref, double *v, double *s)
+{
+    for (int j = 0; j < joints; ++j) {
+        const double e = qref[j] - q[j], de = dqref[j] - dq[j];
+        if (law == LAW_SMC) {
+            const double sj = de + g->lambda * e;
+            const double sat = fmax(-1.0, fmin(1.0, sj / g->phi));
+            v[j] = ddqref[j] + g->lambda * de + g->k * sat;
+            if (s)
+                s[j] = sj;
+        } else {
+            v[j] = ddqref[j] + g->kd * de + g->kp * e;
+            if (s)
+                s[j] = 0.0;
+        }
+    }
 }

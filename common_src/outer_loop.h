@@ -74,6 +74,10 @@ typedef struct {
     double e_sample[OL_MAX_JOINTS]; /* error of the last evaluation ...              */
     double e_time;                 /* ... and its time                               */
     int has_sample;
+    /* Anti-windup (conditional integration): while `hold` is set (a current command is
+     * limited), ol_advance keeps K's state where it is; frozen/x_hold carry it. */
+    int hold, frozen;
+    double x_hold[OL_MAX_JOINTS][OL_K_MAX_ORDER];
 } outer_loop;
 
 /* Sets up the outer loop for `joints` joints: mode, lambda > 0 and K(s) from
@@ -103,6 +107,34 @@ int ol_sampled_error(const outer_loop *ol, fmu_instance *inst, double t, double 
 /* Advances K's state over [t, t + h] from the error e sampled at t (the half step of
  * the trapezoidal rule that e_k+1 does not enter). */
 void ol_advance(outer_loop *ol, const double *e, double h);
+
+/* Anti-windup by conditional integration: with hold = 1 the next ol_advance keeps K's
+ * state (K still answers e through its direct term); hold = 0 integrates again.  The
+ * controller sets it from its current limit before each step (0 when i_max = 0). */
+void ol_set_hold(outer_loop *ol, int hold);
+
+/* ------------------------------------------------------------------ control laws
+ * The laws other than FL + outer loop, in terms of the desired joint acceleration v of
+ * the model-based laws (tau = M(q) v + h(q, dq), M, h of the nominal model), per joint,
+ * with e = qref - q, de = dqref - dq:
+ *   CTC:  v = ddqref + Kd de + Kp e                     (error dynamics e'' + Kd e' + Kp e = 0)
+ *   SMC:  s = de + Lambda e,  v = ddqref + Lambda de + k sat(s / phi)
+ *         (ds/dt = -k sign(s) outside the boundary layer |s| <= phi, -(k/phi) s inside)
+ * PD (tau = Kp e + Kd de [+ G]) and the disturbance observer are the controller's own. */
+enum { LAW_FL = 0, LAW_PD = 1, LAW_CTC = 2, LAW_SMC = 3, LAW_DOBC = 4 };
+
+typedef struct {
+    double kp, kd;              /* CTC [1/s^2], [1/s]                     */
+    double lambda, k, phi;      /* SMC [1/s], [rad/s^2], [rad/s]          */
+} law_gains;
+
+/* Refuses (fmi2Error, naming the parameter) gains that are not positive and finite. */
+fmi2Status law_check(fmu_instance *inst, int law, const law_gains *g);
+
+/* v (and the sliding variable s, SMC only; NULL allowed) of the CTC or SMC law. */
+void law_acceleration(int law, const law_gains *g, int joints, const double *q,
+                      const double *dq, const double *qref, const double *dqref,
+                      const double *ddqref, double *v, double *s);
 
 #if defined(__GNUC__) && !defined(FIVEBAR_EXPORT_INTERNALS)
 #pragma GCC visibility pop

@@ -5,7 +5,8 @@
  * dynamics of eq. 2.42 (Baumgarte stabilised) are integrated over each
  * communication step by Dormand-Prince 5(4) with error control, the motor
  * currents held constant over the step, tau_i = Kt * i_i (limited to
- * +/- Kt * i_max when i_max > 0).
+ * +/- Kt * i_max when i_max > 0), plus the constant disturbance torques tau_d1, tau_d2
+ * (0 by default).
  */
 #include <math.h>
 #include <stdio.h>
@@ -24,6 +25,7 @@ enum {
     VR_omega11, VR_omega12, VR_omega21, VR_omega22,
     VR_x, VR_y, VR_vx, VR_vy, VR_tau1, VR_tau2, VR_phi_norm,
     VR_E_kin, VR_E_pot, VR_type2_measure, VR_n_rhs, VR_n_steps, VR_n_rejected,
+    VR_tau_d1, VR_tau_d2,
     N_VARS
 };
 
@@ -77,6 +79,10 @@ static const fmu_variable kVars[N_VARS] = {
     LOCAL(type2_measure, NULL,
           "abs(sin) of the angle between the distal links: 0 at a Type-2 singularity"),
     ODE_STAT_LOCALS(VR_n_rhs),
+    PAR(tau_d1, 0.0, -1e4, 1e4, "N.m",
+        "constant disturbance torque on theta11, added to the motor's (tests of observers)"),
+    PAR(tau_d2, 0.0, -1e4, 1e4, "N.m",
+        "constant disturbance torque on theta21, added to the motor's"),
 };
 
 /* Below TYPE2_NEAR a warning is logged (once per approach); the approach ends
@@ -211,8 +217,8 @@ static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
     double *v = fmu_values(inst);
     plant *pl = fmu_data(inst);
     char msg[384];
-    const double tau[2] = {pl->Kt * limited_current(v[VR_i1], v[VR_i_max]),
-                           pl->Kt * limited_current(v[VR_i2], v[VR_i_max])};
+    const double tau[2] = {pl->Kt * limited_current(v[VR_i1], v[VR_i_max]) + v[VR_tau_d1],
+                           pl->Kt * limited_current(v[VR_i2], v[VR_i_max]) + v[VR_tau_d2]};
     if (tau[0] != pl->tau[0] || tau[1] != pl->tau[1])
         pl->ode.k1_valid = 0; /* new torques: the derivative at the start changes */
     pl->tau[0] = tau[0];
