@@ -565,8 +565,11 @@ static void point_prefix(const controller *c, double t, char *out, size_t size)
                  kTrajectoryNames[c->trajectory], t);
 }
 
-/* Checks the reference at t and fills the table node j with Ha, ha there. */
-static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t)
+/* Checks the reference at t and fills the table node j with Ha, ha there.  Pass 0:
+ * reachable and not singular (IK, Type-2 inverse dynamics); pass 1: the margins and the
+ * current.  The whole path is run through pass 0 first, so a path leaving the workspace is
+ * named as such rather than by the Type-1 margin it crosses on the way out. */
+static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t, int pass)
 {
     char where[200];
     ref_state ref;
@@ -585,6 +588,15 @@ static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t)
     const double t2 = fb_type2_measure(&c->p, ref.q);
     double Ha[4], ha[2];
     st = fb_inverse_dynamics(&c->p, ref.q, ref.dq, Ha, ha);
+    if (pass == 0 && st != FB_OK) {
+        point_prefix(c, t, where, sizeof where);
+        fmu_log(inst, fmi2Error, "logStatusError", "%s (x, y) = (%g, %g) m is at a "
+                "singularity of the nominal model (Type-2: %s)", where, ref.x, ref.y,
+                fb_status_string(st));
+        return fmi2Error;
+    }
+    if (pass == 0)
+        return fmi2OK;
     const char *why = NULL;
     double measure = 0.0, margin = 0.0;
     if (t1 < c->type1_margin) {
@@ -718,9 +730,11 @@ static fmi2Status controller_start(fmu_instance *inst)
     if (c->trajectory == TRAJ_CIRCLE) {
         c->periodic = c->f > 0.0;
         c->nodes = c->f > 0.0 ? (int)v[VR_ff_nodes] : 1;
-        for (int j = 0; j < c->nodes; ++j)
-            if (check_node(inst, c, j, c->f > 0.0 ? j / (c->nodes * c->f) : 0.0) != fmi2OK)
-                return fmi2Error;
+        for (int pass = 0; pass < 2; ++pass)
+            for (int j = 0; j < c->nodes; ++j)
+                if (check_node(inst, c, j, c->f > 0.0 ? j / (c->nodes * c->f) : 0.0,
+                               pass) != fmi2OK)
+                    return fmi2Error;
     } else {
         c->t_span = c->trajectory == TRAJ_LISSAJOUS ? v[VR_t_check] : c->wp_t[c->wp_n - 1];
         if (!(c->t_span > 0.0)) {
@@ -731,9 +745,10 @@ static fmi2Status controller_start(fmu_instance *inst)
             return fmi2Error;
         }
         c->nodes = (int)v[VR_ff_nodes];
-        for (int j = 0; j < c->nodes; ++j)
-            if (check_node(inst, c, j, c->t_span * j / (c->nodes - 1)) != fmi2OK)
-                return fmi2Error;
+        for (int pass = 0; pass < 2; ++pass)
+            for (int j = 0; j < c->nodes; ++j)
+                if (check_node(inst, c, j, c->t_span * j / (c->nodes - 1), pass) != fmi2OK)
+                    return fmi2Error;
     }
     return fmi2OK;
 }

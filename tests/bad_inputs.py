@@ -110,20 +110,33 @@ def start_outcome(p: dict, x: float, y: float) -> tuple[str, list]:
 
 
 def circle_outcome(p: dict, f: float, r: float, xc: float, yc: float, nodes: int = 1024):
-    """The controller's check of the whole reference circle at its table nodes."""
+    """The controller's check of the whole reference circle at its table nodes: first every
+    node reachable and not singular, then every node away from the singularities by the
+    default margins (TYPE1_MARGIN, TYPE2_MARGIN)."""
     n = nodes if f > 0 else 1
+    words = ["reference circle", f"({g(xc)}, {g(yc)})", f"r_ref = {g(r)}"]
+    angles = []
     for j in range(n):
         t = j / (n * f) if f > 0 else 0.0
         ph = 2 * math.pi * f * t
         x, y = xc - r * math.sin(ph), yc - r * math.cos(ph)
         a = pose(p, x, y)
         if a == "unreachable":
-            return "exit", ["reference circle", f"({g(xc)}, {g(yc)})", f"r_ref = {g(r)}",
-                            "outside the workspace"]
+            return "exit", words + ["outside the workspace"]
         if a == "singular" or type2(a) < 1e-9:
-            return "exit", ["reference circle", f"({g(xc)}, {g(yc)})", f"r_ref = {g(r)}",
-                            "singularity"]
+            return "exit", words + ["singularity"]
+        angles.append(a)
+    for a in angles:
+        if min(abs(math.sin(a[1])), abs(math.sin(a[3]))) < TYPE1_MARGIN:
+            return "exit", words + ["too close to a Type-1 singularity", "type1_margin"]
+        if type2(a) < TYPE2_MARGIN:
+            return "exit", words + ["too close to a Type-2 singularity", "type2_margin"]
     return "accepted", []
+
+
+#: The controller's default pre-run margins and waypoint table (issue 19).
+TYPE1_MARGIN = TYPE2_MARGIN = 0.1
+WP_ROWS = 6  # wp_n: rows in use by default; their times 0, 0.4, ..., 2.0 s
 
 
 # ---------------------------------------------------------------------- the rules
@@ -275,6 +288,12 @@ def expected(fmu: str, v, x: float) -> tuple[str, list]:
         return "accepted", []
     if name.startswith("K."):
         return k_outcome({name: x})
+    if name.startswith("wp.t["):
+        row = int(name[5:-1])
+        if 0 < row < WP_ROWS and x <= 0.4 * (row - 1):
+            return "exit", [f"wp.t[{row}] = {g(x)} s is not after wp.t[{row - 1}]",
+                            "must increase"]
+        return "accepted", []
     if name in PHYSICAL or name in CIRCLE:
         c = dict(CIRCLE)
         if name in CIRCLE:

@@ -1,0 +1,99 @@
+"""Trajectories of FiveBarController (issue 19): named sets of controller parameters, the
+CSV table (time, x, y) as parameters, and the plant's start state on a trajectory.
+
+The controller computes every reference itself (``trajectory`` 0 circle, 1 Lissajous, 2
+quintic point-to-point through the table ``wp.*``, 3 the table through a clamped cubic
+spline).  A CSV file reaches the FMU as its table parameters (``wp_n``, ``wp.t[i]``,
+``wp.x[i]``, ``wp.y[i]``; at most :data:`WP_MAX` rows): the FMU has no String parameters,
+so the master reads the file and sets the numbers, which also puts the path into the
+run's provenance.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+WP_MAX = 32  # rows of the controller's table (WP_MAX of controller_src/model.c)
+KINDS = {"circle": 0, "lissajous": 1, "waypoints": 2, "table": 3}
+
+#: The trajectories of ``make compare``: controller parameters by name.
+PICK_AND_PLACE = [(0.0, 0.0, 0.108), (0.4, 0.05, 0.158), (0.8, 0.05, 0.158),
+                  (1.2, -0.05, 0.158), (1.6, -0.05, 0.158), (2.0, 0.0, 0.108)]
+
+
+def table_parameters(rows, kind: str = "table") -> dict:
+    """Controller parameters of a table of (time [s], x [m], y [m]) rows."""
+    rows = [tuple(float(v) for v in r) for r in rows]
+    if not 2 <= len(rows) <= WP_MAX:
+        raise ValueError(f"a trajectory table needs 2 to {WP_MAX} rows, got {len(rows)}")
+    t = [r[0] for r in rows]
+    if t[0] < 0 or any(b <= a for a, b in zip(t, t[1:], strict=False)):
+        raise ValueError(f"the times of a trajectory table must start at >= 0 s and "
+                         f"increase: {t}")
+    params = {"trajectory": KINDS[kind], "wp_n": len(rows)}
+    for i, (ti, xi, yi) in enumerate(rows):
+        params |= {f"wp.t[{i}]": ti, f"wp.x[{i}]": xi, f"wp.y[{i}]": yi}
+    return params
+
+
+def read_csv(path: Path) -> list[tuple[float, float, float]]:
+    """The rows of a CSV file with the columns time, x, y (a header line naming them)."""
+    with open(path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        missing = {"time", "x", "y"} - set(reader.fieldnames or ())
+        if missing:
+            raise ValueError(f"{path}: the columns time, x, y are needed (missing "
+                             f"{sorted(missing)})")
+        return [(float(r["time"]), float(r["x"]), float(r["y"])) for r in reader]
+
+
+def csv_parameters(path: Path, kind: str = "table") -> dict:
+    """Controller parameters of the trajectory in a CSV file (time, x, y)."""
+    try:
+        return table_parameters(read_csv(path), kind)
+    except ValueError as e:
+        raise ValueError(f"{path}: {e}") from None
+
+
+TRAJECTORIES: dict[str, dict] = {
+    "circle_1Hz": {"trajectory": 0, "f_ref": 1.0},
+    "circle_2Hz": {"trajectory": 0, "f_ref": 2.0},
+    "circle_4Hz": {"trajectory": 0, "f_ref": 4.0},
+    "pick_and_place": table_parameters(PICK_AND_PLACE, "waypoints"),
+    "lissajous": {"trajectory": 1, "liss_ax": 0.04, "liss_ay": 0.03, "liss_fx": 1.0,
+                  "liss_fy": 2.0, "xc_ref": 0.0, "yc_ref": 0.158},
+}
+
+
+def start_state(master, controller: Mapping) -> dict:
+    """The plant's start parameters (x_start, y_start, vx_start, vy_start) on the
+    trajectory at t = 0, read from the controller FMU itself in Initialization Mode (its
+    check of the trajectory runs there: a bad path raises with the FMU's message)."""
+    c = master.controller
+    c.start(dict(controller))
+    names = ("x_ref", "y_ref", "vx_ref", "vy_ref")
+    try:
+        values = c.slave.getReal(list(c.vrs(names)))
+    except Exception as e:  # noqa: BLE001 (the FMU's log says why)
+        raise ValueError(f"controller refused the trajectory: {'; '.join(c.messages)}") \
+            from e
+    return dict(zip(("x_start", "y_start", "vx_start", "vy_start"), values, strict=True))
+
+
+def sample_path(controller: Mapping, t: np.ndarray, master) -> np.ndarray:
+    """(x, y) of the reference at the times t, stepping the controller FMU alone."""
+    c = master.controller
+    c.start(dict(controller))
+    c.slave.exitInitializationMode()
+    vr = list(c.vrs(("x_ref", "y_ref")))
+    out, now = np.empty((len(t), 2)), 0.0
+    for k, tk in enumerate(t):
+        if tk > now:
+            c.slave.doStep(now, tk - now)
+            now = tk
+        out[k] = c.slave.getReal(vr)
+    return out
