@@ -30,7 +30,7 @@ RRRSerialController_COMMON := fmu.c rrr.c linalg.c outer_loop.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing timedomain sweep design rrr reproduce update-reference test lint bench clean distclean venv
+.PHONY: all fmus freeswing timedomain sweep design rrr compare reproduce update-reference test lint bench clean distclean venv
 
 all: reproduce
 
@@ -137,14 +137,17 @@ fmus: $(FMUS) fmus/FiveBarClosedLoop.ssp $(MECH_LIB) $(RRR_LIB) $(COSIM_LIB)
 freeswing: fmus
 	$(PY) -m orchestration freeswing --out results/freeswing
 
-# Options: make timedomain SAMPLE=11 FREQS=1,2,4 ; make sweep CONFIG=closed_loop JOBS=2
+# Options: make timedomain SAMPLE=11 FREQS=1,2,4 I_MAX=8 ; make sweep CONFIG=closed_loop JOBS=2
+# (I_MAX: the motors' current limit [A] in plant and controller; default none.)
+I_MAX  ?=
 SAMPLE ?= 11
 FREQS  ?=
 CONFIG ?= fl_feedforward
 JOBS   ?=
 
 timedomain: fmus
-	$(PY) -m orchestration timedomain --sample $(SAMPLE) $(if $(FREQS),--freqs $(FREQS))
+	$(PY) -m orchestration timedomain --sample $(SAMPLE) $(if $(FREQS),--freqs $(FREQS)) \
+		$(if $(I_MAX),--i-max $(I_MAX))
 
 sweep: fmus
 	$(PY) -m orchestration sweep --config $(CONFIG) $(if $(FREQS),--freqs $(FREQS)) $(if $(JOBS),--jobs $(JOBS))
@@ -155,6 +158,11 @@ design: fmus
 # The RRR arm of section 4.1 (Figs 11-12): results/rrr/.  Options: make rrr FREQS=0.5,1,2
 rrr: fmus
 	$(PY) -m orchestration rrr $(if $(FREQS),--freqs $(FREQS))
+
+# Beyond the thesis (issue 19): every controller on every trajectory over the Table 4
+# family, with and without the 8 A limit: results/compare/ (table.md, ranking.md, figures).
+compare: fmus
+	$(PY) -m orchestration compare --animation $(if $(JOBS),--jobs $(JOBS))
 
 # The whole study and its report (results/report/index.html); QUICK=1 for a first look.
 reproduce: fmus

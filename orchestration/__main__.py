@@ -84,6 +84,9 @@ def _main(argv: list[str] | None = None) -> int:
     td.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
     td.add_argument("--controller", type=Path, help="controller parameters (JSON), e.g. "
                     "results/design/controller.json (default: the FMU's K of eq. 4.22)")
+    td.add_argument("--i-max", type=float, default=0.0,
+                    help="motor current limit [A] in plant and controller (0: none; the "
+                    "thesis's drives: 8)")
 
     sw = sub.add_parser("sweep", help="frequency sweep over samples: Figs 17-19, 27, Tables 5-6")
     sw.add_argument("--config", choices=sorted(CONFIGS), default="fl_feedforward",
@@ -141,6 +144,16 @@ def _main(argv: list[str] | None = None) -> int:
     rr.add_argument("--t-end", type=float, default=2.0, help="simulated time per run [s]")
     rr.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
 
+    cp = sub.add_parser("compare", help="PD, CTC, SMC, DOBC+CTC beside FL+K on several "
+                        "trajectories over the Table 4 family, with and without the 8 A limit")
+    cp.add_argument("--out", type=Path, default=RESULTS_DIR / "compare")
+    cp.add_argument("--controllers", help="comma-separated names (default: all)")
+    cp.add_argument("--trajectories", help="comma-separated names (default: all)")
+    cp.add_argument("--samples", type=_ints, help="sample numbers (default: all 12)")
+    cp.add_argument("--jobs", type=int, default=None, help="worker processes")
+    cp.add_argument("--animation", action="store_true",
+                    help="also draw the mechanism tracking a trajectory (animation.gif)")
+
     lhs = sub.add_parser("samples", help="generate a Latin-hypercube parameter set (CSV)")
     lhs.add_argument("--out", type=Path, default=RESULTS_DIR / "samples.csv")
     lhs.add_argument("--n", type=int, default=10, help="Latin-hypercube samples")
@@ -149,7 +162,7 @@ def _main(argv: list[str] | None = None) -> int:
     lhs.add_argument("--length-tol", type=float, default=0.05, help="lengths")
     lhs.add_argument("--candidates", type=int, default=5, help="best of N by maximin")
 
-    for p in (td, sw, ds, rp, rr):
+    for p in (td, sw, ds, rp, rr, cp):
         p.add_argument("--python-loop", action="store_true",
                        help="step with the readable Python loop instead of the native inner "
                        "loop (same results, bit for bit; slower)")
@@ -167,7 +180,7 @@ def _main(argv: list[str] | None = None) -> int:
 
         timedomain.run(args.out, args.sample, args.freqs, args.loops, args.model_source,
                        args.t_end, args.step, _samples(args.samples_csv),
-                       controller=_controller(args.controller))
+                       controller=_controller(args.controller), i_max=args.i_max)
         print(f"wrote {args.out}/table7.md, table7.csv, one CSV and PNG per run, summary.json")
     elif args.scenario == "sweep":
         from . import sweep
@@ -206,6 +219,19 @@ def _main(argv: list[str] | None = None) -> int:
         print((args.out / "table.md").read_text())
         print(f"{r['runs']} runs, {r['failed']} failed; wrote {args.out}/table.md, rmse.csv, "
               "improvement.csv, samples.csv, fig11_*.png, fig12_*.png, summary.json")
+    elif args.scenario == "compare":
+        from . import compare
+
+        split = (lambda text: text.split(",") if text else None)
+        r = compare.run(args.out, split(args.controllers), split(args.trajectories),
+                        args.samples, args.jobs)
+        print((args.out / "ranking.md").read_text())
+        if args.animation:
+            from . import animation
+
+            animation.run(args.out / "animation.gif")
+        print(f"{r['runs']} runs, {r['failed']} failed; wrote {args.out}/table.md, "
+              "ranking.md, runs.csv, error_*.png, workspace.png, summary.json")
     elif args.scenario == "samples":
         from . import samples
 

@@ -43,10 +43,12 @@ class RunMetrics:
     i_rms: float
     frac_above_limit: float
     error: str = ""
+    frac_saturated: float = 0.0  # a command at the limit i_max (0 when there is none)
 
 
-def metrics(result: Result, f: float, outer_loop: int) -> RunMetrics:
-    """RMSE of the actuated joints and current statistics of one (possibly partial) run."""
+def metrics(result: Result, f: float, outer_loop: int, i_max: float = 0.0) -> RunMetrics:
+    """RMSE of the actuated joints and current statistics of one (possibly partial) run;
+    ``i_max`` > 0: the limit the run had, for the time in saturation."""
     e1 = result["controller.theta11_ref"] - result["plant.theta11"]
     e2 = result["controller.theta21_ref"] - result["plant.theta21"]
     i = np.abs(np.column_stack([result["controller.i1"], result["controller.i2"]]))
@@ -60,6 +62,7 @@ def metrics(result: Result, f: float, outer_loop: int) -> RunMetrics:
         i_rms=float(np.sqrt(np.mean(i**2))) if n else math.nan,
         frac_above_limit=float(np.mean(np.any(i > CURRENT_LIMIT, axis=1))) if n else math.nan,
         error=result.error or "",
+        frac_saturated=float(np.mean(np.any(i >= i_max, axis=1))) if n and i_max > 0 else 0.0,
     )
 
 
@@ -99,12 +102,14 @@ def plot_run(result: Result, m: RunMetrics, sample: int, path: Path) -> None:
     plt.close(fig)
 
 
-def table_markdown(rows: list[RunMetrics]) -> str:
-    """Table 7's layout: one line per frequency and mode, the thesis's values beside."""
+def table_markdown(rows: list[RunMetrics], i_max: float = 0.0) -> str:
+    """Table 7's layout: one line per frequency and mode, the thesis's values beside; with
+    a current limit i_max > 0 the time at the limit too."""
     thesis = thesis_table7()
+    limit = f" time at {i_max:g} A |" if i_max > 0 else ""
     lines = ["| f [Hz] | outer loop | RMSE theta11 | RMSE theta21 | thesis theta11 | "
-             "thesis theta21 | peak i [A] | RMS i [A] | time above 8 A | run |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "thesis theta21 | peak i [A] | RMS i [A] | time above 8 A |" + limit + " run |",
+             "|---|---|---|---|---|---|---|---|---|---|" + ("---|" if limit else "")]
     for m in rows:
         ref = thesis.get(m.f)
         if ref is None or m.outer_loop not in THESIS_LOOPS:
@@ -116,33 +121,38 @@ def table_markdown(rows: list[RunMetrics]) -> str:
         run = "complete" if m.completed else f"stopped at {m.t_end:.3f} s"
         lines.append(f"| {m.f:g} | {LOOPS[m.outer_loop]} | {m.rmse_theta11:.4f} | "
                      f"{m.rmse_theta21:.4f} | {th[0]} | {th[1]} | {m.i_peak:.3g} | "
-                     f"{m.i_rms:.3g} | {100 * m.frac_above_limit:.1f} % | {run} |")
+                     f"{m.i_rms:.3g} | {100 * m.frac_above_limit:.1f} % |"
+                     + (f" {100 * m.frac_saturated:.1f} % |" if limit else "") + f" {run} |")
     return "\n".join(lines) + "\n"
 
 
 def run(out: Path, sample: int = 11, freqs=(1.0, 2.0, 4.0), loops=(0, 1, 2),
         model_source: int = 2, t_end: float = 2.0, h: float = 1e-3,
         samples: list[dict] | None = None, master: Master | None = None,
-        controller: dict | None = None) -> list[RunMetrics]:
+        controller: dict | None = None, i_max: float = 0.0) -> list[RunMetrics]:
     """Run every (frequency, outer loop) pair and write CSVs, figures, the table, a summary.
 
-    ``controller``: extra controller parameters, e.g. the K.b, K.a of a designed K."""
+    ``controller``: extra controller parameters, e.g. the K.b, K.a of a designed K.
+    ``i_max`` > 0: the motors' current limit, in the plant and in the controller (whose
+    anti-windup holds K's state while a command is limited); 0: none (the thesis's runs)."""
     samples = samples if samples is not None else table4()
     if not 0 <= sample < len(samples):
         raise ValueError(f"sample {sample} is not in the set (0..{len(samples) - 1})")
     plant_params = dict(samples[sample])
+    limit = {"i_max": i_max} if i_max > 0 else {}
+    plant_params |= limit
     master = master or Master()
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for f in freqs:
         for loop in loops:
             ctrl = dict(controller or {}) | {"f_ref": f, "outer_loop": loop,
-                                             "model_source": model_source}
+                                             "model_source": model_source} | limit
             try:
                 result = master.run(t_end, h, plant_params, ctrl)
             except SimulationError as e:
                 result = e.partial
-            m = metrics(result, f, loop)
+            m = metrics(result, f, loop, i_max)
             stem = f"f{f:g}Hz_loop{loop}"
             result.write_csv(out / f"{stem}.csv")
             if len(result.time):
@@ -155,11 +165,11 @@ def run(out: Path, sample: int = 11, freqs=(1.0, 2.0, 4.0), loops=(0, 1, 2),
         writer.writerow(list(RunMetrics.__dataclass_fields__))
         for m in rows:
             writer.writerow(list(vars(m).values()))
-    (out / "table7.md").write_text(table_markdown(rows))
+    (out / "table7.md").write_text(table_markdown(rows, i_max))
     write_summary(out / "summary.json",
                   {"scenario": "timedomain", "sample": sample, "plant_parameters": plant_params,
                    "freqs_Hz": list(freqs), "outer_loops": list(loops),
                    "model_source": model_source, "t_end_s": t_end, "step_s": h,
-                   "controller": controller or {}},
+                   "controller": controller or {}, "i_max_A": i_max},
                   {"runs": [vars(m) for m in rows]})
     return rows

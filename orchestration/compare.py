@@ -1,0 +1,367 @@
+"""``make compare``: the controllers the thesis compares against (PD, CTC, SMC, DOBC + CTC)
+beside its FL + K, on several trajectories, over the 12 samples of Table 4, with and without
+the drives' 8 A current limit (issue 19).
+
+Per run: RMSE and maximum end-effector error [mm], peak and RMS current [A], the time at the
+current limit (or above 8 A without it), the actuators' mechanical energy
+sum_j integral |tau_j omega_j| dt [J] and, for a run that stops, the FMU's error.  The plant
+starts on the reference (its own linkage at the reference joint angles of t = 0, with the
+trajectory's velocity, read from the controller FMU), so every run starts without error.
+
+The runs go to a process pool (one Master per worker) and are stored one JSON file each
+under ``runs/`` as they finish: an interrupted comparison resumes where it stopped.
+Writes ``runs.csv``, ``table.md`` (median and worst over the family), ``ranking.md``, one
+figure per trajectory (``error_<trajectory>.png``), ``workspace.png`` and ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from .master import Master, SimulationError
+from .provenance import write_summary
+from .samples import table4
+from .trajectories import TRAJECTORIES, start_state
+
+CURRENT_LIMIT = 8.0  # A, the thesis's drives
+T_END = 2.0
+STEP = 1e-3
+
+#: Controller parameters by name: the thesis's FL + K (outer loop mode 2), FL + K with the
+#: reference's velocity and acceleration fed forward (mode 3), and the four laws of
+#: docs/controllers.md with their default gains (closed-loop natural frequency 40 rad/s).
+CONTROLLERS: dict[str, dict] = {
+    "FL+K": {"law": 0, "outer_loop": 2},
+    "FL+K ff": {"law": 0, "outer_loop": 3},
+    "PD": {"law": 1},
+    "CTC": {"law": 2},
+    "SMC": {"law": 3},
+    "DOBC+CTC": {"law": 4},
+}
+RECORD = ["plant.x", "plant.y", "controller.x_ref", "controller.y_ref", "controller.i1",
+          "controller.i2", "plant.tau1", "plant.tau2", "plant.omega11", "plant.omega21",
+          "plant.theta11", "plant.theta12", "plant.theta21", "plant.theta22",
+          "controller.theta11_ref", "controller.theta21_ref"]
+METRICS = ("rmse_mm", "max_mm", "abs_rmse_mm", "rmse_rad", "i_peak", "i_rms", "frac_limit",
+           "energy_J", "flipped")
+
+_MASTER: Master | None = None
+
+
+def _master() -> Master:
+    global _MASTER  # one per worker process
+    if _MASTER is None:
+        _MASTER = Master()
+    return _MASTER
+
+
+def _reference_on_plant(result, plant: dict) -> np.ndarray:
+    """(x, y) of the plant's own linkage at the reference joint angles: the end-effector
+    position a perfect joint-space tracking would give on this sample (NaN where its
+    linkage cannot be assembled there)."""
+    from .mechanism import Mechanism, MechanismError, Params
+
+    mech = Mechanism(Params(**{k: plant[k] for k in ("m1", "m2", "l0", "l1", "l2", "lg1",
+                                                        "lg2", "Jz1", "Jz2")}))
+    out = np.full((len(result.time), 2), np.nan)
+    for k, (a, b) in enumerate(zip(result["controller.theta11_ref"],
+                                   result["controller.theta21_ref"], strict=True)):
+        try:
+            out[k] = mech.fk_actuated(a, b)[:2]
+        except MechanismError:
+            pass
+    return out
+
+
+def start_on_plant(master: Master, ctrl: dict, plant: dict) -> dict:
+    """The plant's start: its own linkage at the reference joint angles of t = 0 (so the
+    tracking error starts at zero on every sample), moving with the reference's Cartesian
+    velocity."""
+    from .mechanism import Mechanism, Params
+
+    start = start_state(master, ctrl)
+    c = master.controller
+    q_ref = c.slave.getReal(list(c.vrs(("theta11_ref", "theta21_ref"))))
+    mech = Mechanism(Params(**{k: plant[k] for k in ("m1", "m2", "l0", "l1", "l2", "lg1",
+                                                        "lg2", "Jz1", "Jz2")}))
+    x, y = mech.fk_actuated(*q_ref)[:2]
+    return start | {"x_start": float(x), "y_start": float(y)}
+
+
+def _assembly_sign(result) -> np.ndarray:
+    """Sign of the cross product of the distal links' directions: the assembly mode."""
+    a1 = result["plant.theta11"] + result["plant.theta12"]
+    a2 = result["plant.theta21"] + result["plant.theta22"]
+    return np.sign(np.cos(a1) * np.sin(a2) + np.sin(a1) * np.cos(a2))
+
+
+def run_metrics(result, limit: float, plant: dict) -> dict:
+    """The metrics of one (possibly partial) run on the plant parameters ``plant``.
+
+    ``rmse_mm``, ``max_mm``: the end effector against the plant's own linkage at the
+    reference joint angles (the tracking error; the sample's length errors excluded);
+    ``abs_rmse_mm``: against the Cartesian reference (those included); ``rmse_rad``: the
+    actuated joints; ``flipped``: the linkage changed its assembly mode (passed a Type-2
+    singularity) during the run."""
+    n = len(result.time)
+    if n == 0:
+        return {k: math.nan for k in METRICS}
+    on_plant = _reference_on_plant(result, plant)
+    err = np.hypot(on_plant[:, 0] - result["plant.x"], on_plant[:, 1] - result["plant.y"])
+    err = np.where(np.isfinite(err), err, 1.0) * 1e3  # not assemblable: counted as 1 m
+    abs_err = np.hypot(result["controller.x_ref"] - result["plant.x"],
+                       result["controller.y_ref"] - result["plant.y"]) * 1e3
+    ej = np.column_stack([result["controller.theta11_ref"] - result["plant.theta11"],
+                          result["controller.theta21_ref"] - result["plant.theta21"]])
+    sign = _assembly_sign(result)
+    i = np.abs(np.column_stack([result["controller.i1"], result["controller.i2"]]))
+    power = (np.abs(result["plant.tau1"] * result["plant.omega11"])
+             + np.abs(result["plant.tau2"] * result["plant.omega21"]))
+    dt = np.diff(result.time)
+    return {"rmse_mm": float(np.sqrt(np.mean(err**2))), "max_mm": float(err.max()),
+            "abs_rmse_mm": float(np.sqrt(np.mean(abs_err**2))),
+            "rmse_rad": float(np.sqrt(np.mean(ej**2))),
+            "flipped": bool(np.any(sign != sign[0])),
+            "i_peak": float(i.max()), "i_rms": float(np.sqrt(np.mean(i**2))),
+            "frac_limit": float(np.mean(np.any(i >= limit, axis=1))),
+            "energy_J": float(np.sum(0.5 * (power[1:] + power[:-1]) * dt))}
+
+
+def _job(job: tuple) -> dict:
+    controller, trajectory, sample, limited = job
+    params = table4()[sample]
+    ctrl = TRAJECTORIES[trajectory] | CONTROLLERS[controller] | {"model_source": 2}
+    m = _master()
+    row = {"controller": controller, "trajectory": trajectory, "sample": sample,
+           "limit": limited, "completed": True, "t_end": T_END, "error": ""}
+    limit = {"i_max": CURRENT_LIMIT} if limited else {}
+    plant = dict(params)
+    try:
+        plant |= start_on_plant(m, ctrl, plant) | limit
+        result = m.run(T_END, STEP, plant, ctrl | limit, record=RECORD)
+    except SimulationError as e:
+        result = e.partial
+        row |= {"completed": False, "t_end": e.time, "error": str(e)[:300]}
+    except ValueError as e:
+        row |= {"completed": False, "t_end": 0.0, "error": str(e)[:300]}
+        return row | {k: math.nan for k in METRICS}
+    return row | run_metrics(result, CURRENT_LIMIT, plant)
+
+
+def _key(job: tuple) -> str:
+    text = json.dumps([job, TRAJECTORIES[job[1]], CONTROLLERS[job[0]], T_END, STEP],
+                      sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def run_all(out: Path, controllers=None, trajectories=None, samples=None,
+            workers: int | None = None) -> list[dict]:
+    """Every (controller, trajectory, sample, limit) run, resuming from ``out/runs``."""
+    controllers = list(controllers or CONTROLLERS)
+    trajectories = list(trajectories or TRAJECTORIES)
+    samples = list(range(len(table4())) if samples is None else samples)
+    jobs = [(c, t, s, lim) for t in trajectories for c in controllers for s in samples
+            for lim in (False, True)]
+    store = out / "runs"
+    store.mkdir(parents=True, exist_ok=True)
+    rows: dict[tuple, dict] = {}
+    todo = []
+    for job in jobs:
+        path = store / f"{_key(job)}.json"
+        if path.exists():
+            rows[job] = json.loads(path.read_text())
+        else:
+            todo.append(job)
+    print(f"compare: {len(jobs)} runs, {len(jobs) - len(todo)} stored, {len(todo)} to run",
+          flush=True)
+    workers = workers or os.cpu_count() or 1
+    if todo:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for job, row in zip(todo, pool.map(_job, todo, chunksize=8), strict=True):
+                (store / f"{_key(job)}.json").write_text(json.dumps(row))
+                rows[job] = row
+    return [rows[j] for j in jobs]
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    return "-" if not math.isfinite(x) else f"{x:.{digits}g}"
+
+
+def table_markdown(rows: list[dict]) -> str:
+    """One line per trajectory, controller and limit: median (worst) over the family."""
+    lines = ["| trajectory | controller | 8 A limit | tracking RMSE [mm] median (worst) | "
+             "max tracking error [mm] worst | RMSE to the Cartesian reference [mm] median | "
+             "joint RMSE [rad] median | peak i [A] | RMS i [A] median | time at/above 8 A "
+             "median | energy [J] median | assembly mode changed | failed |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for (traj, ctrl, lim), group in _groups(rows).items():
+        ok = [r for r in group if r["completed"]]
+        col = {k: np.array([r[k] for r in ok]) if ok else np.array([math.nan])
+               for k in METRICS}
+        failed = [r for r in group if not r["completed"]]
+        fail = (f"{len(failed)}: " + ", ".join(f"{r['sample']} at {r['t_end']:.3g} s"
+                                               for r in failed)) if failed else "0"
+        lines.append(
+            f"| {traj} | {ctrl} | {'on' if lim else 'off'} | "
+            f"{_fmt(np.median(col['rmse_mm']))} ({_fmt(col['rmse_mm'].max())}) | "
+            f"{_fmt(col['max_mm'].max())} | {_fmt(np.median(col['abs_rmse_mm']))} | "
+            f"{_fmt(np.median(col['rmse_rad']))} | {_fmt(col['i_peak'].max())} | "
+            f"{_fmt(np.median(col['i_rms']))} | {100 * np.median(col['frac_limit']):.0f} % | "
+            f"{_fmt(np.median(col['energy_J']))} | "
+            f"{', '.join(str(r['sample']) for r in ok if r['flipped']) or '-'} | {fail} |")
+    return "\n".join(lines) + "\n"
+
+
+def _groups(rows: list[dict]) -> dict[tuple, list[dict]]:
+    out: dict[tuple, list[dict]] = {}
+    for r in rows:
+        out.setdefault((r["trajectory"], r["controller"], r["limit"]), []).append(r)
+    return out
+
+
+def ranking(rows: list[dict]) -> list[dict]:
+    """Controllers ranked by the worst-case RMSE over the family with the 8 A limit on,
+    as a geometric mean over the trajectories (a failed run counts as 1000 mm); ties by
+    the same without the limit."""
+    out = []
+    for ctrl in dict.fromkeys(r["controller"] for r in rows):
+        score = {}
+        for lim in (True, False):
+            worst = []
+            for traj in dict.fromkeys(r["trajectory"] for r in rows):
+                g = [r for r in rows if r["controller"] == ctrl and r["trajectory"] == traj
+                     and r["limit"] == lim]
+                worst.append(max(r["rmse_mm"] if r["completed"] else 1000.0 for r in g))
+            score[lim] = float(np.exp(np.mean(np.log(worst))))
+        failed = sum(not r["completed"] for r in rows if r["controller"] == ctrl)
+        out.append({"controller": ctrl, "score_limit_mm": score[True],
+                    "score_free_mm": score[False], "failed": failed})
+    out.sort(key=lambda d: (d["score_limit_mm"], d["score_free_mm"]))
+    return out
+
+
+def ranking_markdown(rank: list[dict]) -> str:
+    lines = ["| rank | controller | worst-sample RMSE with the 8 A limit [mm] (geometric mean "
+             "over trajectories) | the same without the limit [mm] | failed runs |",
+             "|---|---|---|---|---|"]
+    for i, r in enumerate(rank, 1):
+        lines.append(f"| {i} | {r['controller']} | {r['score_limit_mm']:.3g} | "
+                     f"{r['score_free_mm']:.3g} | {r['failed']} |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_trajectory(rows: list[dict], traj: str, path: Path) -> None:
+    """RMSE over the family per controller, limit off and on (one dot per sample)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for k, (lim, color) in enumerate(((False, "tab:blue"), (True, "tab:red"))):
+        for i, c in enumerate(ctrls):
+            g = [r for r in rows if r["trajectory"] == traj and r["controller"] == c
+                 and r["limit"] == lim]
+            y = [r["rmse_mm"] if r["completed"] else np.nan for r in g]
+            xs = i + (k - 0.5) * 0.3 + np.linspace(-0.08, 0.08, len(y))
+            ax.scatter(xs, y, s=14, color=color, label=("8 A limit on" if lim else "no limit")
+                       if i == 0 else None)
+            failed = sum(not r["completed"] for r in g)
+            if failed:
+                ax.annotate(f"{failed} failed", (i + (k - 0.5) * 0.3, 0.95),
+                            xycoords=("data", "axes fraction"), ha="center", fontsize=7,
+                            color=color)
+    ax.set_xticks(range(len(ctrls)), ctrls)
+    ax.set_yscale("log")
+    ax.set_ylabel("end-effector RMSE [mm]")
+    ax.set_title(f"{traj}: the 12 samples of Table 4 per controller")
+    ax.grid(True, which="both", axis="y", alpha=0.3)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_workspace(path: Path, master: Master, margin: float = 0.1, n: int = 161) -> None:
+    """The nominal workspace in the working mode (elbows out): reachable set, the Type-1
+    (a chain stretched or folded) and Type-2 (distal links collinear) curves, the margins of
+    the pre-run check, and the trajectories of the comparison on top."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .mechanism import Mechanism, MechanismError
+
+    mech = Mechanism()
+    xs, ys = np.linspace(-0.25, 0.25, n), np.linspace(-0.05, 0.3, n)
+    t1, t2 = np.full((n, n), np.nan), np.full((n, n), np.nan)
+    for i, y in enumerate(ys):
+        for j, x in enumerate(xs):
+            try:
+                q = mech.ik(x, y)
+            except MechanismError:
+                continue
+            t1[i, j] = min(abs(math.sin(q[3])), abs(math.sin(q[5])))
+            t2[i, j] = mech.type2_measure(q)
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    ax.contourf(xs, ys, np.isfinite(t1).astype(float), levels=[0.5, 1.5], colors=["#e8f0ff"])
+    ax.contour(xs, ys, t1, levels=[margin], colors="tab:orange", linestyles="--")
+    ax.contour(xs, ys, t2, levels=[margin], colors="tab:purple", linestyles="--")
+    ax.contour(xs, ys, t2, levels=[0.01], colors="tab:purple")
+    t = np.linspace(0, T_END, 801)
+    for name, params in TRAJECTORIES.items():
+        if name in ("circle_2Hz", "circle_4Hz"):
+            continue  # the same path as 1 Hz
+        from .trajectories import sample_path
+
+        pts = sample_path(params, t, master)
+        ax.plot(pts[:, 0], pts[:, 1], lw=1.5, label=name.replace("_1Hz", ""))
+    ax.plot([-0.05, 0.05], [0, 0], "ks", ms=6, label="motors")
+    ax.plot([], [], color="tab:orange", ls="--", label=f"Type-1 margin (|sin| = {margin})")
+    ax.plot([], [], color="tab:purple", ls="--", label=f"Type-2 margin ({margin})")
+    ax.plot([], [], color="tab:purple", label="Type-2 singularity (measure 0.01)")
+    ax.set(xlabel="x [m]", ylabel="y [m]", aspect="equal",
+           title="Workspace (elbows out, nominal lengths); shaded: reachable")
+    ax.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run(out: Path, controllers=None, trajectories=None, samples=None,
+        workers: int | None = None) -> dict:
+    """The whole comparison; returns the ranking and the counts."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows = run_all(out, controllers, trajectories, samples, workers)
+    with open(out / "runs.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    (out / "table.md").write_text(table_markdown(rows))
+    rank = ranking(rows)
+    (out / "ranking.md").write_text(ranking_markdown(rank))
+    for traj in dict.fromkeys(r["trajectory"] for r in rows):
+        plot_trajectory(rows, traj, out / f"error_{traj}.png")
+    if not (out / "workspace.png").exists():  # the same for every run of the comparison
+        plot_workspace(out / "workspace.png", _master())
+    failed = sum(not r["completed"] for r in rows)
+    write_summary(out / "summary.json",
+                  {"scenario": "compare", "controllers": {c: CONTROLLERS[c] for c in
+                                                          dict.fromkeys(r["controller"]
+                                                                        for r in rows)},
+                   "trajectories": {t: TRAJECTORIES[t] for t in
+                                    dict.fromkeys(r["trajectory"] for r in rows)},
+                   "samples": sorted({r["sample"] for r in rows}), "t_end_s": T_END,
+                   "step_s": STEP, "current_limit_A": CURRENT_LIMIT, "model_source": 2},
+                  {"runs": len(rows), "failed": failed, "ranking": rank})
+    return {"runs": len(rows), "failed": failed, "ranking": rank}

@@ -1,0 +1,65 @@
+"""make compare (issue 19) on a small subset: metrics, resumption, table, ranking, figures;
+and the animation."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from orchestration import animation, compare
+from orchestration.master import Result
+
+
+def test_metrics_of_a_known_signal():
+    """Errors, currents, time at the limit and energy of a synthetic record."""
+    t = np.linspace(0, 1, 1001)
+    z = np.zeros_like(t)
+    sig = {"plant.x": z + 0.003, "plant.y": z + 0.108, "controller.x_ref": z,
+           "controller.y_ref": z + 0.108, "controller.i1": 10 * t, "controller.i2": z,
+           "plant.tau1": z + 2.0, "plant.tau2": z, "plant.omega11": z - 3.0,
+           "plant.omega21": z, "controller.theta11_ref": z, "controller.theta21_ref": z,
+           "plant.theta11": z + 0.01, "plant.theta21": z, "plant.theta12": z + 1.0,
+           "plant.theta22": z + 1.0}
+    nominal = dict(m1=0.062, m2=0.1105, l0=0.05, l1=0.12, l2=0.16, lg1=0.06, lg2=0.068,
+                   Jz1=0.0002751, Jz2=0.0004538)
+    m = compare.run_metrics(Result(t, sig), 8.0, nominal)
+    assert m["abs_rmse_mm"] == pytest.approx(3.0)
+    assert m["rmse_rad"] == pytest.approx(0.01 / np.sqrt(2))
+    assert m["i_peak"] == 10.0 and m["frac_limit"] == pytest.approx(0.2, abs=2e-3)
+    assert m["energy_J"] == pytest.approx(6.0)  # |2 N.m * -3 rad/s| over 1 s
+    assert not m["flipped"]
+
+
+def test_compare_subset_writes_table_ranking_figures_and_resumes(tmp_path, capsys):
+    out = tmp_path / "compare"
+    r = compare.run(out, ["FL+K ff", "PD"], ["circle_1Hz"], [0, 11], workers=1)
+    assert r["runs"] == 8 and r["failed"] == 0
+    summary = json.loads((out / "summary.json").read_text())["results"]
+    assert [x["controller"] for x in summary["ranking"]] == ["FL+K ff", "PD"]
+    runs = list((out / "runs").glob("*.json"))
+    assert len(runs) == 8
+    by = {(d["controller"], d["sample"], d["limit"]): d
+          for d in (json.loads(p.read_text()) for p in runs)}
+    # the nominal sample: FL + feedforward tracks to well under a millimetre, at 1 Hz the
+    # limit is never reached (the peak of the unlimited run is below 8 A)
+    ff = by[("FL+K ff", 0, False)]
+    assert ff["rmse_mm"] < 0.1 and ff["i_peak"] < 8.0
+    assert by[("FL+K ff", 0, True)]["rmse_mm"] == ff["rmse_mm"]
+    assert by[("PD", 0, False)]["rmse_mm"] > 5 * ff["rmse_mm"]
+    for name in ("table.md", "ranking.md", "error_circle_1Hz.png", "workspace.png"):
+        assert (out / name).stat().st_size > 100, name
+    assert "| circle_1Hz | PD | on |" in (out / "table.md").read_text()
+    capsys.readouterr()
+    compare.run(out, ["FL+K ff", "PD"], ["circle_1Hz"], [0, 11], workers=1)
+    assert "8 stored, 0 to run" in capsys.readouterr().out
+
+
+def test_animation_is_a_small_gif(tmp_path):
+    from PIL import Image
+
+    path = animation.run(tmp_path / "a.gif", t_end=0.5)
+    with Image.open(path) as im:
+        assert im.format == "GIF" and im.n_frames == 11
+    assert 5e3 < path.stat().st_size < 1e6
