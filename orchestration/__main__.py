@@ -26,6 +26,10 @@ def _floats(text: str) -> list[float]:
     return [float(x) for x in text.split(",") if x.strip()]
 
 
+def _names(text: str | None) -> list[str] | None:
+    return [x.strip() for x in text.split(",") if x.strip()] if text else None
+
+
 def _ints(text: str) -> list[int]:
     return [int(x) for x in text.split(",") if x.strip()]
 
@@ -222,8 +226,7 @@ def _main(argv: list[str] | None = None) -> int:
     elif args.scenario == "compare":
         from . import compare
 
-        split = (lambda text: text.split(",") if text else None)
-        r = compare.run(args.out, split(args.controllers), split(args.trajectories),
+        r = compare.run(args.out, _names(args.controllers), _names(args.trajectories),
                         args.samples, args.jobs)
         print((args.out / "ranking.md").read_text())
         if args.animation:
