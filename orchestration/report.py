@@ -20,13 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
-from . import design, robust, rrr, sweep, timedomain
+from . import compare, design, robust, rrr, sweep, timedomain
 from .paths import RESULTS_DIR
 from .provenance import provenance
 from .samples import table4
 
 QUICK_FREQS = (1.0, 2.0, 4.0, 8.0, 16.0)
 QUICK_SAMPLES = [0, 1, 4, 11, 12]
+QUICK_COMPARE = dict(trajectories=["circle_2Hz", "pick_and_place", "lissajous"],
+                     samples=[0, 11])
 
 
 class Report:
@@ -338,6 +340,8 @@ def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> No
         rep.figure(rr / f"fig11_{f}Hz.png", f"Figure 11: nominal arm, {f} Hz")
         rep.figure(rr / f"fig12_{f}Hz.png", f"Figure 12: uncertain samples, {f} Hz")
 
+    _beyond_the_thesis(rep, results_dir)
+
     rep.h(2, "How this was made")
     prov = provenance({"quick": quick})
     rep.table(["stage", "wall time [s]"], [[k, f"{v:.1f}"] for k, v in stages.items()])
@@ -347,6 +351,69 @@ def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> No
               + [["machine", f"{platform.platform()}, {prov['machine']['cpus']} cores"],
                  ["git commit", prov["git_commit"]], ["written", prov["written"]]])
     rep.write()
+
+
+def _md_rows(path: Path) -> tuple[list[str], list[list[str]]]:
+    lines = [ln for ln in path.read_text().splitlines() if ln.startswith("|")]
+    split = [[c.strip() for c in ln.strip("|").split("|")] for ln in lines]
+    return split[0], split[2:]
+
+
+def _beyond_the_thesis(rep: Report, results_dir: Path) -> None:
+    """Issue 19: the 8 A limit with anti-windup, the controllers the thesis compares
+    against, other trajectories, the animation."""
+    rep.h(2, "Beyond the thesis: the 8 A drives, the controllers of chapter 1, any path")
+    td = results_dir / "timedomain_8A" / "table7.csv"
+    if td.exists():
+        rows = list(csv.DictReader(td.open()))
+        rep.p("Table 7 again with the drives' 8 A limit on, in the plant and in the "
+              "controller (whose anti-windup holds K's state while a command is limited: "
+              "conditional integration), sample 11, 2 s from the start pose of eq. 4.13. "
+              "'time at 8 A' is the share of the run with a command at the limit.")
+        rep.table(["f [Hz]", "outer loop", "RMSE theta11 [rad]", "RMSE theta21 [rad]",
+                   "time at 8 A", "RMS i [A]", "run"],
+                  [[f"{float(r['f']):g}", timedomain.LOOPS[int(r['outer_loop'])],
+                    f"{float(r['rmse_theta11']):.4f}", f"{float(r['rmse_theta21']):.4f}",
+                    f"{100 * float(r['frac_saturated']):.0f} %", f"{float(r['i_rms']):.3g}",
+                    "complete" if r["completed"] == "True" else f"stopped at {r['t_end']} s"]
+                   for r in rows])
+        worst = max(float(r["rmse_theta11"]) for r in rows if float(r["f"]) == 4.0)
+        rep.p(f"With the limit the 4 Hz circle is not tracked (RMSE up to {worst:.2f} rad): "
+              "the inverse dynamics of the path alone needs more than 8 A there (the pre-run "
+              "check with i_ref_max = 8 refuses it), so no outer loop can follow it.")
+    cdir = results_dir / "compare"
+    if not (cdir / "table.md").exists():
+        return
+    summary = json.loads((cdir / "summary.json").read_text())
+    rep.p("The laws the thesis compares against (Coutinho 2020: PD, computed torque, sliding "
+          "mode; and DOBC + CTC) in the controller FMU (parameter law, gains in "
+          "docs/controllers.md), tuned to one rule: closed-loop natural frequency 40 rad/s, "
+          "critically damped, like lambda of eq. 4.11. Every controller on every trajectory, "
+          f"over samples {summary['settings']['samples']} of Table 4, with and without the "
+          "8 A limit, the precomputed model (model_source 2) along the whole path; the plant "
+          "starts on the reference. Tracking error: the end effector against the plant's own "
+          "linkage at the reference joint angles (the sample's length errors, which no "
+          "joint-space law can see, excluded; the table also gives the error to the "
+          "Cartesian reference).")
+    header, rows = _md_rows(cdir / "ranking.md")
+    rep.table(header, rows)
+    rank = summary["results"]["ranking"]
+    rep.verdict(None, f"Ranking: {', '.join(r['controller'] for r in rank)} (by the worst "
+                "sample's tracking RMSE with the limit on, geometric mean over the "
+                "trajectories).")
+    header, rows = _md_rows(cdir / "table.md")
+    keep = [0, 1, 2, 3, 4, 6, 7, 9, 11, 12]
+    rep.table([header[i] for i in keep], [[r[i] for i in keep] for r in rows])
+    rep.p("'assembly mode changed' lists the samples whose linkage passed a Type-2 "
+          "singularity during the run (the sign of the distal links' cross product "
+          "changed): the end effector then continues on the other branch, a large "
+          "Cartesian error with the joint angles still near their references.")
+    for traj in summary["settings"]["trajectories"]:
+        rep.figure(cdir / f"error_{traj}.png", f"Tracking RMSE over the family: {traj}")
+    rep.figure(cdir / "workspace.png", "Workspace, singularity curves and the margins of "
+               "the pre-run check, with the trajectories of the comparison")
+    rep.figure(cdir / "animation.gif", "The mechanism tracking the Lissajous figure "
+               "(FL + K with feedforward, nominal plant)")
 
 
 def run(out: Path = RESULTS_DIR / "report", quick: bool = False, workers: int | None = None,
@@ -366,6 +433,17 @@ def run(out: Path = RESULTS_DIR / "report", quick: bool = False, workers: int | 
                                                       loops=(0, 1, 2, 3, 4))))
     plan.append(("rrr", lambda: rrr.run(results_dir / "rrr",
                                         freqs=(1.0,) if quick else (0.5, 1.0, 2.0))))
+    plan.append(("timedomain 8 A", lambda: timedomain.run(
+        results_dir / "timedomain_8A", loops=(2, 3), i_max=compare.CURRENT_LIMIT)))
+
+    def beyond() -> None:
+        from . import animation
+
+        compare.run(results_dir / "compare", workers=workers, **(QUICK_COMPARE if quick
+                                                                 else {}))
+        animation.run(results_dir / "compare" / "animation.gif")
+
+    plan.append(("compare", beyond))
     total = time.perf_counter()
     for i, (name, stage) in enumerate(plan, 1):
         print(f"[{i}/{len(plan) + 1}] {name} ...", flush=True)

@@ -11,6 +11,8 @@
  *   tau      = M v + V + G (eq. 4.1), M, V, G of the controller's nominal model at the
  *            measured state (model_source 1) or at the reference (model_source 2)
  * fmi2DoStep(t_k, h) advances K's state over [t_k, t_k + h] (Tustin on the samples of e).
+ * law = 2 (CTC) or 3 (SMC) replaces v by the law of common_src/outer_loop.h (issue 19,
+ * docs/controllers.md; tuned to lambda = 100 rad/s like the FL): tau = M v + V + G.
  */
 #include <math.h>
 #include <stdio.h>
@@ -34,6 +36,7 @@ enum {
     VR_q1, VR_q2, VR_q3, VR_qd1, VR_qd2, VR_qd3,
     VR_tau1, VR_tau2, VR_tau3, VR_q1_ref, VR_q2_ref, VR_q3_ref,
     VR_qd1_ref, VR_qd2_ref, VR_qd3_ref, VR_uR1, VR_uR2, VR_uR3, VR_e1, VR_e2, VR_e3,
+    VR_law, VR_ctc_kp, VR_ctc_kd, VR_smc_lambda, VR_smc_k, VR_smc_phi, VR_s1, VR_s2, VR_s3,
     N_VARS
 };
 
@@ -94,12 +97,24 @@ static const fmu_variable kVars[N_VARS] = {
     OUT(e1, "rad", "q1", "tracking error q1_ref - q1"),
     OUT(e2, "rad", "q2", "tracking error q2_ref - q2"),
     OUT(e3, "rad", "q3", "tracking error q3_ref - q3"),
+    FMU_PAR_INT(VR_law, "law", LAW_FL, 0, 3,
+                "control law: 0 FL + outer loop, 2 computed torque (CTC), 3 sliding mode "
+                "(SMC); 1 (PD) is the five-bar's only"),
+    PAR(ctc_kp, 10000.0, 0.0, 1e6, "1/s2", "law 2: e'' + ctc_kd e' + ctc_kp e = 0 (lambda^2)"),
+    PAR(ctc_kd, 200.0, 0.0, 1e6, "1/s", "law 2: derivative gain (2 lambda)"),
+    PAR(smc_lambda, 100.0, 0.0, 1e6, "1/s", "law 3: sliding surface s = e' + smc_lambda e"),
+    PAR(smc_k, 200.0, 0.0, 1e6, "rad/s2", "law 3: switching gain (reaching rate of s)"),
+    PAR(smc_phi, 2.0, 0.0, 1e6, "rad/s", "law 3: boundary layer: sat(s / smc_phi)"),
+    OUT(s1, "rad/s", ALL_INPUTS, "law 3: sliding variable of joint 1 (else 0)"),
+    OUT(s2, "rad/s", ALL_INPUTS, "law 3: sliding variable of joint 2 (else 0)"),
+    OUT(s3, "rad/s", ALL_INPUTS, "law 3: sliding variable of joint 3 (else 0)"),
 };
 
 typedef struct {
     rrr_params p;
     double offset[3], amplitude[3], f;
-    int model_source;
+    int model_source, law;
+    law_gains gains;
     outer_loop ol;
 } controller;
 
@@ -132,8 +147,22 @@ static fmi2Status controller_start(fmu_instance *inst)
     }
     c->f = v[VR_f_ref];
     c->model_source = (int)v[VR_model_source];
-    return ol_setup(inst, &c->ol, (int)v[VR_outer_loop], 3, v[VR_lambda], v + VR_Kb0,
-                    v + VR_Ka0);
+    c->law = (int)v[VR_law];
+    c->gains.kp = v[VR_ctc_kp];
+    c->gains.kd = v[VR_ctc_kd];
+    c->gains.lambda = v[VR_smc_lambda];
+    c->gains.k = v[VR_smc_k];
+    c->gains.phi = v[VR_smc_phi];
+    if (c->law == LAW_PD) {
+        fmu_log(inst, fmi2Error, "logStatusError",
+                "parameter law = 1 (PD) is not provided by the RRR controller: 0 FL + outer "
+                "loop, 2 CTC or 3 SMC");
+        return fmi2Error;
+    }
+    if (ol_setup(inst, &c->ol, (int)v[VR_outer_loop], 3, v[VR_lambda], v + VR_Kb0,
+                 v + VR_Ka0) != fmi2OK)
+        return fmi2Error;
+    return law_check(inst, c->law, &c->gains);
 }
 
 static fmi2Status controller_outputs(fmu_instance *inst)
@@ -142,10 +171,19 @@ static fmi2Status controller_outputs(fmu_instance *inst)
     controller *c = fmu_data(inst);
     const double t = fmu_time(inst);
     double qref[3], dqref[3], ddqref[3], e[3], uR[3], cmd[3], M[9], h[3];
+    double sl[3] = {0.0, 0.0, 0.0};
     reference(c, t, qref, dqref, ddqref);
     const double q[3] = {v[VR_q1], v[VR_q2], v[VR_q3]};
     const double dq[3] = {v[VR_qd1], v[VR_qd2], v[VR_qd3]};
-    ol_command(&c->ol, t, q, dq, qref, dqref, ddqref, e, uR, cmd);
+    if (c->law == LAW_FL) {
+        ol_command(&c->ol, t, q, dq, qref, dqref, ddqref, e, uR, cmd);
+    } else {
+        law_acceleration(c->law, &c->gains, 3, q, dq, qref, dqref, ddqref, cmd, sl);
+        for (int j = 0; j < 3; ++j) {
+            e[j] = qref[j] - q[j];
+            uR[j] = qref[j];
+        }
+    }
     if (c->model_source == 2)
         rrr_model_terms(&c->p, qref, dqref, M, h);
     else
@@ -165,6 +203,7 @@ static fmi2Status controller_outputs(fmu_instance *inst)
         v[VR_qd1_ref + j] = dqref[j];
         v[VR_uR1 + j] = uR[j];
         v[VR_e1 + j] = e[j];
+        v[VR_s1 + j] = sl[j];
     }
     return fmi2OK;
 }
@@ -174,6 +213,8 @@ static fmi2Status controller_do_step(fmu_instance *inst, double t, double h)
     const double *v = fmu_values(inst);
     controller *c = fmu_data(inst);
     double e[3] = {0.0, 0.0, 0.0};
+    if (c->law != LAW_FL)
+        return fmi2OK;
     if (ol_has_state(&c->ol) && !ol_sampled_error(&c->ol, inst, t, e)) {
         double qref[3], dqref[3], ddqref[3];
         reference(c, t, qref, dqref, ddqref);

@@ -168,3 +168,47 @@ def test_anti_windup_changes_nothing_without_the_limit(master):
     for r in runs[1:]:
         for name in runs[0].signals:
             assert np.array_equal(r[name], runs[0][name]), name
+
+
+# ------------------------------------------------------------- the RRR arm
+@pytest.fixture(scope="module")
+def rrr_master(rrr_plant_fmu, rrr_controller_fmu):
+    m = Master(rrr_plant_fmu, rrr_controller_fmu)
+    yield m
+    m.close()
+
+
+RRR_REC = ["controller.e1", "controller.e2", "controller.e3", "controller.s1",
+           "controller.s2", "controller.s3"]
+#: the arm at rest 0.05 rad from its reference, which holds still (f_ref = 0)
+RRR_OFFSET = dict(q1_start=0.05, q2_start=0.25, q3_start=-0.45, qd1_start=0.0,
+                  qd2_start=0.0, qd3_start=0.0)
+
+
+def test_rrr_ctc_error_follows_the_chosen_pd_dynamics(rrr_master):
+    """The same CTC code on the RRR arm (lambda = 100: Kp = 1e4, Kd = 200): the sampled
+    prediction of e'' + Kd e' + Kp e = 0 at h = 1e-4 s to 1e-3 relative."""
+    h = 1e-4
+    r = rrr_master.run(0.1, h, RRR_OFFSET, dict(law=2, f_ref=0.0), record=RRR_REC)
+    for j in "123":
+        e = r[f"controller.e{j}"]
+        pred = _zoh_prediction(e[0], 1e4, 200.0, h, len(e))
+        assert abs(e[0]) == pytest.approx(0.05, rel=1e-9)
+        assert np.max(np.abs(e - pred)) <= 1e-3 * np.max(np.abs(e)), j
+
+
+def test_rrr_smc_reaches_the_boundary_layer_in_the_predicted_time(rrr_master):
+    k, phi, h = 200.0, 0.5, 1e-3
+    r = rrr_master.run(0.2, h, RRR_OFFSET, dict(law=3, f_ref=0.0, smc_k=k, smc_phi=phi),
+                       record=RRR_REC)
+    for j in "123":
+        s = r[f"controller.s{j}"]
+        first = int(np.argmax(np.abs(s) <= phi))
+        assert abs(r.time[first] - (abs(s[0]) - phi) / k) <= 2 * h, j
+
+
+def test_rrr_refuses_the_pd_law(rrr_master):
+    from orchestration.master import SimulationError
+
+    with pytest.raises(SimulationError, match="law = 1 .PD. is not provided"):
+        rrr_master.run(0.01, 1e-3, None, {"law": 1})

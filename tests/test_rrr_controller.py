@@ -100,12 +100,16 @@ UNITS = {"m1": "kg", "m2": "kg", "m3": "kg", "l1": "m", "l2": "m", "l3": "m", "l
          **{f"q{j}": "rad" for j in JOINTS}, **{f"qd{j}": "rad/s" for j in JOINTS},
          **{f"tau{j}": "N.m" for j in JOINTS}, **{f"q{j}_ref": "rad" for j in JOINTS},
          **{f"qd{j}_ref": "rad/s" for j in JOINTS}, **{f"uR{j}": "rad" for j in JOINTS},
-         **{f"e{j}": "rad" for j in JOINTS}}
-DIMENSIONLESS = {"model_source", "outer_loop", *(f"K.{p}[{i}]" for p in "ba" for i in range(9))}
+         **{f"e{j}": "rad" for j in JOINTS}, **{f"s{j}": "rad/s" for j in JOINTS},
+         "ctc_kp": "1/s2", "ctc_kd": "1/s", "smc_lambda": "1/s", "smc_k": "rad/s2",
+         "smc_phi": "rad/s"}
+DIMENSIONLESS = {"model_source", "outer_loop", "law",
+                 *(f"K.{p}[{i}]" for p in "ba" for i in range(9))}
 # SI base-unit exponents of each declared unit.
 BASE_UNITS = {"kg": {"kg": 1}, "m": {"m": 1}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1},
               "m/s2": {"m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
-              "kg.m2": {"kg": 1, "m": 2}, "1/s": {"s": -1}, "Hz": {"s": -1}}
+              "kg.m2": {"kg": 1, "m": 2}, "1/s": {"s": -1}, "Hz": {"s": -1},
+              "1/s2": {"s": -2}, "rad/s2": {"rad": 1, "s": -2}}
 
 
 def test_every_variable_has_its_unit_or_is_dimensionless(rrr_controller_fmu):
@@ -125,7 +129,7 @@ def test_every_variable_has_its_unit_or_is_dimensionless(rrr_controller_fmu):
         {f"q{j}" for j in JOINTS} | {f"qd{j}" for j in JOINTS}
     assert {n for n, c in causality.items() if c == "output"} == \
         {f"{p}{j}{s}" for p, s in (("tau", ""), ("q", "_ref"), ("qd", "_ref"), ("uR", ""),
-                                   ("e", "")) for j in JOINTS}
+                                   ("e", ""), ("s", "")) for j in JOINTS}
 
 
 def test_defaults_are_the_thesis_controller(rrr_controller_fmu):
