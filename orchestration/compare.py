@@ -228,34 +228,42 @@ def _groups(rows: list[dict]) -> dict[tuple, list[dict]]:
 
 
 def ranking(rows: list[dict]) -> list[dict]:
-    """Controllers ranked by the worst-case RMSE over the family with the 8 A limit on,
-    as a geometric mean over the trajectories (a failed run counts as 1000 mm); ties by
-    the same without the limit."""
+    """Controllers ranked by the family's median tracking RMSE with the 8 A limit on, as a
+    geometric mean over the trajectories (a failed run counts as 1000 mm); beside it the
+    same without the limit and the worst sample's (with the limit), the runs whose linkage
+    changed its assembly mode and the failed runs."""
     out = []
+    trajs = list(dict.fromkeys(r["trajectory"] for r in rows))
     for ctrl in dict.fromkeys(r["controller"] for r in rows):
         score = {}
-        for lim in (True, False):
-            worst = []
-            for traj in dict.fromkeys(r["trajectory"] for r in rows):
-                g = [r for r in rows if r["controller"] == ctrl and r["trajectory"] == traj
-                     and r["limit"] == lim]
-                worst.append(max(r["rmse_mm"] if r["completed"] else 1000.0 for r in g))
-            score[lim] = float(np.exp(np.mean(np.log(worst))))
-        failed = sum(not r["completed"] for r in rows if r["controller"] == ctrl)
-        out.append({"controller": ctrl, "score_limit_mm": score[True],
-                    "score_free_mm": score[False], "failed": failed})
-    out.sort(key=lambda d: (d["score_limit_mm"], d["score_free_mm"]))
+        for lim, stat in ((True, np.median), (False, np.median), ("worst", np.max)):
+            per = []
+            for traj in trajs:
+                g = [r["rmse_mm"] if r["completed"] else 1000.0 for r in rows
+                     if r["controller"] == ctrl and r["trajectory"] == traj
+                     and r["limit"] == (lim if lim != "worst" else True)]
+                per.append(float(stat(g)))
+            score[lim] = float(np.exp(np.mean(np.log(per))))
+        mine = [r for r in rows if r["controller"] == ctrl]
+        out.append({"controller": ctrl, "median_limit_mm": score[True],
+                    "median_free_mm": score[False], "worst_limit_mm": score["worst"],
+                    "flipped": sum(bool(r["flipped"]) for r in mine if r["completed"]),
+                    "failed": sum(not r["completed"] for r in mine)})
+    out.sort(key=lambda d: (d["median_limit_mm"], d["median_free_mm"]))
     return out
 
 
 def ranking_markdown(rank: list[dict]) -> str:
-    lines = ["| rank | controller | worst-sample RMSE with the 8 A limit [mm] (geometric mean "
-             "over trajectories) | the same without the limit [mm] | failed runs |",
-             "|---|---|---|---|---|"]
+    lines = ["| rank | controller | median tracking RMSE, 8 A limit on [mm] | the same, no "
+             "limit [mm] | worst sample, limit on [mm] | runs with an assembly-mode change "
+             "| failed runs |", "|---|---|---|---|---|---|---|"]
     for i, r in enumerate(rank, 1):
-        lines.append(f"| {i} | {r['controller']} | {r['score_limit_mm']:.3g} | "
-                     f"{r['score_free_mm']:.3g} | {r['failed']} |")
-    return "\n".join(lines) + "\n"
+        lines.append(f"| {i} | {r['controller']} | {r['median_limit_mm']:.3g} | "
+                     f"{r['median_free_mm']:.3g} | {r['worst_limit_mm']:.3g} | "
+                     f"{r['flipped']} | {r['failed']} |")
+    return "\n".join(lines) + "\n" + (
+        "\nEach figure is a geometric mean over the trajectories of the statistic over the "
+        "family (median or worst sample).\n")
 
 
 def plot_trajectory(rows: list[dict], traj: str, path: Path) -> None:
@@ -282,8 +290,8 @@ def plot_trajectory(rows: list[dict], traj: str, path: Path) -> None:
                             color=color)
     ax.set_xticks(range(len(ctrls)), ctrls)
     ax.set_yscale("log")
-    ax.set_ylabel("end-effector RMSE [mm]")
-    ax.set_title(f"{traj}: the 12 samples of Table 4 per controller")
+    ax.set_ylabel("end-effector tracking RMSE [mm]")
+    ax.set_title(f"{traj}: the parameter sets of Table 4 per controller")
     ax.grid(True, which="both", axis="y", alpha=0.3)
     ax.legend(loc="lower right")
     fig.tight_layout()

@@ -398,8 +398,8 @@ def _beyond_the_thesis(rep: Report, results_dir: Path) -> None:
     header, rows = _md_rows(cdir / "ranking.md")
     rep.table(header, rows)
     rank = summary["results"]["ranking"]
-    rep.verdict(None, f"Ranking: {', '.join(r['controller'] for r in rank)} (by the worst "
-                "sample's tracking RMSE with the limit on, geometric mean over the "
+    rep.verdict(None, f"Ranking: {', '.join(r['controller'] for r in rank)} (by the "
+                "family's median tracking RMSE with the limit on, geometric mean over the "
                 "trajectories).")
     header, rows = _md_rows(cdir / "table.md")
     keep = [0, 1, 2, 3, 4, 6, 7, 9, 11, 12]
