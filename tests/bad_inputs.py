@@ -341,6 +341,15 @@ def geometry_cases() -> list[Case]:
         *circle_outcome(p, 2.0, 0.0, 0.0, y_stretched))
     add("controller", "reference point at a Type-2 singularity",
         {"r_ref": 0.0, "yc_ref": y_type2}, *circle_outcome(p, 2.0, 0.0, 0.0, y_type2))
+    add("controller", "Lissajous figure leaving the workspace (trajectory 1)",
+        {"trajectory": 1, "liss_ax": 0.3}, "exit",
+        ["trajectory 1 (Lissajous): at t = ", "outside the workspace"])
+    add("controller", "point-to-point move through the Type-2 singular point (trajectory 2)",
+        {"trajectory": 2, "wp_n": 2, "wp.t[1]": 1.0, "wp.x[1]": 0.0, "wp.y[1]": y_type2},
+        "exit", ["trajectory 2 (point-to-point): at t = ", "singularity"])
+    add("controller", "reference circle needing more than i_ref_max (4 Hz, 8 A)",
+        {"f_ref": 4.0, "i_ref_max": 8.0}, "exit",
+        ["reference circle", "beyond i_ref_max = 8 A"])
     add("controller", "measured state that cannot be assembled (model_source 1)",
         {"model_source": 1, "theta11": 0.0, "theta21": 0.0}, "exit",
         ["measured state (theta11, theta21) = (0, 0)", "cannot be assembled"])

@@ -9,7 +9,9 @@ from orchestration import report
 ITEMS = ["Table 4", "Figure 17", "Figure 18", "Figure 19", "Figure 22", "Figure 23",
          "Figure 24", "Figure 25", "Figure 26", "Figure 27", "Table 5", "Table 6",
          "Figure 29", "Table 7", "Figure 30", "Figure 31", "Figure 32", "eq. 4.21",
-         "NP", "RS", "RP", "gamma_opt", "Section 4.1", "Figure 11", "Figure 12"]
+         "NP", "RS", "RP", "gamma_opt", "Section 4.1", "Figure 11", "Figure 12",
+         "Beyond the thesis", "time at 8 A", "**Compare.** Ranking: ", "| DOBC+CTC |",
+         "Workspace, singularity curves", "animation.gif"]
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +33,8 @@ def test_quick_reproduce_writes_every_item(quick_report):
         if line.startswith("!["):
             target = line[line.index("](") + 2:-1]
             assert (out / target).exists(), target
-    assert {"sweep closed_loop", "design", "timedomain", "rrr", "report", "total"} <= set(stages)
+    assert {"sweep closed_loop", "design", "timedomain", "rrr", "timedomain 8 A", "compare",
+            "report", "total"} <= set(stages)
 
 
 def test_report_states_versions_checksums_and_stage_times(quick_report):
