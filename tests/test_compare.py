@@ -63,3 +63,16 @@ def test_animation_is_a_small_gif(tmp_path):
     with Image.open(path) as im:
         assert im.format == "GIF" and im.n_frames == 11
     assert 5e3 < path.stat().st_size < 1e6
+
+
+def test_timedomain_with_the_8A_limit(tmp_path):
+    """Table 7 with the drives' limit: the commands stop at 8 A, the time at the limit is
+    reported (sample 11, 2 Hz, robust K: 46 % measured) and the table has the column."""
+    from orchestration import timedomain
+
+    (m,) = timedomain.run(tmp_path, freqs=(2.0,), loops=(2,), i_max=8.0)
+    assert m.completed and m.i_peak == 8.0
+    assert 0.3 < m.frac_saturated < 0.6 and m.frac_above_limit == 0.0
+    assert "time at 8 A" in (tmp_path / "table7.md").read_text()
+    (free,) = timedomain.run(tmp_path / "free", freqs=(2.0,), loops=(2,))
+    assert free.frac_saturated == 0.0 and free.i_peak > 8.0
