@@ -221,7 +221,8 @@ SAN_ENV     = LD_PRELOAD="$$($(CC) -print-file-name=libasan.so) $$($(CC) -print-
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 FIVEBAR_FMU_DIR=$(abspath $(SAN_BUILD)/fmus)
 SAN_TESTS  := tests/test_plant_fmu.py tests/test_controller_fmu.py tests/test_fuzz.py \
 	tests/test_bad_inputs.py tests/test_concurrency.py tests/test_determinism.py \
-	tests/test_memory.py tests/test_rrr_plant.py tests/test_rrr_controller.py
+	tests/test_memory.py tests/test_rrr_plant.py tests/test_rrr_controller.py \
+	tests/test_control_laws.py tests/test_trajectories.py
 
 define san_rules
 $(SAN_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB): $$($(1)_SRC) $(HEADERS)

@@ -575,11 +575,10 @@ static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t,
     ref_state ref;
     fb_status st = reference(c, t, 0, &ref);
     if (st != FB_OK) {
-        /* The point named by the path itself: IK refused it. */
+        /* The point of the path itself (set before its inverse kinematics failed). */
         point_prefix(c, t, where, sizeof where);
-        double pos[2] = {ref.x, ref.y};
         fmu_log(inst, fmi2Error, "logStatusError", "%s (x, y) = (%g, %g) m is %s", where,
-                pos[0], pos[1],
+                ref.x, ref.y,
                 st == FB_UNREACHABLE ? "outside the workspace of the nominal model"
                                      : "at a singularity of the nominal model");
         return fmi2Error;
@@ -597,14 +596,16 @@ static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t,
     }
     if (pass == 0)
         return fmi2OK;
-    const char *why = NULL;
+    const char *why = NULL, *margin_name = NULL;
     double measure = 0.0, margin = 0.0;
     if (t1 < c->type1_margin) {
         why = "Type-1 singularity (a chain stretched or folded): abs(sin) of an elbow angle";
+        margin_name = "type1_margin";
         measure = t1;
         margin = c->type1_margin;
     } else if (st != FB_OK || t2 < c->type2_margin) {
         why = "Type-2 singularity (distal links collinear): Type-2 measure";
+        margin_name = "type2_margin";
         measure = t2;
         margin = c->type2_margin;
     }
@@ -613,7 +614,7 @@ static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t,
         fmu_log(inst, fmi2Error, "logStatusError",
                 "%s (x, y) = (%g, %g) m is too close to a %s %g < %s = %g (a singularity of "
                 "the nominal model)", where, ref.x, ref.y, why, measure,
-                why[5] == '1' ? "type1_margin" : "type2_margin", margin);
+                margin_name, margin);
         return fmi2Error;
     }
     if (c->i_ref_max > 0.0) {
