@@ -366,21 +366,31 @@ def _beyond_the_thesis(rep: Report, results_dir: Path) -> None:
     td = results_dir / "timedomain_8A" / "table7.csv"
     if td.exists():
         rows = list(csv.DictReader(td.open()))
+        no_aw = results_dir / "timedomain_8A_no_anti_windup" / "table7.csv"
+        free = ({(r["f"], r["outer_loop"]): r for r in csv.DictReader(no_aw.open())}
+                if no_aw.exists() else {})
         rep.p("Table 7 again with the drives' 8 A limit on, in the plant and in the "
               "controller (whose anti-windup holds K's state while a command is limited: "
               "conditional integration), sample 11, 2 s from the start pose of eq. 4.13. "
               "'time at 8 A' is the share of the run with a command at the limit.")
+        def without(r: dict) -> str:
+            o = free.get((r["f"], r["outer_loop"]))
+            return "" if o is None else (f"{float(o['rmse_theta11']):.4f} / "
+                                         f"{float(o['rmse_theta21']):.4f}")
+
         rep.table(["f [Hz]", "outer loop", "RMSE theta11 [rad]", "RMSE theta21 [rad]",
-                   "time at 8 A", "RMS i [A]", "run"],
+                   "time at 8 A", "RMS i [A]", "run", "RMSE without anti-windup [rad]"],
                   [[f"{float(r['f']):g}", timedomain.LOOPS[int(r['outer_loop'])],
                     f"{float(r['rmse_theta11']):.4f}", f"{float(r['rmse_theta21']):.4f}",
                     f"{100 * float(r['frac_saturated']):.0f} %", f"{float(r['i_rms']):.3g}",
-                    "complete" if r["completed"] == "True" else f"stopped at {r['t_end']} s"]
-                   for r in rows])
+                    "complete" if r["completed"] == "True" else f"stopped at {r['t_end']} s",
+                    without(r)] for r in rows])
         worst = max(float(r["rmse_theta11"]) for r in rows if float(r["f"]) == 4.0)
         rep.p(f"With the limit the 4 Hz circle is not tracked (RMSE up to {worst:.2f} rad): "
               "the inverse dynamics of the path alone needs more than 8 A there (the pre-run "
-              "check with i_ref_max = 8 refuses it), so no outer loop can follow it.")
+              "check with i_ref_max = 8 refuses it), so no outer loop can follow it. Without "
+              "the anti-windup (last column, anti_windup = 0) K's near-integrator winds up at "
+              "2 and 4 Hz and the joints run away (RMSE of several rad).")
     cdir = results_dir / "compare"
     if not (cdir / "table.md").exists():
         return
@@ -433,8 +443,10 @@ def run(out: Path = RESULTS_DIR / "report", quick: bool = False, workers: int | 
                                                       loops=(0, 1, 2, 3, 4))))
     plan.append(("rrr", lambda: rrr.run(results_dir / "rrr",
                                         freqs=(1.0,) if quick else (0.5, 1.0, 2.0))))
-    plan.append(("timedomain 8 A", lambda: timedomain.run(
-        results_dir / "timedomain_8A", loops=(2, 3), i_max=compare.CURRENT_LIMIT)))
+    plan.append(("timedomain 8 A", lambda: [timedomain.run(
+        results_dir / name, loops=(2, 3), i_max=compare.CURRENT_LIMIT, controller=ctrl)
+        for name, ctrl in (("timedomain_8A", None),
+                           ("timedomain_8A_no_anti_windup", {"anti_windup": 0}))]))
 
     def beyond() -> None:
         from . import animation
