@@ -153,7 +153,10 @@ def _main(argv: list[str] | None = None) -> int:
     cp.add_argument("--out", type=Path, default=RESULTS_DIR / "compare")
     cp.add_argument("--controllers", help="comma-separated names (default: all)")
     cp.add_argument("--trajectories", help="comma-separated names (default: all)")
-    cp.add_argument("--samples", type=_ints, help="sample numbers (default: all 12)")
+    cp.add_argument("--samples", type=_ints, help="sample numbers (default: all 13)")
+    cp.add_argument("--csv", type=Path, action="append", default=[], metavar="PATH",
+                    help="a trajectory table (columns time, x, y; at most 32 rows) run as "
+                    "csv_<stem> beside the named trajectories (repeatable)")
     cp.add_argument("--jobs", type=int, default=None, help="worker processes")
     cp.add_argument("--animation", action="store_true",
                     help="also draw the mechanism tracking a trajectory (animation.gif)")
@@ -227,7 +230,7 @@ def _main(argv: list[str] | None = None) -> int:
         from . import compare
 
         r = compare.run(args.out, _names(args.controllers), _names(args.trajectories),
-                        args.samples, args.jobs)
+                        args.samples, args.jobs, args.csv)
         print((args.out / "ranking.md").read_text())
         if args.animation:
             from . import animation

@@ -22,6 +22,7 @@ import json
 import math
 import os
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -135,10 +136,10 @@ def run_metrics(result, limit: float, plant: dict) -> dict:
             "energy_J": float(np.sum(0.5 * (power[1:] + power[:-1]) * dt))}
 
 
-def _job(job: tuple) -> dict:
+def _job(job: tuple, paths: dict) -> dict:
     controller, trajectory, sample, limited = job
     params = table4()[sample]
-    ctrl = TRAJECTORIES[trajectory] | CONTROLLERS[controller] | {"model_source": 2}
+    ctrl = paths[trajectory] | CONTROLLERS[controller] | {"model_source": 2}
     m = _master()
     row = {"controller": controller, "trajectory": trajectory, "sample": sample,
            "limit": limited, "completed": True, "t_end": T_END, "error": ""}
@@ -156,17 +157,33 @@ def _job(job: tuple) -> dict:
     return row | run_metrics(result, CURRENT_LIMIT, plant)
 
 
-def _key(job: tuple) -> str:
-    text = json.dumps([job, TRAJECTORIES[job[1]], CONTROLLERS[job[0]], T_END, STEP],
+def _key(job: tuple, paths: dict) -> str:
+    text = json.dumps([job, paths[job[1]], CONTROLLERS[job[0]], T_END, STEP],
                       sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def trajectory_set(trajectories=None, csv_paths=()) -> dict[str, dict]:
+    """Controller parameters by name: the named trajectories (default: all of
+    :data:`TRAJECTORIES`) and one ``csv_<stem>`` per CSV file (time, x, y)."""
+    from .trajectories import csv_parameters
+
+    names = list(TRAJECTORIES if trajectories is None else trajectories)
+    unknown = [n for n in names if n not in TRAJECTORIES]
+    if unknown:
+        raise ValueError(f"unknown trajectories {unknown}: known are {list(TRAJECTORIES)}")
+    paths = {n: TRAJECTORIES[n] for n in names}
+    for path in csv_paths:
+        paths[f"csv_{Path(path).stem}"] = csv_parameters(Path(path))
+    return paths
+
+
 def run_all(out: Path, controllers=None, trajectories=None, samples=None,
-            workers: int | None = None) -> list[dict]:
+            workers: int | None = None, csv_paths=()) -> list[dict]:
     """Every (controller, trajectory, sample, limit) run, resuming from ``out/runs``."""
     controllers = list(controllers or CONTROLLERS)
-    trajectories = list(trajectories or TRAJECTORIES)
+    paths = trajectory_set(trajectories, csv_paths)
+    trajectories = list(paths)
     samples = list(range(len(table4())) if samples is None else samples)
     jobs = [(c, t, s, lim) for t in trajectories for c in controllers for s in samples
             for lim in (False, True)]
@@ -175,7 +192,7 @@ def run_all(out: Path, controllers=None, trajectories=None, samples=None,
     rows: dict[tuple, dict] = {}
     todo = []
     for job in jobs:
-        path = store / f"{_key(job)}.json"
+        path = store / f"{_key(job, paths)}.json"
         if path.exists():
             rows[job] = json.loads(path.read_text())
         else:
@@ -185,8 +202,9 @@ def run_all(out: Path, controllers=None, trajectories=None, samples=None,
     workers = workers or os.cpu_count() or 1
     if todo:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            for job, row in zip(todo, pool.map(_job, todo, chunksize=8), strict=True):
-                (store / f"{_key(job)}.json").write_text(json.dumps(row))
+            for job, row in zip(todo, pool.map(partial(_job, paths=paths), todo, chunksize=8),
+                                strict=True):
+                (store / f"{_key(job, paths)}.json").write_text(json.dumps(row))
                 rows[job] = row
     return [rows[j] for j in jobs]
 
@@ -347,10 +365,12 @@ def plot_workspace(path: Path, master: Master, margin: float = 0.1, n: int = 161
 
 
 def run(out: Path, controllers=None, trajectories=None, samples=None,
-        workers: int | None = None) -> dict:
-    """The whole comparison; returns the ranking and the counts."""
+        workers: int | None = None, csv_paths=()) -> dict:
+    """The whole comparison; returns the ranking and the counts.  ``csv_paths``: CSV files
+    (time, x, y) run as trajectories ``csv_<stem>`` beside the named ones."""
     out.mkdir(parents=True, exist_ok=True)
-    rows = run_all(out, controllers, trajectories, samples, workers)
+    paths = trajectory_set(trajectories, csv_paths)
+    rows = run_all(out, controllers, trajectories, samples, workers, csv_paths)
     with open(out / "runs.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
@@ -367,8 +387,7 @@ def run(out: Path, controllers=None, trajectories=None, samples=None,
                   {"scenario": "compare", "controllers": {c: CONTROLLERS[c] for c in
                                                           dict.fromkeys(r["controller"]
                                                                         for r in rows)},
-                   "trajectories": {t: TRAJECTORIES[t] for t in
-                                    dict.fromkeys(r["trajectory"] for r in rows)},
+                   "trajectories": paths,
                    "samples": sorted({r["sample"] for r in rows}), "t_end_s": T_END,
                    "step_s": STEP, "current_limit_A": CURRENT_LIMIT, "model_source": 2},
                   {"runs": len(rows), "failed": failed, "ranking": rank})

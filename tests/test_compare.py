@@ -76,3 +76,19 @@ def test_timedomain_with_the_8A_limit(tmp_path):
     assert "time at 8 A" in (tmp_path / "table7.md").read_text()
     (free,) = timedomain.run(tmp_path / "free", freqs=(2.0,), loops=(2,))
     assert free.frac_saturated == 0.0 and free.i_peak > 8.0
+
+
+def test_compare_runs_a_csv_trajectory(tmp_path):
+    """A CSV table (time, x, y) as a trajectory of the comparison: csv_<stem>."""
+    path = tmp_path / "drawn.csv"
+    path.write_text("time,x,y\n0,0,0.108\n0.5,0.02,0.13\n1.0,0.0,0.16\n1.5,-0.02,0.13\n"
+                    "2.0,0,0.108\n")
+    r = compare.run(tmp_path / "c", ["CTC"], [], [0], workers=1, csv_paths=[path])
+    assert r["runs"] == 2 and r["failed"] == 0
+    rows = (tmp_path / "c" / "table.md").read_text()
+    assert "| csv_drawn | CTC | off |" in rows
+    # the nominal plant under CTC on a slow drawn path: well under a tenth of a millimetre
+    run = json.loads(next((tmp_path / "c" / "runs").glob("*.json")).read_text())
+    assert run["rmse_mm"] < 0.1 and run["trajectory"] == "csv_drawn"
+    with pytest.raises(ValueError, match="unknown trajectories"):
+        compare.run(tmp_path / "d", ["CTC"], ["square"], [0], workers=1)

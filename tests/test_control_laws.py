@@ -88,8 +88,8 @@ def test_smc_reaches_the_boundary_layer_in_the_predicted_time(master):
 @pytest.mark.parametrize("f", [0.0, 1.0])
 def test_dobc_estimates_an_injected_constant_torque(master, f):
     """A constant torque (tau_d1, tau_d2) on the nominal plant is estimated by the
-    disturbance observer to 1 % (RMS over the second second; measured 2e-10 at a fixed
-    point, 3e-3 along the 1 Hz circle) and cancelled: the tracking error is 100 times
+    disturbance observer to 1 % (RMS over the second second; measured 1e-14 at a fixed
+    point, 3e-3 and 6e-3 along the 1 Hz circle) and cancelled: the tracking error is 100 times
     smaller than CTC's alone."""
     d = np.array([0.05, -0.03])
     plant = dict(tau_d1=d[0], tau_d2=d[1])
