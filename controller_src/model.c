@@ -952,9 +952,10 @@ static fmi2Status controller_do_step(fmu_instance *inst, double t, double h)
 const fmu_model fmu_model_definition = {
     .identifier = "FiveBarController",
     .version = "0.1.0",
-    .description = "Five-bar controller: reference circle, outer loop K(s) and feedback "
-                   "linearization with model matrices at the measured state or precomputed "
-                   "along the reference",
+    .description = "Five-bar controller: a reference trajectory checked before the run "
+                   "(circle, Lissajous, point-to-point, table); feedback linearization with "
+                   "the outer loop K(s), or PD, CTC, SMC, DOBC + CTC; model matrices at the "
+                   "measured state or precomputed along the reference",
     .vars = kVars,
     .nvars = N_VARS,
     .data_size = sizeof(controller),
