@@ -32,7 +32,7 @@ RRRSerialController_COMMON := fmu.c fmu_me.c rrr.c linalg.c outer_loop.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing timedomain sweep design rrr model-exchange reproduce update-reference test lint bench clean distclean venv
+.PHONY: all fmus freeswing timedomain sweep design rrr model-exchange compare reproduce update-reference test lint bench clean distclean venv
 
 all: reproduce
 
@@ -209,14 +209,17 @@ fmus: $(FMUS) fmus/FiveBarClosedLoop.ssp $(MECH_LIB) $(RRR_LIB) $(COSIM_LIB)
 freeswing: fmus
 	$(PY) -m orchestration freeswing --out results/freeswing
 
-# Options: make timedomain SAMPLE=11 FREQS=1,2,4 ; make sweep CONFIG=closed_loop JOBS=2
+# Options: make timedomain SAMPLE=11 FREQS=1,2,4 I_MAX=8 ; make sweep CONFIG=closed_loop JOBS=2
+# (I_MAX: the motors' current limit [A] in plant and controller; default none.)
+I_MAX  ?=
 SAMPLE ?= 11
 FREQS  ?=
 CONFIG ?= fl_feedforward
 JOBS   ?=
 
 timedomain: fmus
-	$(PY) -m orchestration timedomain --sample $(SAMPLE) $(if $(FREQS),--freqs $(FREQS))
+	$(PY) -m orchestration timedomain --sample $(SAMPLE) $(if $(FREQS),--freqs $(FREQS)) \
+		$(if $(I_MAX),--i-max $(I_MAX))
 
 sweep: fmus
 	$(PY) -m orchestration sweep --config $(CONFIG) $(if $(FREQS),--freqs $(FREQS)) $(if $(JOBS),--jobs $(JOBS))
@@ -232,6 +235,11 @@ rrr: fmus
 # agreement, step counts, paired wall times; results/model_exchange/.
 model-exchange: fmus
 	$(PY) -m orchestration model-exchange
+
+# Beyond the thesis (issue 19): every controller on every trajectory over the Table 4
+# family, with and without the 8 A limit: results/compare/ (table.md, ranking.md, figures).
+compare: fmus
+	$(PY) -m orchestration compare --animation $(if $(JOBS),--jobs $(JOBS))
 
 # The whole study and its report (results/report/index.html); QUICK=1 for a first look.
 reproduce: fmus
@@ -307,7 +315,8 @@ SAN_ENV     = LD_PRELOAD="$$($(CC) -print-file-name=libasan.so) $$($(CC) -print-
 SAN_TESTS  := tests/test_plant_fmu.py tests/test_controller_fmu.py tests/test_fuzz.py \
 	tests/test_bad_inputs.py tests/test_concurrency.py tests/test_determinism.py \
 	tests/test_memory.py tests/test_rrr_plant.py tests/test_rrr_controller.py \
-	tests/test_adversary.py tests/test_model_exchange.py tests/test_fuzz_me.py
+	tests/test_adversary.py tests/test_model_exchange.py tests/test_fuzz_me.py \
+	tests/test_control_laws.py tests/test_trajectories.py
 
 define san_rules
 $(SAN_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB): $$($(1)_SRC) $(HEADERS)

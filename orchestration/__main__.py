@@ -26,6 +26,10 @@ def _floats(text: str) -> list[float]:
     return [float(x) for x in text.split(",") if x.strip()]
 
 
+def _names(text: str | None) -> list[str] | None:
+    return [x.strip() for x in text.split(",") if x.strip()] if text else None
+
+
 def _ints(text: str) -> list[int]:
     return [int(x) for x in text.split(",") if x.strip()]
 
@@ -84,6 +88,9 @@ def _main(argv: list[str] | None = None) -> int:
     td.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
     td.add_argument("--controller", type=Path, help="controller parameters (JSON), e.g. "
                     "results/design/controller.json (default: the FMU's K of eq. 4.22)")
+    td.add_argument("--i-max", type=float, default=0.0,
+                    help="motor current limit [A] in plant and controller (0: none; the "
+                    "thesis's drives: 8)")
 
     sw = sub.add_parser("sweep", help="frequency sweep over samples: Figs 17-19, 27, Tables 5-6")
     sw.add_argument("--config", choices=sorted(CONFIGS), default="fl_feedforward",
@@ -159,6 +166,18 @@ def _main(argv: list[str] | None = None) -> int:
                         "fmpy's CVode against their CS integrator: agreement, steps, wall time")
     mx.add_argument("--out", type=Path, default=RESULTS_DIR / "model_exchange")
     mx.add_argument("--repeats", type=int, default=3, help="paired runs per case (median)")
+    cp = sub.add_parser("compare", help="PD, CTC, SMC, DOBC+CTC beside FL+K on several "
+                        "trajectories over the Table 4 family, with and without the 8 A limit")
+    cp.add_argument("--out", type=Path, default=RESULTS_DIR / "compare")
+    cp.add_argument("--controllers", help="comma-separated names (default: all)")
+    cp.add_argument("--trajectories", help="comma-separated names (default: all)")
+    cp.add_argument("--samples", type=_ints, help="sample numbers (default: all 13)")
+    cp.add_argument("--csv", type=Path, action="append", default=[], metavar="PATH",
+                    help="a trajectory table (columns time, x, y; at most 32 rows) run as "
+                    "csv_<stem> beside the named trajectories (repeatable)")
+    cp.add_argument("--jobs", type=int, default=None, help="worker processes")
+    cp.add_argument("--animation", action="store_true",
+                    help="also draw the mechanism tracking a trajectory (animation.gif)")
 
     lhs = sub.add_parser("samples", help="generate a Latin-hypercube parameter set (CSV)")
     lhs.add_argument("--out", type=Path, default=RESULTS_DIR / "samples.csv")
@@ -168,7 +187,7 @@ def _main(argv: list[str] | None = None) -> int:
     lhs.add_argument("--length-tol", type=float, default=0.05, help="lengths")
     lhs.add_argument("--candidates", type=int, default=5, help="best of N by maximin")
 
-    for p in (td, sw, ds, rp, rr):
+    for p in (td, sw, ds, rp, rr, cp):
         p.add_argument("--python-loop", action="store_true",
                        help="step with the readable Python loop instead of the native inner "
                        "loop (same results, bit for bit; slower)")
@@ -186,7 +205,7 @@ def _main(argv: list[str] | None = None) -> int:
 
         timedomain.run(args.out, args.sample, args.freqs, args.loops, args.model_source,
                        args.t_end, args.step, _samples(args.samples_csv),
-                       controller=_controller(args.controller))
+                       controller=_controller(args.controller), i_max=args.i_max)
         print(f"wrote {args.out}/table7.md, table7.csv, one CSV and PNG per run, summary.json")
     elif args.scenario == "sweep":
         from orchestration.scenarios import sweep
@@ -239,6 +258,18 @@ def _main(argv: list[str] | None = None) -> int:
         model_exchange.run(args.out, args.repeats)
         print((args.out / "summary.md").read_text())
         print(f"wrote {args.out}/summary.json, summary.md")
+    elif args.scenario == "compare":
+        from orchestration.scenarios import compare
+
+        r = compare.run(args.out, _names(args.controllers), _names(args.trajectories),
+                        args.samples, args.jobs, args.csv)
+        print((args.out / "ranking.md").read_text())
+        if args.animation:
+            from orchestration.scenarios import animation
+
+            animation.run(args.out / "animation.gif")
+        print(f"{r['runs']} runs, {r['failed']} failed; wrote {args.out}/table.md, "
+              "ranking.md, runs.csv, error_*.png, workspace.png, summary.json")
     elif args.scenario == "samples":
         from orchestration.analysis import samples
 

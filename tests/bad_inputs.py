@@ -122,20 +122,33 @@ def start_outcome(p: dict, x: float, y: float) -> tuple[str, list]:
 
 
 def circle_outcome(p: dict, f: float, r: float, xc: float, yc: float, nodes: int = 1024):
-    """The controller's check of the whole reference circle at its table nodes."""
+    """The controller's check of the whole reference circle at its table nodes: first every
+    node reachable and not singular, then every node away from the singularities by the
+    default margins (TYPE1_MARGIN, TYPE2_MARGIN)."""
     n = nodes if f > 0 else 1
+    words = ["reference circle", f"({g(xc)}, {g(yc)})", f"r_ref = {g(r)}"]
+    angles = []
     for j in range(n):
         t = j / (n * f) if f > 0 else 0.0
         ph = 2 * math.pi * f * t
         x, y = xc - r * math.sin(ph), yc - r * math.cos(ph)
         a = pose(p, x, y)
         if a == "unreachable":
-            return "exit", ["reference circle", f"({g(xc)}, {g(yc)})", f"r_ref = {g(r)}",
-                            "outside the workspace"]
+            return "exit", words + ["outside the workspace"]
         if a == "singular" or type2(a) < 1e-9:
-            return "exit", ["reference circle", f"({g(xc)}, {g(yc)})", f"r_ref = {g(r)}",
-                            "singularity"]
+            return "exit", words + ["singularity"]
+        angles.append(a)
+    for a in angles:
+        if min(abs(math.sin(a[1])), abs(math.sin(a[3]))) < TYPE1_MARGIN:
+            return "exit", words + ["too close to a Type-1 singularity", "type1_margin"]
+        if type2(a) < TYPE2_MARGIN:
+            return "exit", words + ["too close to a Type-2 singularity", "type2_margin"]
     return "accepted", []
+
+
+#: The controller's default pre-run margins and waypoint table (issue 19).
+TYPE1_MARGIN = TYPE2_MARGIN = 0.1
+WP_ROWS = 6  # wp_n: rows in use by default; their times 0, 0.4, ..., 2.0 s
 
 
 # ---------------------------------------------------------------------- the rules
@@ -287,6 +300,12 @@ def expected(fmu: str, v, x: float) -> tuple[str, list]:
         return "accepted", []
     if name.startswith("K."):
         return k_outcome({name: x})
+    if name.startswith("wp.t["):
+        row = int(name[5:-1])
+        if 0 < row < WP_ROWS and x <= 0.4 * (row - 1):
+            return "exit", [f"wp.t[{row}] = {g(x)} s is not after wp.t[{row - 1}]",
+                            "must increase"]
+        return "accepted", []
     if name in PHYSICAL or name in CIRCLE:
         c = dict(CIRCLE)
         if name in CIRCLE:
@@ -334,6 +353,15 @@ def geometry_cases() -> list[Case]:
         *circle_outcome(p, 2.0, 0.0, 0.0, y_stretched))
     add("controller", "reference point at a Type-2 singularity",
         {"r_ref": 0.0, "yc_ref": y_type2}, *circle_outcome(p, 2.0, 0.0, 0.0, y_type2))
+    add("controller", "Lissajous figure leaving the workspace (trajectory 1)",
+        {"trajectory": 1, "liss_ax": 0.3}, "exit",
+        ["trajectory 1 (Lissajous): at t = ", "outside the workspace"])
+    add("controller", "point-to-point move through the Type-2 singular point (trajectory 2)",
+        {"trajectory": 2, "wp_n": 2, "wp.t[1]": 1.0, "wp.x[1]": 0.0, "wp.y[1]": y_type2},
+        "exit", ["trajectory 2 (point-to-point): at t = ", "singularity"])
+    add("controller", "reference circle needing more than i_ref_max (4 Hz, 8 A)",
+        {"f_ref": 4.0, "i_ref_max": 8.0}, "exit",
+        ["reference circle", "beyond i_ref_max = 8 A"])
     add("controller", "measured state that cannot be assembled (model_source 1)",
         {"model_source": 1, "theta11": 0.0, "theta21": 0.0}, "exit",
         ["measured state (theta11, theta21) = (0, 0)", "cannot be assembled"])

@@ -65,10 +65,13 @@ def test_both_interfaces_in_one_fmu(which, plant_fmu, rrr_plant_fmu):
     assert [d.variable.name for d in md.derivatives] == [f"der({s})" for s in states]
     for d in md.derivatives:
         assert d.variable.causality == "local" and d.variable.variability == "continuous"
-    # The derivative variables are at the end of the table: the CS value references stay.
-    n = len(md.modelVariables)
-    assert sorted(d.variable.valueReference for d in md.derivatives) == list(
-        range(n - len(states), n))
+    # The derivative variables are one block after every input and output (added at the
+    # end of the table when ME came, so the CS value references stayed; parameters added
+    # later follow them).
+    vrs = sorted(d.variable.valueReference for d in md.derivatives)
+    assert vrs == list(range(vrs[0], vrs[0] + len(states)))
+    assert vrs[0] > max(v.valueReference for v in md.modelVariables
+                        if v.causality in ("input", "output"))
     initial = {u.variable.name for u in md.initialUnknowns}
     assert {f"der({s})" for s in states} | set(states) <= initial
 

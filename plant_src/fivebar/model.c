@@ -5,11 +5,12 @@
  * dynamics of eq. 2.42 (Baumgarte stabilised) are integrated over each
  * communication step by Dormand-Prince 5(4) with error control, the motor
  * currents held constant over the step, tau_i = Kt * i_i (limited to
- * +/- Kt * i_max when i_max > 0).
+ * +/- Kt * i_max when i_max > 0), plus the constant disturbance torques tau_d1, tau_d2
+ * (0 by default).
  *
  * Model Exchange (fmu_me.c): the same 12 states for the host's solver, their derivatives
- * der(...) from the same right-hand side; the Type-2 and loop-closure watches run after
- * each of the host's completed integrator steps.
+ * der(...) from the same right-hand side and the same torques; the Type-2 and loop-closure
+ * watches run after each of the host's completed integrator steps.
  */
 #include <stddef.h>
 #include <math.h>
@@ -33,6 +34,7 @@ enum {
     /* the derivatives of the 12 continuous states (Model Exchange), in state order */
     VR_der_x, VR_der_y, VR_der_theta11, VR_der_theta12, VR_der_theta21, VR_der_theta22,
     VR_der_vx, VR_der_vy, VR_der_omega11, VR_der_omega12, VR_der_omega21, VR_der_omega22,
+    VR_tau_d1, VR_tau_d2,
     N_VARS
 };
 
@@ -109,6 +111,10 @@ static const fmu_variable kVars[N_VARS] = {
     DER(omega12, "rad/s2", ACC_DEPS, "angular acceleration of theta12 (eq. 2.42)"),
     DER(omega21, "rad/s2", ACC_DEPS, "angular acceleration of theta21 (eq. 2.42)"),
     DER(omega22, "rad/s2", ACC_DEPS, "angular acceleration of theta22 (eq. 2.42)"),
+    PAR(tau_d1, 0.0, -1e4, 1e4, "N.m",
+        "constant disturbance torque on theta11, added to the motor's (tests of observers)"),
+    PAR(tau_d2, 0.0, -1e4, 1e4, "N.m",
+        "constant disturbance torque on theta21, added to the motor's"),
 };
 
 /* Below TYPE2_NEAR a warning is logged (once per approach); the approach ends
@@ -248,13 +254,21 @@ static void plant_on_step(void *ctx, double t, const double *y)
 
 static fmi2Status plant_watch(fmu_instance *inst, double t);
 
+/* The joint torques of the current inputs: the motors' (current limited) and the constant
+ * disturbances. */
+static void input_torques(const plant *pl, const double *v, double tau[2])
+{
+    tau[0] = pl->Kt * limited_current(v[VR_i1], v[VR_i_max]) + v[VR_tau_d1];
+    tau[1] = pl->Kt * limited_current(v[VR_i2], v[VR_i_max]) + v[VR_tau_d2];
+}
+
 static fmi2Status plant_do_step(fmu_instance *inst, double t, double h)
 {
     double *v = fmu_values(inst);
     plant *pl = fmu_data(inst);
     char msg[384];
-    const double tau[2] = {pl->Kt * limited_current(v[VR_i1], v[VR_i_max]),
-                           pl->Kt * limited_current(v[VR_i2], v[VR_i_max])};
+    double tau[2];
+    input_torques(pl, v, tau);
     if (tau[0] != pl->tau[0] || tau[1] != pl->tau[1])
         pl->ode.k1_valid = 0; /* new torques: the derivative at the start changes */
     pl->tau[0] = tau[0];
@@ -309,8 +323,8 @@ static fmi2Status plant_derivatives(fmu_instance *inst, double *dx)
 {
     const double *v = fmu_values(inst);
     const plant *pl = fmu_data(inst);
-    const double tau[2] = {pl->Kt * limited_current(v[VR_i1], v[VR_i_max]),
-                           pl->Kt * limited_current(v[VR_i2], v[VR_i_max])};
+    double tau[2];
+    input_torques(pl, v, tau);
     char msg[384];
     if (dynamics(pl, tau, fmu_time(inst), pl->y, dx, msg, sizeof msg) != 0) {
         fmu_log(inst, fmi2Error, "logStatusError", "derivatives: %s (inputs i1 = %g A, i2 = "
