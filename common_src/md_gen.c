@@ -147,6 +147,22 @@ static int put_dependencies(const fmu_model *m, const char *deps, int kinds)
     return 0;
 }
 
+/* 1 when variable j is a known the output v depends on in Initialization Mode: a
+ * parameter, or one of the inputs v depends on directly. */
+static int initial_known_of(const fmu_model *m, const fmu_variable *v, int j)
+{
+    const fmu_variable *k = &m->vars[j];
+    if (k->causality == FMU_PARAMETER)
+        return 1;
+    if (k->causality != FMU_INPUT || !v->depends_on)
+        return 0;
+    const size_t len = strlen(k->name);
+    for (const char *p = v->depends_on; (p = strstr(p, k->name)) != NULL; p += len)
+        if ((p == v->depends_on || p[-1] == ' ') && (p[len] == ' ' || p[len] == '\0'))
+            return 1;
+    return 0;
+}
+
 static int write_model_description(const fmu_model *m, int nsources, char **sources)
 {
     char guid[FMU_GUID_SIZE];
@@ -264,23 +280,23 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
         printf("/>\n");
     }
     printf("    </Outputs>\n    <InitialUnknowns>\n");
-    /* In Initialization Mode an output depends on the same inputs as during the run (the
-     * models compute it by the same function); on the parameters too, which are known
-     * (initial = exact) and so not listed. */
+    /* In Initialization Mode the knowns are the inputs and the variables with initial =
+     * exact, here every parameter: an output depends on the parameters (the start state,
+     * the geometry, the gains) and on the inputs it depends on during the run (the models
+     * compute it by the same function); listed by index, in increasing order. */
     for (int i = 0; i < m->nvars; ++i) {
         const fmu_variable *v = &m->vars[i];
         if (v->causality != FMU_OUTPUT)
             continue;
-        const char *deps = v->depends_on ? v->depends_on : "";
+        int n = 0;
         printf("      <Unknown index=\"%d\" dependencies=\"", i + 1);
-        put_dependencies(m, deps, 0);
-        printf("\"");
-        if (deps[0]) {
-            printf(" dependenciesKind=\"");
-            put_dependencies(m, deps, 1);
-            printf("\"");
-        }
-        printf("/>\n");
+        for (int j = 0; j < m->nvars; ++j)
+            if (initial_known_of(m, v, j))
+                printf(n++ ? " %d" : "%d", j + 1);
+        printf("\" dependenciesKind=\"");
+        for (int k = 0; k < n; ++k)
+            printf(k ? " dependent" : "dependent");
+        printf("\"/>\n");
     }
     printf("    </InitialUnknowns>\n  </ModelStructure>\n\n</fmiModelDescription>\n");
     return 0;
