@@ -58,7 +58,8 @@ HEADERS := $(BUILD)/fmi-headers/.stamp $(COMMON_HDR)
 #    on this Linux machine by Zig's clang (`python -m ziglang cc`, the `ziglang` wheel pinned
 #    in pyproject.toml, installed into .venv): linux64 for x86_64 glibc 2.17 (manylinux2014
 #    floor), win64 for x86_64 Windows against the system UCRT (no MinGW runtime DLL),
-#    darwin64 as one universal Mach-O (x86_64 + arm64, joined by tools/macho_fat.py).  All
+#    darwin64 as one universal Mach-O (x86_64 for macOS >= 10.15 + arm64 for macOS >= 11,
+#    joined by tools/macho_fat.py).  All
 #    for the baseline CPU of the architecture (-mcpu=baseline: no build-machine features),
 #    -O2, stripped, without build paths.
 #  * the local `cc` builds in build/: the development copies of the binaries
@@ -72,8 +73,10 @@ export ZIG_GLOBAL_CACHE_DIR ?= $(CURDIR)/build/zig-global-cache
 endif
 ZIG_TARGET_linux64 := -target x86_64-linux-gnu.2.17 -mcpu=baseline -fPIC
 ZIG_TARGET_win64 := -target x86_64-windows-gnu -mcpu=baseline
-ZIG_TARGET_darwin_x86_64 := -target x86_64-macos -mcpu=baseline
-ZIG_TARGET_darwin_arm64 := -target aarch64-macos -mcpu=baseline
+# (macOS: the oldest versions to load on, 10.15 on Intel, 11.0 the first on Apple silicon;
+# Zig's default would be the newest macOS)
+ZIG_TARGET_darwin_x86_64 := -target x86_64-macos.10.15 -mcpu=baseline
+ZIG_TARGET_darwin_arm64 := -target aarch64-macos.11.0 -mcpu=baseline
 PORT_CFLAGS := -std=c11 $(WARN) -O2 -fvisibility=hidden -ffile-prefix-map=$(CURDIR)/= \
 	-Icommon_src -I$(BUILD)/fmi-headers -s
 # A reproducible package: zip time stamps and modelDescription's generationDateAndTime are

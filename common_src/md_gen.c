@@ -414,8 +414,9 @@ static int write_html(const fmu_model *m, const char *fragment)
            "</tr>\n");
     printf("<tr><th>files</th><td><code>binaries/</code>: <code>linux64</code> (x86_64, "
            "glibc 2.17 or newer, libc and libm only), <code>win64</code> (x86_64 Windows 10 "
-           "or newer, system DLLs only), <code>darwin64</code> (macOS, universal x86_64 + "
-           "arm64), each exporting only the <code>fmi2*</code> functions; "
+           "or newer, system DLLs only), <code>darwin64</code> (universal: x86_64 for macOS "
+           "10.15 or newer, arm64 for macOS 11 or newer), each exporting only the "
+           "<code>fmi2*</code> functions; "
            "<code>sources/</code> (the C sources "
            "listed in <code>SourceFiles</code>: rebuild with <code>fmpy compile</code>), "
            "<code>documentation/</code> (this page), <code>model.png</code></td></tr>\n");

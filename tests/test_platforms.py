@@ -6,8 +6,9 @@
   (KERNEL32 and the Universal C runtime, ``objdump -p``); the native check harness,
   cross-built for Windows, runs the closed loop on the DLLs under Wine and agrees with the
   linux64 run to 1e-9 rad, with the same statuses and the same number of logged messages;
-* darwin64: one universal Mach-O (x86_64 and arm64) whose export trie holds exactly the
-  fmi2 functions and which links only libSystem (parsed here; not run: no macOS here);
+* darwin64: one universal Mach-O (x86_64 for macOS >= 10.15, arm64 for macOS >= 11) whose
+  export trie holds the fmi2 functions and which links only libSystem (parsed here; not
+  run: no macOS here);
 * no shipped file carries a path of the build machine.
 """
 
@@ -129,6 +130,9 @@ def test_win64_dll_exports_exactly_fmi2_and_imports_only_system_dlls(fmu, reques
 CPU_TYPES = {0x01000007: "x86_64", 0x0100000C: "arm64"}
 LC_ID_DYLIB, LC_LOAD_DYLIB = 0xD, 0xC
 LC_DYLD_INFO_ONLY, LC_DYLD_EXPORTS_TRIE = 0x80000022, 0x80000033
+LC_BUILD_VERSION = 0x32
+# the oldest macOS each slice must load on (Zig's default target is the newest macOS)
+MACOS_MIN = {"x86_64": (10, 15), "arm64": (11, 0)}
 
 
 def macho_slices(data: bytes) -> dict[str, bytes]:
@@ -169,10 +173,11 @@ def _trie(b: bytes, node: int, prefix: str, out: set[str]) -> None:
         _trie(b, child, prefix + label, out)
 
 
-def macho_dylib_info(thin: bytes) -> tuple[set[str], list[str], str]:
-    """(exported symbols, linked dylibs, install name) of a thin 64-bit Mach-O dylib."""
+def macho_dylib_info(thin: bytes) -> tuple[set[str], list[str], str, tuple[int, int]]:
+    """(exported symbols, linked dylibs, install name, minimum macOS (major, minor)) of a
+    thin 64-bit Mach-O dylib."""
     ncmds = struct.unpack_from("<I", thin, 16)[0]
-    p, exports, linked, ident = 32, set(), [], ""
+    p, exports, linked, ident, minos = 32, set(), [], "", (0, 0)
     for _ in range(ncmds):
         cmd, size = struct.unpack_from("<II", thin, p)
         if cmd in (LC_ID_DYLIB, LC_LOAD_DYLIB):
@@ -188,8 +193,11 @@ def macho_dylib_info(thin: bytes) -> tuple[set[str], list[str], str]:
         elif cmd == LC_DYLD_EXPORTS_TRIE:
             off, n = struct.unpack_from("<II", thin, p + 8)
             _trie(thin[off:off + n], 0, "", exports)
+        elif cmd == LC_BUILD_VERSION:
+            v = struct.unpack_from("<I", thin, p + 12)[0]  # xxxx.yy.zz in nibbles
+            minos = (v >> 16, (v >> 8) & 0xFF)
         p += size
-    return exports, linked, ident
+    return exports, linked, ident, minos
 
 
 @pytest.mark.parametrize("fmu", FMUS)
@@ -198,7 +206,8 @@ def test_darwin64_dylib_is_universal_and_exports_exactly_fmi2(fmu, request):
     slices = macho_slices(_binary(path, "darwin64"))
     assert set(slices) == {"x86_64", "arm64"}
     for arch, thin in slices.items():
-        exports, linked, ident = macho_dylib_info(thin)
+        exports, linked, ident, minos = macho_dylib_info(thin)
+        assert (0, 0) < minos <= MACOS_MIN[arch], (arch, minos)
         # besides the fmi2 functions only the image's own header symbols, which Zig's
         # linker exports (each image has its own: they cannot bind across FMUs)
         extra = exports - {"_" + f for f in FMI2_FUNCTIONS}
