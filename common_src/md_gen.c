@@ -140,10 +140,10 @@ static int derivative_of(const fmu_model *m, int i)
 }
 
 /* Writes the 1-based indices of the names in deps (or, with kinds, one
- * "dependent" per name), with inputs_only only those of inputs; returns how many it wrote,
+ * "dependent" per name); returns how many it wrote,
  * or -1 for an unknown name (not an input, nor a continuous state) or names out of the
  * order of the variable table. */
-static int put_dependencies(const fmu_model *m, const char *deps, int kinds, int inputs_only)
+static int put_dependencies(const fmu_model *m, const char *deps, int kinds)
 {
     const char *p = deps;
     int first = 1, last = -1, n = 0;
@@ -159,14 +159,12 @@ static int put_dependencies(const fmu_model *m, const char *deps, int kinds, int
                 k <= last) /* FMI: ascending indices */
                 return -1;
             last = k;
-            if (!inputs_only || m->vars[k].causality == FMU_INPUT) {
-                if (kinds)
-                    printf(first ? "dependent" : " dependent");
-                else
-                    printf(first ? "%d" : " %d", k + 1);
-                first = 0;
-                ++n;
-            }
+            if (kinds)
+                printf(first ? "dependent" : " dependent");
+            else
+                printf(first ? "%d" : " %d", k + 1);
+            first = 0;
+            ++n;
         }
         p = e;
     }
@@ -211,7 +209,7 @@ static int write_derivatives(const fmu_model *m)
         printf("      <Unknown index=\"%d\"", i + 1);
         if (deps) {
             printf(" dependencies=\"");
-            if (put_dependencies(m, deps, 0, 0) < 0) {
+            if (put_dependencies(m, deps, 0) < 0) {
                 fprintf(stderr, "md_gen: %s depends on an unknown input or state, or out of order, in '%s'\n",
                         m->vars[i].name, deps);
                 return 1;
@@ -219,7 +217,7 @@ static int write_derivatives(const fmu_model *m)
             printf("\"");
             if (deps[0]) {
                 printf(" dependenciesKind=\"");
-                put_dependencies(m, deps, 1, 0);
+                put_dependencies(m, deps, 1);
                 printf("\"");
             }
         }
@@ -235,6 +233,22 @@ static void write_derivative_initial_unknowns(const fmu_model *m)
 {
     for (int k = 0; m->me && k < m->me->n; ++k)
         printf("      <Unknown index=\"%d\"/>\n", m->me->der_vrs[k] + 1);
+}
+
+/* 1 when variable j is a known the output v depends on in Initialization Mode: a
+ * parameter, or one of the inputs v depends on directly. */
+static int initial_known_of(const fmu_model *m, const fmu_variable *v, int j)
+{
+    const fmu_variable *k = &m->vars[j];
+    if (k->causality == FMU_PARAMETER)
+        return 1;
+    if (k->causality != FMU_INPUT || !v->depends_on)
+        return 0;
+    const size_t len = strlen(k->name);
+    for (const char *p = v->depends_on; (p = strstr(p, k->name)) != NULL; p += len)
+        if ((p == v->depends_on || p[-1] == ' ') && (p[len] == ' ' || p[len] == '\0'))
+            return 1;
+    return 0;
 }
 
 static int write_model_description(const fmu_model *m, int nsources, char **sources)
@@ -345,14 +359,14 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
             continue;
         const char *deps = v->depends_on ? v->depends_on : "";
         printf("      <Unknown index=\"%d\" dependencies=\"", i + 1);
-        if (put_dependencies(m, deps, 0, 0) < 0) {
+        if (put_dependencies(m, deps, 0) < 0) {
             fprintf(stderr, "md_gen: %s depends on an unknown input or state, or out of order, in '%s'\n", v->name, deps);
             return 1;
         }
         printf("\"");
         if (deps[0]) {
             printf(" dependenciesKind=\"");
-            put_dependencies(m, deps, 1, 0);
+            put_dependencies(m, deps, 1);
             printf("\"");
         }
         printf("/>\n");
@@ -361,24 +375,24 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
     if (write_derivatives(m) != 0)
         return 1;
     printf("    <InitialUnknowns>\n");
-    /* In Initialization Mode an output depends on the same inputs as during the run (the
-     * models compute it by the same function); on the parameters too, which are known
-     * (initial = exact) and so not listed; the continuous states are unknowns there
-     * themselves (computed from the parameters), so only inputs are listed. */
+    /* In Initialization Mode the knowns are the inputs and the variables with initial =
+     * exact, here every parameter: an output depends on the parameters (the start state,
+     * the geometry, the gains) and on the inputs it depends on during the run (the models
+     * compute it by the same function); listed by index, in increasing order.  The
+     * continuous states are unknowns there themselves (computed from the parameters). */
     for (int i = 0; i < m->nvars; ++i) {
         const fmu_variable *v = &m->vars[i];
         if (v->causality != FMU_OUTPUT)
             continue;
-        const char *deps = v->depends_on ? v->depends_on : "";
+        int n = 0;
         printf("      <Unknown index=\"%d\" dependencies=\"", i + 1);
-        const int n_inputs = put_dependencies(m, deps, 0, 1);
-        printf("\"");
-        if (n_inputs > 0) {
-            printf(" dependenciesKind=\"");
-            put_dependencies(m, deps, 1, 1);
-            printf("\"");
-        }
-        printf("/>\n");
+        for (int j = 0; j < m->nvars; ++j)
+            if (initial_known_of(m, v, j))
+                printf(n++ ? " %d" : "%d", j + 1);
+        printf("\" dependenciesKind=\"");
+        for (int k = 0; k < n; ++k)
+            printf(k ? " dependent" : "dependent");
+        printf("\"/>\n");
     }
     write_derivative_initial_unknowns(m);
     printf("    </InitialUnknowns>\n  </ModelStructure>\n\n</fmiModelDescription>\n");
@@ -503,8 +517,9 @@ static int write_html(const fmu_model *m, const char *fragment)
            "</tr>\n");
     printf("<tr><th>files</th><td><code>binaries/</code>: <code>linux64</code> (x86_64, "
            "glibc 2.17 or newer, libc and libm only), <code>win64</code> (x86_64 Windows 10 "
-           "or newer, system DLLs only), <code>darwin64</code> (macOS, universal x86_64 + "
-           "arm64), each exporting only the <code>fmi2*</code> functions; "
+           "or newer, system DLLs only), <code>darwin64</code> (universal: x86_64 for macOS "
+           "10.15 or newer, arm64 for macOS 11 or newer), each exporting only the "
+           "<code>fmi2*</code> functions; "
            "<code>sources/</code> (the C sources "
            "listed in <code>SourceFiles</code>: rebuild with <code>fmpy compile</code>), "
            "<code>documentation/</code> (this page), <code>model.png</code></td></tr>\n");
