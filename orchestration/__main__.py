@@ -45,11 +45,13 @@ def _samples(path: Path | None):
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .engine import EngineLost
+    from .store import StoreLocked
     from .sweep import SweepInterrupted
 
     try:
         return _main(argv)
-    except SweepInterrupted as e:
+    except (SweepInterrupted, StoreLocked, EngineLost) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
@@ -98,6 +100,10 @@ def _main(argv: list[str] | None = None) -> int:
     sw.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
     sw.add_argument("--controller", type=Path, help="controller parameters (JSON)")
+    sw.add_argument("--lock-wait", type=float, default=600.0, help="seconds to wait for "
+                    "another sweep of the same store before refusing (default 600)")
+    sw.add_argument("--export-only", action="store_true", help="compute nothing: export "
+                    "responses.csv, envelope.csv and the figures from the store")
 
     ds = sub.add_parser("design", help="robust design of section 4.4 from the swept family")
     ds.add_argument("--out", type=Path, default=RESULTS_DIR / "design")
@@ -149,13 +155,42 @@ def _main(argv: list[str] | None = None) -> int:
     lhs.add_argument("--length-tol", type=float, default=0.05, help="lengths")
     lhs.add_argument("--candidates", type=int, default=5, help="best of N by maximin")
 
-    for p in (td, sw, ds, rp, rr):
+    mc = sub.add_parser("montecarlo", help="Monte Carlo over the parameter box of SPEC "
+                        "section 5: lm(w) of N samples against the 12-sample family and "
+                        "w_delta")
+    mc.add_argument("--out", type=Path, help="default: results/montecarlo/<method>-seed<seed>")
+    mc.add_argument("--n", type=int, default=1000, help="samples (default 1000)")
+    mc.add_argument("--method", choices=("lhs", "sobol"), default="lhs",
+                    help="maximin Latin hypercube (default) or scrambled Sobol")
+    mc.add_argument("--seed", type=int, default=0)
+    mc.add_argument("--freqs", type=_floats, default=[2.0, 4.0, 8.0, 16.0],
+                    help="comma-separated [Hz], default 2,4,8,16")
+    mc.add_argument("--inertial-tol", type=float, default=0.10, help="masses and inertias")
+    mc.add_argument("--length-tol", type=float, default=0.05, help="lengths")
+    mc.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
+    mc.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
+    mc.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    for p in (sw, ds, rp, rr, mc):
+        p.add_argument("--engine", choices=("local", "dask"), default="local",
+                       help="local process pool (default) or Dask (a LocalCluster of --jobs "
+                       "workers, or the cluster of --scheduler)")
+        p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: "
+                       "$DASK_SCHEDULER_ADDRESS; implies --engine dask)")
+    for p in (td, sw, ds, rp, rr, mc):
         p.add_argument("--python-loop", action="store_true",
                        help="step with the readable Python loop instead of the native inner "
                        "loop (same results, bit for bit; slower)")
     args = parser.parse_args(argv)
     if getattr(args, "python_loop", False):
         os.environ["FIVEBAR_PYTHON_LOOP"] = "1"  # read by every Master, workers included
+    if hasattr(args, "engine"):
+        from . import sweep
+
+        scheduler = args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+        if args.engine == "dask" or args.scheduler:
+            sweep.set_engine("dask", scheduler)
     if args.scenario == "freeswing":
         from . import freeswing
 
@@ -175,7 +210,8 @@ def _main(argv: list[str] | None = None) -> int:
         out = args.out or RESULTS_DIR / "sweep" / args.config
         points = sweep.run(out, args.config, args.freqs, _samples(args.samples_csv),
                            args.samples, args.step, args.jobs, not args.no_progress,
-                           _controller(args.controller))
+                           _controller(args.controller), lock_wait=args.lock_wait,
+                           export_only=args.export_only)
         failed = sum(1 for p in points if p.error)
         print(f"{len(points) // 2} runs, {failed // 2} failed; wrote {out}/responses.csv, "
               "envelope.csv, bode.png, thd_theta11.md, thd_theta21.md, summary.json")
@@ -206,6 +242,15 @@ def _main(argv: list[str] | None = None) -> int:
         print((args.out / "table.md").read_text())
         print(f"{r['runs']} runs, {r['failed']} failed; wrote {args.out}/table.md, rmse.csv, "
               "improvement.csv, samples.csv, fig11_*.png, fig12_*.png, summary.json")
+    elif args.scenario == "montecarlo":
+        from . import montecarlo
+
+        out = args.out or RESULTS_DIR / "montecarlo" / f"{args.method}-seed{args.seed}"
+        r = montecarlo.run(out, args.n, args.freqs, args.method, args.seed, args.inertial_tol,
+                           args.length_tol, args.step, args.jobs, not args.no_progress)
+        print((out / "table.md").read_text())
+        print(f"{r['runs']} runs, {r['failed']} failed, {r['wall_s']:.0f} s; wrote "
+              f"{out}/table.md, lm_quantiles.csv, samples.csv, montecarlo.png, summary.json")
     elif args.scenario == "samples":
         from . import samples
 

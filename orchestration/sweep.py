@@ -17,22 +17,23 @@ that spans a whole number of samples).
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 import math
 import os
+import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from .engine import ENGINES, EngineLost, Failed, run_batches
 from .master import Master, SimulationError
 from .provenance import write_summary
 from .samples import table4
 from .signals import fundamental_phasor, fundamental_response, periods_for_record, thd
+from .store import RunStore, atomic_write, code_version, run_key
 
 DEFAULT_FREQS = (0.2, 0.5) + tuple(float(f) for f in range(1, 17))
 LAMBDA = 40.0
@@ -68,14 +69,24 @@ class Point:
     error: str = ""
 
 
-def _job(master: Master, sample: int, params: dict, f: float, model_source: int,
-         outer_loop: int, h: float, controller: dict | None = None) -> list[Point]:
-    # At least 10 periods, and at least two blocks of the shortest exact number of periods
-    # (for the settling check below).
+def _record_length(f: float, h: float) -> tuple[int, int, int, int]:
+    """(block, n_periods, k0, n_samples): at least 10 periods and at least two blocks of the
+    shortest exact number of periods (for the settling check), after whole periods of at
+    least 1 s."""
     block_periods, block = periods_for_record(f, h, min_periods=1)
     n_periods, n_samples = periods_for_record(f, h, min_periods=max(10, 2 * block_periods))
     settle = math.ceil(max(1.0, 2.0 / f) * f) / f  # whole periods, at least 1 s
-    k0 = int(round(settle / h))
+    return block, n_periods, int(round(settle / h)), n_samples
+
+
+def _failed_points(sample: int, f: float, h: float, error: str) -> list[Point]:
+    n_periods = _record_length(f, h)[1]
+    return [Point(sample, f, j, *(math.nan,) * 6, n_periods, error) for j in (1, 2)]
+
+
+def _job(master: Master, sample: int, params: dict, f: float, model_source: int,
+         outer_loop: int, h: float, controller: dict | None = None) -> list[Point]:
+    block, n_periods, k0, n_samples = _record_length(f, h)
     t_end = (k0 + n_samples - 1) * h
     ctrl = dict(controller or {}) | {"f_ref": f, "model_source": model_source,
                                      "outer_loop": outer_loop}
@@ -84,7 +95,7 @@ def _job(master: Master, sample: int, params: dict, f: float, model_source: int,
     try:
         r = master.run(t_end, h, params, ctrl, record)
     except SimulationError as e:
-        return [Point(sample, f, j, *(math.nan,) * 6, n_periods, str(e)) for j in (1, 2)]
+        return _failed_points(sample, f, h, str(e))
     # Settling check: the phasor over the first and over the last block.
     points = []
     for j in (1, 2):
@@ -100,122 +111,185 @@ def _job(master: Master, sample: int, params: dict, f: float, model_source: int,
     return points
 
 
-_WORKER: Master | None = None
-
-
-def _worker_init() -> None:
-    global _WORKER  # one master (two FMU instances) per worker process
-    _WORKER = Master()
-
-
-def _worker_job(args) -> list[Point]:
-    return _job(_WORKER, *args)
-
-
 class SweepInterrupted(RuntimeError):
-    """A sweep stopped before its end (a worker died, or Ctrl-C); the finished runs are
-    saved and rerunning the same sweep resumes."""
+    """A sweep stopped before its end (a worker died, the Dask scheduler was lost, or
+    Ctrl-C); the finished runs are in the store and rerunning the same sweep resumes."""
+
+
+#: The engine of sweeps that do not name one (``python -m orchestration ... --engine``
+#: sets it for every sweep of the command, e.g. the design's verification).
+ENGINE: dict = {"engine": "local", "scheduler": None}
+
+
+def set_engine(engine: str = "local", scheduler: str | None = None) -> None:
+    """Make ``engine`` (``local`` or ``dask``) and ``scheduler`` the default of
+    :func:`run_points` and :func:`run` in this process."""
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}: one of {', '.join(ENGINES)}")
+    ENGINE.update(engine=engine, scheduler=scheduler)
 
 
 def _job_key(job: tuple) -> str:
-    """What a run's result depends on: the job and the FMU binaries."""
+    """What a run's result depends on: the job, the FMU binaries and the code version."""
     from .master import fmu_checksum
     from .paths import CONTROLLER_FMU, PLANT_FMU
 
     sample, params, f, ms, loop, h, *rest = job
-    data = [fmu_checksum(PLANT_FMU), fmu_checksum(CONTROLLER_FMU), sample,
-            sorted(params.items()), repr(float(f)), ms, loop, repr(float(h)),
-            sorted((rest[0] or {}).items()) if rest else []]
-    return hashlib.sha256(json.dumps(data, default=repr).encode()).hexdigest()
+    return run_key("sweep", fmu_checksum(PLANT_FMU), fmu_checksum(CONTROLLER_FMU),
+                   code_version(), int(sample), dict(params), float(f), int(ms), int(loop),
+                   float(h), dict((rest[0] if rest else None) or {}))
 
 
-def _run_file(store: Path, job: tuple) -> Path:
-    return store / f"sample{job[0]:02d}_f{float(job[2]):g}Hz.json"
+_FIELDS = {name: f.type for name, f in Point.__dataclass_fields__.items()}
+_INT_FIELDS = ("sample", "joint", "periods")
 
 
-def _load_done(store: Path, job: tuple) -> list[Point] | None:
-    path = _run_file(store, job)
-    if not path.exists():
-        return None
+def _encode(points: list[Point]) -> str:
+    return json.dumps([asdict(p) for p in points])
+
+
+def _decode(job: tuple, payload: str) -> list[Point] | None:
+    """The points of a stored row, or None unless they are exactly two points of the job
+    (sample, frequency, joints 1 and 2) with every field of :class:`Point` and no other."""
     try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None  # a partial write: recompute
-    if data.get("key") != _job_key(job):
-        return None  # another configuration, parameter set or FMU build
-    return [Point(**p) for p in data["points"]]
+        data = json.loads(payload)
+    except ValueError:
+        return None
+    if not isinstance(data, list) or len(data) != 2:
+        return None
+    points = []
+    for joint, d in zip((1, 2), data, strict=True):
+        if not isinstance(d, dict) or set(d) != set(_FIELDS):
+            return None
+        if any(type(d[k]) is not int for k in _INT_FIELDS) or not isinstance(d["error"], str):
+            return None
+        if any(type(d[k]) is not float for k in _FIELDS if k not in _INT_FIELDS + ("error",)):
+            return None
+        if d["sample"] != job[0] or d["f"] != float(job[2]) or d["joint"] != joint:
+            return None
+        points.append(Point(**d))
+    return points
 
 
-def _save(store: Path, job: tuple, points: list[Point]) -> None:
-    path = _run_file(store, job)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"key": _job_key(job), "points": [asdict(p) for p in points]}))
-    os.replace(tmp, path)  # atomic: a run file is either whole or absent
+def _store_path(store: Path) -> Path:
+    store = Path(store)
+    return store / "runs.sqlite" if store.is_dir() or not store.suffix else store
 
 
 def run_points(jobs: list[tuple], workers: int = 1, progress: bool = True,
-               store: Path | None = None) -> list[Point]:
-    """Run (sample, params, f, model_source, outer_loop, h[, controller parameters]) jobs
-    serially or in a pool.
+               store: Path | None = None, engine: str | None = None,
+               scheduler: str | None = None, lock_wait: float = 600.0,
+               batch: int | None = None, compute: bool = True) -> list[Point]:
+    """Run (sample, params, f, model_source, outer_loop, h[, controller parameters]) jobs.
 
-    The order of the results is the order of the jobs, whatever the number of workers, and
-    each run starts from a reset instance: a pool gives the serial results bit for bit.
+    ``engine``: ``local`` (serially with ``workers`` = 1, else a process pool) or ``dask``
+    (``scheduler``, ``$DASK_SCHEDULER_ADDRESS`` or a LocalCluster of ``workers``
+    processes); default :data:`ENGINE`.  The order of the results is the order of the jobs,
+    whatever the engine, the number of workers or the order of completion, and each run
+    starts from a reset instance: the results are the serial ones bit for bit.  A run that
+    raises is kept as failed (its points NaN, with the error), not retried.
 
-    With ``store``, every finished run is saved there at once (one file per run, written
-    atomically), runs already saved for the same job and FMU binaries are not run again,
-    and a worker that dies or a Ctrl-C stops the sweep with :class:`SweepInterrupted` (or
-    KeyboardInterrupt) with the finished runs kept: rerunning resumes."""
-    from concurrent.futures import as_completed
-    from concurrent.futures.process import BrokenProcessPool
-
+    ``store``: the SQLite store (``runs.sqlite``, or a directory to hold it), see
+    :mod:`orchestration.store`: runs already stored under the same key (job, FMU checksums,
+    code version) with a valid checksum and content are not run again, every finished batch
+    is saved in one transaction, and a dead worker process, a lost scheduler or a Ctrl-C
+    stops the sweep with :class:`SweepInterrupted` (or KeyboardInterrupt) with the finished
+    runs kept: rerunning resumes.  The points returned are then read back from the store.
+    ``compute=False``: only read the store (:class:`SweepInterrupted` if a run is missing)."""
     from tqdm import tqdm
 
+    engine = engine or ENGINE["engine"]
+    scheduler = scheduler or ENGINE["scheduler"]
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}: one of {', '.join(ENGINES)}")
     results: list[list[Point] | None] = [None] * len(jobs)
-    if store is not None:
-        store.mkdir(parents=True, exist_ok=True)
-        for i, job in enumerate(jobs):
-            results[i] = _load_done(store, job)
+    if store is None:
+        return _compute(jobs, results, None, None, workers, progress, engine, scheduler,
+                        batch, tqdm)
+    path = _store_path(store)
+    old = path.parent / "runs"
+    if old.is_dir() and any(old.glob("*.json")):
+        print(f"note: {old}/ (one JSON file per run, from earlier versions) is not read: its "
+              "runs were keyed without the code version; they are recomputed into "
+              f"{path.name}. Delete {old}/ at will.", file=sys.stderr)
+    with RunStore(path, lock_wait=lock_wait, quiet=not progress) as db:
+        keys = [_job_key(job) for job in jobs]
+        _load(db, jobs, keys, results)
+        bad = db.rejected + sum(1 for r in results if r is False)
+        results = [None if r is False else r for r in results]
+        done_before = sum(r is not None for r in results)
+        if done_before:
+            print(f"resuming: {done_before} of {len(jobs)} runs already done in {path}")
+        if bad:
+            print(f"store: {bad} stored runs did not match their key, checksum or content: "
+                  "recomputing them", file=sys.stderr)
+        if not compute and done_before < len(jobs):
+            raise SweepInterrupted(f"{len(jobs) - done_before} of {len(jobs)} runs are not "
+                                   f"in {path}: run the sweep (without --export-only)")
+        _compute(jobs, results, db, keys, workers, progress, engine, scheduler, batch, tqdm)
+        results = [None] * len(jobs)
+        _load(db, jobs, keys, results)  # the exports come from the store
+    missing = [i for i, r in enumerate(results) if not r]
+    if missing:  # only if the store was changed under the lock by another writer
+        raise SweepInterrupted(f"{len(missing)} runs are missing from {path} after the sweep")
+    return [p for points in results for p in points]
+
+
+def _load(db: RunStore, jobs: list[tuple], keys: list[str], results: list) -> None:
+    """Fill ``results`` from the store: points, or False for a row that was found but is
+    not usable (recomputed)."""
+    found = db.load(keys)
+    for i, job in enumerate(jobs):
+        if keys[i] in found:
+            results[i] = _decode(job, found[keys[i]][0]) or False
+
+
+def _compute(jobs, results, db, keys, workers, progress, engine, scheduler, batch, tqdm):
     todo = [i for i, r in enumerate(results) if r is None]
     done_before = len(jobs) - len(todo)
-    if done_before:
-        print(f"resuming: {done_before} of {len(jobs)} runs already done in {store}")
     bar = tqdm(total=len(jobs), initial=done_before, unit="run", disable=not progress,
                smoothing=0.1)
-
-    def finish(i: int, points: list[Point]) -> None:
-        results[i] = points
-        if store is not None:
-            _save(store, jobs[i], points)
-        bar.update()
+    where = f" in {db.path}" if db is not None else ""
 
     def saved() -> str:
         n = sum(r is not None for r in results)
-        return f"{n} of {len(jobs)} runs are saved" + (f" in {store}" if store else "")
+        return f"{n} of {len(jobs)} runs are saved{where}"
 
+    from .paths import CONTROLLER_FMU, PLANT_FMU
+
+    gen = run_batches(_job, jobs, todo, (PLANT_FMU, CONTROLLER_FMU), engine, workers,
+                      scheduler, batch)
     try:
-        if workers <= 1 or len(todo) <= 1:
-            master = Master()
-            for i in todo:
-                finish(i, _job(master, *jobs[i]))
-            master.close()
-        else:
-            with ProcessPoolExecutor(max_workers=workers, initializer=_worker_init) as pool:
-                futures = {pool.submit(_worker_job, jobs[i]): i for i in todo}
-                try:
-                    for fut in as_completed(futures):
-                        finish(futures[fut], fut.result())
-                except BaseException:
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    raise
-    except BrokenProcessPool as e:
-        raise SweepInterrupted(f"a worker process died (killed?); {saved()}; run the same "
-                               "sweep again to compute the rest") from e
+        for finished in gen:
+            rows = []
+            for i, out in finished:
+                if isinstance(out, Failed):
+                    job = jobs[i]
+                    out = _failed_points(job[0], float(job[2]), job[5], out.error)
+                results[i] = out
+                if db is not None:
+                    rows.append((keys[i], _job_repr(jobs[i]), _encode(out), out[0].error))
+            if rows:
+                db.save(rows)  # one transaction per finished batch
+            bar.update(len(finished))
+    except EngineLost as e:
+        bar.close()
+        raise SweepInterrupted(f"{e}; {saved()}; run the same sweep again to compute the "
+                               "rest") from e
     except KeyboardInterrupt:
         bar.close()
         print(f"\ninterrupted: {saved()}; run the same sweep again to resume")
         raise
+    finally:
+        gen.close()
     bar.close()
     return [p for points in results for p in points]
+
+
+def _job_repr(job: tuple) -> dict:
+    sample, params, f, ms, loop, h, *rest = job
+    return {"sample": sample, "params": params, "f": f, "model_source": ms, "outer_loop": loop,
+            "h": h, "controller": (rest[0] if rest else None) or {}}
 
 
 def nominal_response(config: str, freqs: np.ndarray) -> np.ndarray:
@@ -279,7 +353,17 @@ def plot_bode(points: list[Point], config: str, path: Path, model=None) -> None:
     ax[0, 0].legend(fontsize=8, loc="lower left")
     fig.suptitle(CONFIGS[config]["title"])
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
+
+
+def save_figure(fig, path: Path) -> None:
+    """Save a matplotlib figure atomically (a temporary name, then renamed) and close it."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}{path.suffix}")
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
     plt.close(fig)
 
 
@@ -335,12 +419,12 @@ def plot_thd_comparison(open_loop: list[Point], closed: list[Point], path: Path)
     ax.grid(True, lw=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def write_points(points: list[Point], path: Path) -> None:
-    with open(path, "w", newline="") as fh:
+    """``responses.csv``: one row per point, floats by repr (written atomically)."""
+    with atomic_write(path, newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(Point.__dataclass_fields__))
         writer.writeheader()
         for p in points:
@@ -359,12 +443,17 @@ def read_points(path: Path) -> list[Point]:
 def run(out: Path, config: str = "fl_feedforward", freqs=DEFAULT_FREQS,
         samples: list[dict] | None = None, sample_ids: list[int] | None = None,
         h: float = 1e-3, workers: int | None = None, progress: bool = True,
-        controller: dict | None = None, model=None) -> list[Point]:
-    """Sweep one configuration; write responses, envelope, Bode figure, THD tables.
+        controller: dict | None = None, model=None, engine: str | None = None,
+        scheduler: str | None = None, lock_wait: float = 600.0,
+        export_only: bool = False) -> list[Point]:
+    """Sweep one configuration into ``out/runs.sqlite``; export from it responses,
+    envelope, Bode figure, THD tables.
 
     ``controller``: extra controller parameters (e.g. K.b, K.a of a designed K);
     ``model``: the design model drawn in the Bode figure (default :func:`nominal_response`
-    of the configuration), a callable of s."""
+    of the configuration), a callable of s; ``engine``, ``scheduler``: see
+    :func:`run_points`; ``export_only``: compute nothing, export what the store holds (an
+    error if a run is missing)."""
     if config not in CONFIGS:
         raise ValueError(f"unknown configuration {config!r}: one of {', '.join(CONFIGS)}")
     cfg = CONFIGS[config]
@@ -375,25 +464,27 @@ def run(out: Path, config: str = "fl_feedforward", freqs=DEFAULT_FREQS,
     jobs = [(s, dict(samples[s]), float(f), cfg["model_source"], cfg["outer_loop"], h,
              controller) for s in sample_ids for f in freqs]
     t0 = time.perf_counter()
-    points = run_points(jobs, workers, progress, store=out / "runs")
+    points = run_points(jobs, workers, progress, store=out / "runs.sqlite", engine=engine,
+                        scheduler=scheduler, lock_wait=lock_wait, compute=not export_only)
     wall = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     write_points(points, out / "responses.csv")
     env = envelope(points)
-    with open(out / "envelope.csv", "w", newline="") as fh:
+    with atomic_write(out / "envelope.csv", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["joint", "f", "mag_db_min", "mag_db_max", "phase_deg_min", "phase_deg_max"])
         for (joint, f), e in sorted(env.items()):
             w.writerow([joint, f, *e])
     plot_bode(points, config, out / "bode.png", model)
     for joint in (1, 2):
-        (out / f"thd_theta{joint}1.md").write_text(thd_table(points, config, joint))
+        with atomic_write(out / f"thd_theta{joint}1.md") as fh:
+            fh.write(thd_table(points, config, joint))
     other = {"fl_feedforward": "closed_loop", "closed_loop": "fl_feedforward"}.get(config)
     if other and (out.parent / other / "responses.csv").exists():
         mine, theirs = points, read_points(out.parent / other / "responses.csv")
         ol, cl = (mine, theirs) if config == "fl_feedforward" else (theirs, mine)
         plot_thd_comparison(ol, cl, out.parent / "thd_comparison.png")
-    with open(out / "failed.csv", "w", newline="") as fh:
+    with atomic_write(out / "failed.csv", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["sample", "f", "error"])
         for p in points:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import os
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -35,9 +36,9 @@ def test_a_failing_run_is_listed_and_the_others_finish(tmp_path):
 def test_rerun_computes_only_what_is_missing(tmp_path, monkeypatch):
     kw = dict(freqs=FREQS, sample_ids=[0, 11], workers=1, progress=False)
     first = sweep.run(tmp_path, "fl_feedforward", **kw)
-    runs = sorted((tmp_path / "runs").glob("*.json"))
-    assert len(runs) == 6
-    runs[2].unlink()
+    assert _stored(tmp_path) == 6
+    with sqlite3.connect(tmp_path / "runs.sqlite") as db:
+        db.execute("DELETE FROM runs WHERE rowid = (SELECT rowid FROM runs LIMIT 1 OFFSET 2)")
     calls = []
     original = sweep._job
 
@@ -63,9 +64,21 @@ def _start_sweep(out: Path, samples_csv: Path) -> subprocess.Popen:
                             text=True, start_new_session=True)
 
 
+def _stored(out: Path) -> int:
+    """Rows in the sweep's store (0 while it does not exist yet)."""
+    path = out / "runs.sqlite"
+    if not path.exists():
+        return 0
+    try:
+        with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=10) as db:
+            return db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    except sqlite3.OperationalError:  # the table is being created
+        return 0
+
+
 def _wait_for_runs(out: Path, n: int, proc: subprocess.Popen, timeout: float = 120) -> None:
     t0 = time.time()
-    while len(list((out / "runs").glob("*.json"))) < n:
+    while _stored(out) < n:
         assert proc.poll() is None, proc.communicate()
         assert time.time() - t0 < timeout, "the sweep made no progress"
         time.sleep(0.05)
@@ -94,12 +107,12 @@ def test_an_interrupted_sweep_keeps_its_runs_and_resumes(tmp_path, fault):
     assert proc.returncode != 0
     assert ("a worker process died" in err) if fault == "kill-worker" else \
         (proc.returncode == 130)
-    saved = list((out / "runs").glob("*.json"))
-    assert 3 <= len(saved) < 21
+    saved = _stored(out)
+    assert 3 <= saved < 21
     # Rerun: only the missing runs are computed, and the sweep completes.
     proc = _start_sweep(out, samples_csv)
     stdout, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
-    assert f"resuming: {len(saved)} of 21 runs already done" in stdout
-    assert len(list((out / "runs").glob("*.json"))) == 21
+    assert f"resuming: {saved} of 21 runs already done" in stdout
+    assert _stored(out) == 21
     assert len(list(csv.DictReader(open(out / "responses.csv")))) == 42

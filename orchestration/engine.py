@@ -1,0 +1,270 @@
+"""Where the runs of a sweep are computed: in this process, on a local process pool, or on
+a Dask cluster.
+
+Every engine runs the same job function ``fn(master, *job)`` on a :class:`~.master.Master`
+that lives as long as its worker process (its FMU instances are reused with ``fmi2Reset``),
+and every run starts from a reset instance: the results do not depend on the engine, the
+number of workers or the order in which the runs finish (tested bit for bit).
+
+* ``local`` (default): one process (``workers=1``) or a ``ProcessPoolExecutor`` of
+  ``workers`` processes, each loading the FMUs from their paths.
+* ``dask``: the scheduler at ``scheduler`` (or ``$DASK_SCHEDULER_ADDRESS``), else a
+  ``LocalCluster`` of ``workers`` processes with one thread each on 127.0.0.1.  The FMU
+  files travel to the workers as bytes (sent once per worker, ``Client.scatter``); each
+  worker writes them into its own directory under their SHA-256, checks the checksum,
+  and keeps one master per FMU pair: a worker on another machine needs only this Python
+  package (and, for speed, ``build/libfivebar_cosim.so``; without it the worker steps with
+  the Python loop, same results).
+
+Tasks are batches of runs, and the batches stream back to the caller as they finish
+(:func:`run_batches` is a generator).  A run that raises is returned as :class:`Failed`
+with its error, not retried; a batch whose worker dies is recomputed by Dask on another
+worker (a batch that kills ``distributed.scheduler.allowed-failures`` workers is returned
+as failed); a lost scheduler or a dead pool process raises :class:`EngineLost`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from .master import Master
+
+ENGINES = ("local", "dask")
+
+
+@dataclass(frozen=True)
+class Failed:
+    """A run whose job function raised (on any engine); ``error`` says what."""
+
+    error: str
+
+
+class EngineLost(RuntimeError):
+    """The engine went away (a pool process died, the Dask scheduler was lost)."""
+
+
+def default_batch(n_runs: int, workers: int) -> int:
+    """Runs per task: about four tasks per worker, at most 32 runs each."""
+    return max(1, min(32, n_runs // max(1, 4 * workers)))
+
+
+def _run_each(master: Master, fn: Callable, jobs: Sequence[tuple]) -> list:
+    out = []
+    for job in jobs:
+        try:
+            out.append(fn(master, *job))
+        except Exception as e:  # noqa: BLE001 (recorded as the run's error)
+            out.append(Failed(f"{type(e).__name__}: {e}"))
+    return out
+
+
+# -- local process pool ------------------------------------------------------------------
+_POOL_MASTER: Master | None = None
+
+
+def _pool_init(plant: str, controller: str) -> None:
+    global _POOL_MASTER  # one master (two FMU instances) per worker process
+    _POOL_MASTER = Master(Path(plant), Path(controller))
+
+
+def _pool_batch(fn: Callable, jobs: Sequence[tuple]) -> list:
+    return _run_each(_POOL_MASTER, fn, jobs)
+
+
+# -- Dask workers ------------------------------------------------------------------------
+_DASK_MASTERS: dict[tuple, Master] = {}
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _worker_dir() -> Path:
+    try:
+        from distributed import get_worker
+
+        return Path(get_worker().local_directory)
+    except (ImportError, ValueError):
+        return Path(tempfile.gettempdir()) / f"fivebar-fmu-cache-{os.getuid()}"
+
+
+def worker_fmu(name: str, sha256: str, data: bytes) -> Path:
+    """The FMU ``name`` with checksum ``sha256`` in this worker's cache, written from
+    ``data`` once (checked against the checksum first)."""
+    path = _worker_dir() / "fmus" / sha256 / name
+    if not path.exists():
+        if _sha256(data) != sha256:
+            raise ValueError(f"{name}: the bytes received do not have SHA-256 {sha256}")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{name}.{os.getpid()}.tmp")
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    return path
+
+
+def _dask_batch(fn: Callable, plant: tuple[str, str], plant_data: bytes,
+                controller: tuple[str, str], controller_data: bytes,
+                python_loop: bool, jobs: Sequence[tuple]) -> list:
+    key = (plant[1], controller[1], python_loop)
+    master = _DASK_MASTERS.get(key)
+    if master is None:
+        master = Master(worker_fmu(*plant, plant_data), worker_fmu(*controller, controller_data),
+                        fast=not python_loop)
+        _DASK_MASTERS[key] = master
+    return _run_each(master, fn, jobs)
+
+
+def dask_client(workers: int, scheduler: str | None = None, dashboard: bool = True,
+                quiet: bool = False):
+    """A ``distributed.Client``: to ``scheduler`` (or ``$DASK_SCHEDULER_ADDRESS``), else to
+    a new ``LocalCluster`` (``workers`` processes, one thread each, on 127.0.0.1) that the
+    client closes with it.  Prints the scheduler and the dashboard address."""
+    from distributed import Client, LocalCluster
+
+    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    if address:
+        try:
+            client = Client(address, timeout="20s")
+        except (OSError, TimeoutError) as e:
+            raise EngineLost(f"cannot reach the Dask scheduler at {address}: {e}") from e
+    else:
+        cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
+                               host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0" if dashboard else None)
+        client = Client(cluster)
+        client._fivebar_cluster = cluster  # closed with the client, see close_client
+    if not quiet:
+        n = len(client.scheduler_info(n_workers=-1)["workers"])
+        link = client.dashboard_link if dashboard or address else "off"
+        print(f"dask: scheduler {client.scheduler.address}, {n} workers, dashboard {link}",
+              file=sys.stderr)
+    return client
+
+
+def close_client(client) -> None:
+    cluster = getattr(client, "_fivebar_cluster", None)
+    try:
+        client.close(timeout=10)
+    except Exception:  # noqa: BLE001 (closing after a lost scheduler)
+        pass
+    if cluster is not None:
+        cluster.close(timeout=20)
+
+
+def _lost_types() -> tuple[type, ...]:
+    from concurrent.futures import CancelledError
+
+    from distributed.comm.core import CommClosedError
+
+    return (CancelledError, CommClosedError, OSError, TimeoutError)
+
+
+def _dask_batches(client, fn, jobs, todo, fmus, batch) -> Iterator[list[tuple[int, object]]]:
+    from distributed import as_completed
+    from distributed.scheduler import KilledWorker
+
+    address = client.scheduler.address
+    metas, blobs = [], []
+    for path in fmus:
+        data = Path(path).read_bytes()
+        metas.append((Path(path).name, _sha256(data)))
+        blobs.append(data)
+    lost = _lost_types()
+    try:
+        data_futs = client.scatter(blobs, hash=True)
+        python_loop = os.environ.get("FIVEBAR_PYTHON_LOOP", "") == "1"
+        token = _sha256(os.urandom(16))[:12]
+        futures = {}
+        for b in range(0, len(todo), batch):
+            idx = todo[b:b + batch]
+            fut = client.submit(_dask_batch, fn, metas[0], data_futs[0], metas[1],
+                                data_futs[1], python_loop, [jobs[i] for i in idx],
+                                key=f"fivebar-runs-{token}-{b // batch}", pure=False)
+            futures[fut] = idx
+        for fut in as_completed(futures):
+            idx = futures.pop(fut)
+            try:
+                out = fut.result()
+            except KilledWorker as e:
+                out = [Failed(f"the Dask workers running it died repeatedly: {e}")] * len(idx)
+            except lost as e:
+                raise EngineLost(f"lost the Dask scheduler at {address} ({type(e).__name__}: "
+                                 f"{e})") from e
+            except Exception as e:  # noqa: BLE001 (a failed task: its runs are failed)
+                out = [Failed(f"{type(e).__name__}: {e}")] * len(idx)
+            fut.release()
+            yield list(zip(idx, out, strict=True))
+    except lost as e:
+        raise EngineLost(f"lost the Dask scheduler at {address} ({type(e).__name__}: {e})") \
+            from e
+
+
+def run_batches(fn: Callable, jobs: Sequence[tuple], todo: Sequence[int],
+                fmus: tuple[Path, Path], engine: str = "local", workers: int = 1,
+                scheduler: str | None = None, batch: int | None = None,
+                client=None) -> Iterator[list[tuple[int, object]]]:
+    """Run ``fn(master, *jobs[i])`` for every i of ``todo``; yield lists of ``(i, result)``
+    (a result is :class:`Failed` if ``fn`` raised) as the batches finish.
+
+    ``engine``: ``local`` (``workers`` processes; 1: this process) or ``dask`` (the
+    scheduler at ``scheduler``/``$DASK_SCHEDULER_ADDRESS``, else a LocalCluster of
+    ``workers`` processes; or an existing ``client``).  ``batch``: runs per task (default
+    :func:`default_batch`)."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}: one of {', '.join(ENGINES)}")
+    todo = list(todo)
+    if not todo:
+        return
+    if engine == "dask":
+        own = client is None
+        client = client or dask_client(workers, scheduler)
+        try:
+            n_workers = max(1, len(client.scheduler_info(n_workers=-1)["workers"]))
+            yield from _dask_batches(client, fn, jobs, todo, fmus,
+                                     batch or default_batch(len(todo), n_workers))
+        finally:
+            if own:
+                close_client(client)
+        return
+    if workers <= 1 or len(todo) <= 1:
+        master = Master(*fmus)
+        try:
+            for i in todo:
+                yield [(i, _run_each(master, fn, [jobs[i]])[0])]
+        finally:
+            master.close()
+        return
+    batch = batch or default_batch(len(todo), workers)
+    with ProcessPoolExecutor(max_workers=workers, initializer=_pool_init,
+                             initargs=tuple(str(f) for f in fmus)) as pool:
+        futures = {pool.submit(_pool_batch, fn, [jobs[i] for i in todo[b:b + batch]]):
+                   todo[b:b + batch] for b in range(0, len(todo), batch)}
+        try:
+            for fut in as_completed(futures):
+                idx = futures[fut]
+                try:
+                    out = fut.result()
+                except BrokenProcessPool as e:
+                    raise EngineLost("a worker process died (killed?)") from e
+                yield list(zip(idx, out, strict=True))
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
+def n_cores() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
+        (os.cpu_count() or 1)
+
+
+__all__ = ["ENGINES", "EngineLost", "Failed", "close_client", "dask_client", "default_batch",
+           "n_cores", "run_batches", "worker_fmu"]

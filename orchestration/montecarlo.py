@@ -1,0 +1,249 @@
+"""``make montecarlo``: how far the 12-sample family of Table 4 speaks for the whole box.
+
+N samples of the nine uncertain parameters over the box of SPEC section 5 (+/-10 % on
+masses and inertias, +/-5 % on lengths by default), drawn as a maximin Latin hypercube
+(:func:`orchestration.samples.latin_hypercube`) or a scrambled Sobol sequence
+(``scipy.stats.qmc.Sobol``), each swept at the chosen frequencies with FL alone
+(``fl_feedforward``: the plant family of the design) and with the robust loop
+(``closed_loop``).
+
+Against them, the design's own reference: the 12-sample family (Table 4, samples 1-12) on
+the sweep grid and at the chosen frequencies, its centric plant G (relative minimax, 2 poles),
+its worst-case uncertainty lm(w) (eq. 3.15) and the bound w_delta (1st order, capped at 1
+above the band): the defaults of ``make design``.  For every Monte Carlo sample s,
+``l_s(w) = max over both joints |G_s(jw) - G(jw)| / |G(jw)|``; per frequency the
+quantiles of l_s, the fraction of samples above w_delta and above the 12-sample lm, and the
+worst sample; for the closed loop, the quantiles of |T_s| against the 12-sample envelope.
+
+All runs (family and Monte Carlo) go through the sweep's engine and store
+(``results/montecarlo/<method>-seed<seed>/runs.sqlite``): rerunning with a larger N
+computes only the new samples (Sobol: the first N points are those of any larger N; a
+Latin hypercube of another N is another design).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from . import sweep
+from .engine import n_cores
+from .fitting import fit_centric_plant, fit_uncertainty_weight, worst_case_uncertainty
+from .provenance import write_summary
+from .samples import NOMINAL, PARAMETERS, latin_hypercube, table4, tolerances
+from .store import atomic_write
+
+METHODS = ("lhs", "sobol")
+QUANTILES = (0.5, 0.9, 0.99)
+FL, CL = "fl_feedforward", "closed_loop"
+
+
+def draw(n: int, method: str = "lhs", seed: int = 0, inertial_tol: float = 0.10,
+         length_tol: float = 0.05) -> list[dict[str, float]]:
+    """``n`` parameter sets over ``nominal (1 +/- tol)``: maximin LHS (best of 5) or
+    scrambled Sobol (its first ``n`` points, seeded)."""
+    if n < 1:
+        raise ValueError(f"need n >= 1 samples, got {n}")
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}: one of {', '.join(METHODS)}")
+    tol = tolerances(inertial_tol, length_tol)
+    if method == "lhs":
+        u = latin_hypercube(n, seed=seed, candidates=5, dims=len(PARAMETERS))
+    else:
+        from scipy.stats import qmc
+
+        with warnings.catch_warnings():  # n need not be a power of 2 here
+            warnings.simplefilter("ignore", UserWarning)
+            u = qmc.Sobol(d=len(PARAMETERS), scramble=True, seed=seed).random(n)
+    nom = np.array([NOMINAL[p] for p in PARAMETERS])
+    t = np.array([tol[p] for p in PARAMETERS])
+    values = nom * (1.0 - t) + u * (2.0 * t * nom)
+    return [{p: float(v) for p, v in zip(PARAMETERS, row, strict=True)} for row in values]
+
+
+def _jobs(samples, ids, freqs, config, h):
+    cfg = sweep.CONFIGS[config]
+    return [(s, dict(samples[k]), float(f), cfg["model_source"], cfg["outer_loop"], h, None)
+            for k, s in enumerate(ids) for f in freqs]
+
+
+def _responses(points, freqs, ids) -> np.ndarray:
+    """[sample, joint, freq] complex responses (NaN for a failed run)."""
+    index = {s: k for k, s in enumerate(ids)}
+    fpos = {float(f): k for k, f in enumerate(freqs)}
+    out = np.full((len(ids), 2, len(freqs)), np.nan + 0j)
+    for p in points:
+        if not p.error:
+            out[index[p.sample], p.joint - 1, fpos[p.f]] = complex(p.re, p.im)
+    return out
+
+
+def family_reference(fam_points, fam_freqs):
+    """(G, lm, w_delta) of the 12-sample family, as ``make design`` fits them."""
+    ids = sorted({p.sample for p in fam_points if p.sample >= 1})
+    resp = _responses([p for p in fam_points if p.sample >= 1], fam_freqs, ids)
+    members = resp.reshape(-1, len(fam_freqs))
+    members = members[~np.isnan(members).any(axis=1)]
+    G = fit_centric_plant(fam_freqs, members, order=2, method="relative-minimax")
+    lm = worst_case_uncertainty(fam_freqs, members, G)
+    wdelta, _ = fit_uncertainty_weight(fam_freqs, lm, order=1, hf_gain_max=1.0)
+    return G, lm, wdelta
+
+
+def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lhs",
+        seed: int = 0, inertial_tol: float = 0.10, length_tol: float = 0.05,
+        h: float = 1e-3, workers: int | None = None, progress: bool = True,
+        engine: str | None = None, scheduler: str | None = None,
+        family_freqs=sweep.DEFAULT_FREQS) -> dict:
+    """The Monte Carlo; writes samples.csv, responses.csv (Monte Carlo),
+    responses_family.csv, lm_quantiles.csv, table.md, montecarlo.png and summary.json.
+
+    ``family_freqs``: the grid on which G and w_delta are fitted to the 12-sample family
+    (default the sweep's, as ``make design``; the chosen frequencies are added)."""
+    freqs = sorted(float(f) for f in freqs)
+    if not freqs or any(not (f > 0 and math.isfinite(f)) for f in freqs):
+        raise ValueError(f"need positive finite frequencies, got {freqs}")
+    workers = workers or n_cores()
+    samples = draw(n, method, seed, inertial_tol, length_tol)
+    ids = list(range(1, n + 1))
+    t4 = table4()
+    fam_freqs = sorted({float(f) for f in family_freqs} | set(freqs))
+    fam_ids = list(range(len(t4)))
+    jobs_fam = _jobs(t4, fam_ids, fam_freqs, FL, h)
+    jobs_fam_cl = _jobs(t4, fam_ids[1:], freqs, CL, h)
+    jobs_fl = _jobs(samples, ids, freqs, FL, h)
+    jobs_cl = _jobs(samples, ids, freqs, CL, h)
+    jobs = jobs_fam + jobs_fam_cl + jobs_fl + jobs_cl
+    t0 = time.perf_counter()
+    points = sweep.run_points(jobs, workers, progress, store=Path(out) / "runs.sqlite",
+                              engine=engine, scheduler=scheduler)
+    wall = time.perf_counter() - t0
+    cuts = np.cumsum([0, len(jobs_fam), len(jobs_fam_cl), len(jobs_fl), len(jobs_cl)]) * 2
+    fam, fam_cl, mc_fl, mc_cl = (points[a:b] for a, b in zip(cuts[:-1], cuts[1:], strict=True))
+
+    G, lm12_grid, wdelta = family_reference(fam, np.array(fam_freqs))
+    at = [fam_freqs.index(f) for f in freqs]
+    lm12 = lm12_grid[at]
+    wd = np.abs(wdelta.freqresp(freqs))
+    g = G.freqresp(freqs)
+    resp = _responses(mc_fl, freqs, ids)  # [sample, joint, freq]
+    l_s = np.max(np.abs(resp - g[None, None, :]) / np.abs(g)[None, None, :], axis=1)
+    ok = ~np.isnan(l_s).any(axis=1)
+    T = np.abs(_responses(mc_cl, freqs, ids))
+    T_fam = np.abs(_responses(fam_cl, freqs, fam_ids[1:]))
+    rows = []
+    for k, f in enumerate(freqs):
+        lk = l_s[ok, k]
+        worst = int(np.nanargmax(np.where(ok, l_s[:, k], -np.inf)))
+        tk = 20 * np.log10(T[:, :, k][~np.isnan(T[:, :, k])])
+        tf = 20 * np.log10(T_fam[:, :, k][~np.isnan(T_fam[:, :, k])])
+        rows.append({
+            "f": f, "samples": int(lk.size),
+            **{f"lm_q{round(q * 100)}": float(np.quantile(lk, q)) for q in QUANTILES},
+            "lm_max": float(lk.max()), "worst_sample": ids[worst],
+            "lm_12": float(lm12[k]), "w_delta": float(wd[k]),
+            "frac_above_w_delta": float(np.mean(lk > wd[k])),
+            "frac_above_lm_12": float(np.mean(lk > lm12[k])),
+            "T_db_q1": float(np.quantile(tk, 0.01)), "T_db_q99": float(np.quantile(tk, 0.99)),
+            "T_db_min": float(tk.min()), "T_db_max": float(tk.max()),
+            "T_db_12_min": float(tf.min()), "T_db_12_max": float(tf.max()),
+            "frac_T_outside_12": float(np.mean((tk < tf.min()) | (tk > tf.max()))),
+        })
+    out = Path(out)
+    _write_csv(out / "lm_quantiles.csv", rows)
+    _write_csv(out / "samples.csv", [{"sample": i, **s} for i, s in zip(ids, samples,
+                                                                         strict=True)])
+    sweep.write_points(mc_fl + mc_cl, out / "responses.csv")
+    sweep.write_points(fam + fam_cl, out / "responses_family.csv")
+    worst_all = int(np.nanargmax(np.where(ok, np.max(l_s / wd[None, :], axis=1), -np.inf)))
+    _plot(out / "montecarlo.png", freqs, l_s[ok], lm12_grid, fam_freqs, wdelta, T, T_fam, n,
+          method)
+    failed = sum(1 for p in points if p.error) // 2
+    results = {
+        "runs": len(jobs), "failed": failed, "wall_s": wall,
+        "runs_per_s": len(jobs) / wall if wall > 0 else math.nan,
+        "workers": workers, "engine": engine or sweep.ENGINE["engine"],
+        "centric_plant": str(G), "w_delta": str(wdelta),
+        "per_frequency": rows,
+        "worst_sample": {"sample": ids[worst_all],
+                         "lm_over_w_delta": float(np.max(l_s[worst_all] / wd)),
+                         "params": samples[worst_all]},
+        "frac_samples_above_w_delta_anywhere": float(np.mean(np.any(l_s[ok] > wd, axis=1))),
+    }
+    with atomic_write(out / "table.md") as fh:
+        fh.write(table_markdown(rows, n, method, results))
+    write_summary(out / "summary.json",
+                  {"scenario": "montecarlo", "n": n, "method": method, "seed": seed,
+                   "freqs_Hz": freqs, "inertial_tol": inertial_tol, "length_tol": length_tol,
+                   "step_s": h, "family_freqs_Hz": fam_freqs}, results)
+    return results
+
+
+def table_markdown(rows, n, method, results) -> str:
+    lines = [f"Monte Carlo, {n} samples ({method}) against the 12-sample family (Table 4): "
+             f"centric G = {results['centric_plant']}, w_delta = {results['w_delta']}.", "",
+             "| f [Hz] | lm median | lm 90 % | lm 99 % | lm max (sample) | lm, 12 samples | "
+             "abs(w_delta) | above w_delta | above 12-sample lm | abs(T) 1-99 % [dB] | "
+             "abs(T), 12 samples [dB] |", "|---" * 11 + "|"]
+    for r in rows:
+        lines.append(
+            f"| {r['f']:g} | {r['lm_q50']:.4f} | {r['lm_q90']:.4f} | {r['lm_q99']:.4f} | "
+            f"{r['lm_max']:.4f} ({r['worst_sample']}) | {r['lm_12']:.4f} | {r['w_delta']:.4f} "
+            f"| {100 * r['frac_above_w_delta']:.1f} % | {100 * r['frac_above_lm_12']:.1f} % | "
+            f"{r['T_db_q1']:.2f} .. {r['T_db_q99']:.2f} | {r['T_db_12_min']:.2f} .. "
+            f"{r['T_db_12_max']:.2f} |")
+    w = results["worst_sample"]
+    lines += ["", f"Samples with lm above abs(w_delta) at some frequency: "
+              f"{100 * results['frac_samples_above_w_delta_anywhere']:.1f} %; worst sample "
+              f"{w['sample']}: lm / abs(w_delta) = {w['lm_over_w_delta']:.3f}. "
+              f"{results['runs']} runs, {results['failed']} failed."]
+    return "\n".join(lines) + "\n"
+
+
+def _plot(path, freqs, l_s, lm12, fam_freqs, wdelta, T, T_fam, n, method) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.8))
+    a = ax[0]
+    a.fill_between(freqs, l_s.min(axis=0), l_s.max(axis=0), color="tab:red", alpha=0.15,
+                   label=f"{n} samples: min-max")
+    a.fill_between(freqs, np.quantile(l_s, 0.05, axis=0), np.quantile(l_s, 0.95, axis=0),
+                   color="tab:red", alpha=0.35, label="5-95 %")
+    a.plot(freqs, np.median(l_s, axis=0), "r-", lw=1, label="median")
+    a.plot(fam_freqs, lm12, "ko", ms=4, label="lm, 12 samples (Table 4)")
+    fine = np.logspace(np.log10(min(fam_freqs) / 2), np.log10(max(fam_freqs) * 2), 300)
+    a.plot(fine, np.abs(wdelta.freqresp(fine)), "b-", lw=1.2, label="abs(w_delta)")
+    a.set(xscale="log", yscale="log", xlabel="f [Hz]",
+          ylabel="multiplicative uncertainty about G", title="uncertainty of the FL plant")
+    a.grid(True, which="both", lw=0.3)
+    a.legend(fontsize=8)
+    a = ax[1]
+    for j, colour in ((0, "tab:red"), (1, "tab:orange")):
+        db = 20 * np.log10(T[:, j, :])
+        a.fill_between(freqs, np.nanmin(db, axis=0), np.nanmax(db, axis=0), color=colour,
+                       alpha=0.3, label=f"theta{j + 1}1, {n} samples: min-max")
+    fam_db = 20 * np.log10(T_fam.reshape(-1, len(freqs)))
+    a.plot(freqs, np.nanmin(fam_db, axis=0), "k--", lw=1, label="12 samples: min, max")
+    a.plot(freqs, np.nanmax(fam_db, axis=0), "k--", lw=1)
+    a.set(xscale="log", xlabel="f [Hz]", ylabel="abs(T) [dB]", title="robust closed loop")
+    a.grid(True, which="both", lw=0.3)
+    a.legend(fontsize=8)
+    fig.suptitle(f"Monte Carlo over the parameter box ({n} samples, {method})")
+    fig.tight_layout()
+    sweep.save_figure(fig, path)
+
+
+def _write_csv(path: Path, rows) -> None:
+    with atomic_write(path, newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})

@@ -1,0 +1,244 @@
+"""One transactional store of finished runs: SQLite (WAL mode), written by the client only.
+
+A sweep (or the Monte Carlo) keeps every finished run in ``runs.sqlite`` beside its
+exports.  Each row is keyed by what the run's result depends on (the job, the FMU checksums
+and the code version, :func:`code_version`) and holds the run's result as JSON text with a
+SHA-256 checksum over key and text.  A row is only used when its schema, its key and its
+checksum match, and when the caller's decoder accepts its content (the sweep checks the
+point fields and that the points belong to the job); anything else is treated as missing,
+so the run is computed again and the row replaced.  A file SQLite cannot read (truncated,
+overwritten) is moved aside as ``runs.sqlite.corrupt-<time>`` and a new store started.
+
+Writers: one process at a time holds the store's lock (``runs.sqlite.lock``, an advisory
+``flock`` kept for the whole sweep), and it writes one transaction per finished batch of
+runs; a second sweep of the same store waits for the lock (up to ``lock_wait`` seconds,
+printing who holds it) and then refuses with :class:`StoreLocked`.  Readers see whole
+transactions only (SQLite's isolation): never a partial run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import fcntl
+import hashlib
+import json
+import os
+import sqlite3
+import sys
+import time
+from collections.abc import Iterable, Iterator, Sequence
+from functools import cache
+from pathlib import Path
+
+from .paths import COSIM_LIB, ROOT
+
+SCHEMA = 1
+_TABLE = """CREATE TABLE IF NOT EXISTS runs (
+    key TEXT PRIMARY KEY,
+    schema INTEGER NOT NULL,
+    job TEXT NOT NULL,
+    payload TEXT NOT NULL,
+    checksum TEXT NOT NULL,
+    error TEXT NOT NULL,
+    saved REAL NOT NULL)"""
+
+#: The sources a run's numbers depend on (besides the FMUs): the master, the signal
+#: analysis and the sweep's run function; with the native loop library, :func:`code_version`.
+CODE_SOURCES = ("orchestration/master.py", "orchestration/signals.py",
+                "orchestration/sweep.py")
+
+
+class StoreLocked(RuntimeError):
+    """Another process holds the store's lock (another sweep of the same configuration)."""
+
+
+@cache
+def code_version(sources: Sequence[str] = CODE_SOURCES) -> str:
+    """SHA-256 over the analysis and master sources and the native loop library (absent:
+    its absence), so that a changed analysis never reuses stored numbers."""
+    h = hashlib.sha256()
+    for rel in sources:
+        h.update(rel.encode() + b"\0" + (ROOT / rel).read_bytes() + b"\0")
+    h.update(COSIM_LIB.read_bytes() if COSIM_LIB.exists() else b"no native loop")
+    return h.hexdigest()
+
+
+def run_key(*parts) -> str:
+    """A stable SHA-256 key of JSON-able parts (dicts are sorted, floats by repr)."""
+    def norm(x):
+        if isinstance(x, dict):
+            return [[str(k), norm(v)] for k, v in sorted(x.items())]
+        if isinstance(x, (list, tuple)):
+            return [norm(v) for v in x]
+        if isinstance(x, float):
+            return repr(x)
+        return x
+
+    return hashlib.sha256(json.dumps(norm(list(parts)), default=repr).encode()).hexdigest()
+
+
+def _checksum(key: str, payload: str) -> str:
+    return hashlib.sha256(key.encode() + b"\n" + payload.encode()).hexdigest()
+
+
+class RunStore:
+    """The runs of one scenario configuration in ``path`` (``runs.sqlite``).
+
+    Use as a context manager: it takes the lock, opens (or repairs) the database and
+    closes it on exit.  ``lock_wait``: seconds to wait for another writer."""
+
+    def __init__(self, path: Path, lock_wait: float = 600.0, quiet: bool = False):
+        self.path = Path(path)
+        self.lock_wait = lock_wait
+        self.quiet = quiet
+        self.conn: sqlite3.Connection | None = None
+        self._lock_fh = None
+        self.rejected = 0  # rows found but not usable (key, schema, checksum or content)
+
+    # -- life cycle -------------------------------------------------------------------
+    def __enter__(self) -> RunStore:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._lock()
+        try:
+            self.conn = self._open()
+        except BaseException:
+            self._unlock()
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self.conn is not None:
+            self.conn.close()  # the last connection checkpoints the WAL into the file
+            self.conn = None
+        self._unlock()
+
+    def _say(self, text: str) -> None:
+        if not self.quiet:
+            print(text, file=sys.stderr)
+
+    def _lock(self) -> None:
+        lock_path = self.path.with_name(self.path.name + ".lock")
+        fh = open(lock_path, "a+")  # noqa: SIM115 (kept open for the lock's life)
+        t0, told = time.monotonic(), False
+        while True:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except OSError as e:
+                if e.errno not in (errno.EAGAIN, errno.EACCES):
+                    fh.close()
+                    raise
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            if time.monotonic() - t0 >= self.lock_wait:
+                fh.close()
+                raise StoreLocked(
+                    f"{self.path} is in use by {holder} (another sweep of the same "
+                    f"configuration); waited {self.lock_wait:g} s. Let it finish, then run "
+                    "this command again: it resumes from the store.")
+            if not told:
+                self._say(f"waiting for {holder}, which is writing {self.path} ...")
+                told = True
+            time.sleep(0.2)
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()}\n")
+        fh.flush()
+        self._lock_fh = fh
+
+    def _unlock(self) -> None:
+        if self._lock_fh is not None:
+            self._lock_fh.seek(0)
+            self._lock_fh.truncate()
+            fcntl.flock(self._lock_fh, fcntl.LOCK_UN)
+            self._lock_fh.close()
+            self._lock_fh = None
+
+    def _connect(self) -> sqlite3.Connection:
+        conn = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+        conn.execute("PRAGMA journal_mode=WAL")
+        conn.execute("PRAGMA synchronous=NORMAL")
+        conn.execute(_TABLE)
+        if conn.execute("PRAGMA quick_check").fetchone()[0] != "ok":
+            raise sqlite3.DatabaseError("quick_check failed")
+        return conn
+
+    def _open(self) -> sqlite3.Connection:
+        try:
+            return self._connect()
+        except sqlite3.DatabaseError as e:
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            aside = self.path.with_name(f"{self.path.name}.corrupt-{stamp}")
+            for suffix in ("", "-wal", "-shm"):
+                src = Path(str(self.path) + suffix)
+                if src.exists():
+                    os.replace(src, Path(str(aside) + suffix))
+            self._say(f"{self.path} is not a readable SQLite store ({e}); moved it to "
+                      f"{aside.name} and starting a new store: its runs are recomputed")
+            return self._connect()
+
+    # -- rows ---------------------------------------------------------------------------
+    def load(self, keys: Iterable[str]) -> dict[str, tuple[str, str]]:
+        """``key -> (payload, error)`` for the rows whose schema and checksum are right."""
+        assert self.conn is not None, "use RunStore as a context manager"
+        keys = list(keys)
+        found: dict[str, tuple[str, str]] = {}
+        self.conn.execute("BEGIN")
+        try:
+            for i in range(0, len(keys), 500):
+                chunk = keys[i:i + 500]
+                rows = self.conn.execute(
+                    "SELECT key, schema, payload, checksum, error FROM runs WHERE key IN "
+                    f"({','.join('?' * len(chunk))})", chunk).fetchall()
+                for key, schema, payload, checksum, error in rows:
+                    if (schema == SCHEMA and isinstance(payload, str)
+                            and checksum == _checksum(key, payload)):
+                        found[key] = (payload, error if isinstance(error, str) else "")
+                    else:
+                        self.rejected += 1
+        finally:
+            self.conn.execute("COMMIT")
+        return found
+
+    def save(self, rows: Sequence[tuple[str, object, str, str]]) -> None:
+        """Write ``(key, job, payload, error)`` rows in one transaction (payload: JSON text)."""
+        assert self.conn is not None, "use RunStore as a context manager"
+        now = time.time()
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            self.conn.executemany(
+                "INSERT OR REPLACE INTO runs (key, schema, job, payload, checksum, error, "
+                "saved) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                [(k, SCHEMA, json.dumps(job, default=repr), payload, _checksum(k, payload),
+                  error, now) for k, job, payload, error in rows])
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+        self.conn.execute("COMMIT")
+
+    def count(self) -> int:
+        assert self.conn is not None
+        return self.conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+
+
+@contextlib.contextmanager
+def atomic_write(path: Path, mode: str = "w", **kw) -> Iterator:
+    """Write ``path`` through a temporary file of a unique name in the same directory,
+    renamed over it at the end: a reader sees the old file or the new one, never a part."""
+    import tempfile
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, mode, **kw) as fh:
+            yield fh
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
