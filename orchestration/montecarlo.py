@@ -99,17 +99,20 @@ def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lh
         seed: int = 0, inertial_tol: float = 0.10, length_tol: float = 0.05,
         h: float = 1e-3, workers: int | None = None, progress: bool = True,
         engine: str | None = None, scheduler: str | None = None,
-        family_freqs=sweep.DEFAULT_FREQS) -> dict:
+        family_freqs=sweep.DEFAULT_FREQS, samples: list[dict] | None = None) -> dict:
     """The Monte Carlo; writes samples.csv, responses.csv (Monte Carlo),
     responses_family.csv, lm_quantiles.csv, table.md, montecarlo.png and summary.json.
 
     ``family_freqs``: the grid on which G and w_delta are fitted to the 12-sample family
-    (default the sweep's, as ``make design``; the chosen frequencies are added)."""
+    (default the sweep's, as ``make design``; the chosen frequencies are added);
+    ``samples``: explicit parameter sets instead of the ``n`` drawn ones."""
     freqs = sorted(float(f) for f in freqs)
     if not freqs or any(not (f > 0 and math.isfinite(f)) for f in freqs):
         raise ValueError(f"need positive finite frequencies, got {freqs}")
     workers = workers or n_cores()
-    samples = draw(n, method, seed, inertial_tol, length_tol)
+    samples = draw(n, method, seed, inertial_tol, length_tol) if samples is None else \
+        [dict(s) for s in samples]
+    n = len(samples)
     ids = list(range(1, n + 1))
     t4 = table4()
     fam_freqs = sorted({float(f) for f in family_freqs} | set(freqs))

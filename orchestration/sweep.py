@@ -212,7 +212,7 @@ def run_points(jobs: list[tuple], workers: int = 1, progress: bool = True,
         print(f"note: {old}/ (one JSON file per run, from earlier versions) is not read: its "
               "runs were keyed without the code version; they are recomputed into "
               f"{path.name}. Delete {old}/ at will.", file=sys.stderr)
-    with RunStore(path, lock_wait=lock_wait, quiet=not progress) as db:
+    with RunStore(path, lock_wait=lock_wait) as db:
         keys = [_job_key(job) for job in jobs]
         _load(db, jobs, keys, results)
         bad = db.rejected + sum(1 for r in results if r is False)

@@ -1,0 +1,250 @@
+"""The sweep's SQLite store under attack: every corrupted or edited row is detected and its
+run recomputed, a broken file is moved aside, and concurrent sweeps of one store neither
+race nor expose a partial result."""
+
+from __future__ import annotations
+
+import csv
+import json
+import multiprocessing
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from orchestration import store, sweep
+from orchestration.paths import ROOT
+from orchestration.samples import table4, write_csv
+
+FREQS = (8.0, 16.0)  # short runs
+KW = dict(freqs=FREQS, sample_ids=[0, 11], workers=1, progress=False)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The sweep computed once into a store: (directory, points)."""
+    out = tmp_path_factory.mktemp("store") / "ref"
+    return out, sweep.run(out, "fl_feedforward", **KW)
+
+
+def _copy(reference, tmp_path) -> Path:
+    import shutil
+
+    out = tmp_path / "sweep"
+    shutil.copytree(reference[0], out)
+    return out
+
+
+def _counting(monkeypatch) -> list:
+    calls = []
+    original = sweep._job
+
+    def counting(master, *job):
+        calls.append((job[0], job[2]))
+        return original(master, *job)
+
+    monkeypatch.setattr(sweep, "_job", counting)
+    return calls
+
+
+def _edit(out: Path, edit, recompute_checksum: bool) -> tuple[int, float]:
+    """Apply ``edit(points) -> payload text`` to the row of sample 11 at 16 Hz."""
+    with sqlite3.connect(out / "runs.sqlite") as db:
+        for key, job, payload in db.execute("SELECT key, job, payload FROM runs").fetchall():
+            j = json.loads(job)
+            if (j["sample"], j["f"]) == (11, 16.0):
+                new = edit(json.loads(payload))
+                checksum = (store._checksum(key, new) if recompute_checksum else
+                            db.execute("SELECT checksum FROM runs WHERE key = ?",
+                                       (key,)).fetchone()[0])
+                db.execute("UPDATE runs SET payload = ?, checksum = ? WHERE key = ?",
+                           (new, checksum, key))
+                return 11, 16.0
+    raise AssertionError("row not found")
+
+
+def _set(field, value):
+    def edit(points):
+        points[0][field] = value
+        return json.dumps(points)
+    return edit
+
+
+def _drop(field):
+    def edit(points):
+        del points[1][field]
+        return json.dumps(points)
+    return edit
+
+
+CASES = {
+    "edited value": (_set("re", 0.123), False),
+    "edited value as text": (_set("thd_db", "-40.0"), True),
+    "relabelled sample": (_set("sample", 12), True),
+    "relabelled frequency": (_set("f", 8.0), True),
+    "relabelled joint": (_set("joint", 2), True),
+    "emptied points": (lambda p: "[]", True),
+    "JSON null": (lambda p: "null", True),
+    "JSON object": (lambda p: "{}", True),
+    "one point only": (lambda p: json.dumps(p[:1]), True),
+    "extra field": (_set("note", "x"), True),
+    "missing field": (_drop("thd_db"), True),
+    "not JSON": (lambda p: json.dumps(p)[:-7], True),
+    "stale checksum": (lambda p: json.dumps(p) + " ", False),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_an_edited_row_is_recomputed(reference, tmp_path, monkeypatch, case, capsys):
+    out = _copy(reference, tmp_path)
+    edit, recompute = CASES[case]
+    target = _edit(out, edit, recompute)
+    calls = _counting(monkeypatch)
+    again = sweep.run(out, "fl_feedforward", **KW)
+    assert calls == [target]  # that run only, and it is replaced
+    assert again == reference[1]
+    assert "did not match their key, checksum or content" in capsys.readouterr().err
+    calls.clear()
+    sweep.run(out, "fl_feedforward", **KW)
+    assert calls == []  # repaired in the store
+
+
+@pytest.mark.parametrize("change", ["schema", "key"])
+def test_a_row_of_another_schema_or_key_is_not_used(reference, tmp_path, monkeypatch, change):
+    out = _copy(reference, tmp_path)
+    with sqlite3.connect(out / "runs.sqlite") as db:
+        if change == "schema":
+            db.execute("UPDATE runs SET schema = 99 WHERE rowid = 1")
+        else:  # a row moved under another job's key: its checksum covers the key
+            keys = [k for (k,) in db.execute("SELECT key FROM runs ORDER BY rowid")]
+            db.execute("DELETE FROM runs WHERE key = ?", (keys[1],))
+            db.execute("UPDATE runs SET key = ? WHERE key = ?", (keys[1], keys[0]))
+    calls = _counting(monkeypatch)
+    assert sweep.run(out, "fl_feedforward", **KW) == reference[1]
+    assert len(calls) == (1 if change == "schema" else 2)
+
+
+def test_a_changed_code_version_reuses_nothing(reference, tmp_path, monkeypatch):
+    out = _copy(reference, tmp_path)
+    monkeypatch.setattr(sweep, "code_version", lambda: "another analysis")
+    calls = _counting(monkeypatch)
+    assert sweep.run(out, "fl_feedforward", **KW) == reference[1]
+    assert len(calls) == 4
+
+
+@pytest.mark.parametrize("how", ["truncated", "overwritten"])
+def test_a_broken_store_file_is_moved_aside_and_recomputed(reference, tmp_path, monkeypatch,
+                                                          how, capsys):
+    out = _copy(reference, tmp_path)
+    path = out / "runs.sqlite"
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2] if how == "truncated" else b"x" * len(data))
+    calls = _counting(monkeypatch)
+    assert sweep.run(out, "fl_feedforward", **KW) == reference[1]
+    assert len(calls) == 4
+    assert "is not a readable SQLite store" in capsys.readouterr().err
+    assert len(list(out.glob("runs.sqlite.corrupt-????????-??????"))) == 1
+
+
+def test_the_old_run_directory_is_ignored_with_a_note(reference, tmp_path, capsys):
+    out = _copy(reference, tmp_path)
+    (out / "runs").mkdir()
+    (out / "runs" / "sample11_f16Hz.json").write_text('{"key": "x", "points": []}')
+    assert sweep.run(out, "fl_feedforward", **KW) == reference[1]
+    assert "is not read" in capsys.readouterr().err
+
+
+def test_export_only_reads_the_store(reference, tmp_path, monkeypatch):
+    out = _copy(reference, tmp_path)
+    (out / "responses.csv").unlink()
+    calls = _counting(monkeypatch)
+    assert sweep.run(out, "fl_feedforward", **KW, export_only=True) == reference[1]
+    assert calls == [] and len(list(csv.DictReader(open(out / "responses.csv")))) == 8
+    with pytest.raises(sweep.SweepInterrupted, match="2 of 6 runs are not in"):
+        sweep.run(out, "fl_feedforward", **(KW | {"freqs": FREQS + (4.0,)}), export_only=True)
+
+
+def test_a_held_store_makes_the_second_sweep_wait_then_refuse(reference, tmp_path):
+    out = _copy(reference, tmp_path)
+    with store.RunStore(out / "runs.sqlite"):
+        t0 = time.monotonic()
+        with pytest.raises(store.StoreLocked, match=r"in use by pid \d+ .*run this command "
+                           "again"):
+            sweep.run(out, "fl_feedforward", **KW, lock_wait=0.5)
+        assert time.monotonic() - t0 >= 0.5
+    # Released while the second one waits: it goes on.
+    held = threading.Event()
+
+    def hold():
+        with store.RunStore(out / "runs.sqlite"):
+            held.set()
+            time.sleep(1.0)
+
+    holder = threading.Thread(target=hold)
+    holder.start()
+    held.wait(30)
+    assert sweep.run(out, "fl_feedforward", **KW, lock_wait=30) == reference[1]
+    holder.join()
+
+
+def _writer(path: str, batches: int, size: int) -> None:
+    with store.RunStore(Path(path), quiet=True) as db:
+        for b in range(batches):
+            db.save([(f"{path}-{b}-{i}", {"b": b}, json.dumps([b, i]), "")
+                     for i in range(size)])
+
+
+def test_readers_see_whole_batches_only(tmp_path):
+    path = tmp_path / "runs.sqlite"
+    with store.RunStore(path):
+        pass  # created
+    ctx = multiprocessing.get_context("spawn")
+    proc = ctx.Process(target=_writer, args=(str(path), 300, 7))
+    proc.start()
+    seen = set()
+    try:
+        with sqlite3.connect(path, timeout=30) as db:
+            while proc.is_alive() or not seen or max(seen) < 2100:
+                db.execute("BEGIN")
+                rows = db.execute("SELECT key, payload, checksum FROM runs").fetchall()
+                db.execute("COMMIT")
+                assert len(rows) % 7 == 0  # one transaction per batch
+                assert all(store._checksum(k, p) == c for k, p, c in rows)
+                seen.add(len(rows))
+                if not proc.is_alive() and len(rows) < 2100:
+                    break
+    finally:
+        proc.join(60)
+    assert proc.exitcode == 0 and max(seen) == 2100 and len(seen) > 2
+
+
+def test_two_sweeps_of_one_config_at_once(tmp_path):
+    """Started together from the command line: one waits for the other, both finish,
+    and responses.csv is never seen partial."""
+    samples_csv = tmp_path / "samples.csv"
+    write_csv(table4()[:3], samples_csv)
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "orchestration", "sweep", "--config", "fl_feedforward",
+           "--freqs", "4,8,16", "--samples-csv", str(samples_csv), "--jobs", "1",
+           "--no-progress", "--out", str(out)]
+    procs = [subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    reads = 0
+    while any(p.poll() is None for p in procs):
+        try:
+            text = (out / "responses.csv").read_text()
+        except FileNotFoundError:
+            continue
+        assert len(text.splitlines()) == 1 + 18, text  # whole, never partial
+        reads += 1
+    outs = [p.communicate() for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs
+    assert sum("waiting for pid" in err for _, err in outs) == 1
+    assert sum("resuming: 9 of 9 runs" in o for o, _ in outs) == 1
+    with sqlite3.connect(out / "runs.sqlite") as db:
+        assert db.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 9
+    assert reads > 0
