@@ -139,8 +139,19 @@ def dask_client(workers: int, scheduler: str | None = None, dashboard: bool = Tr
                                dashboard_address="127.0.0.1:0" if dashboard else None)
         client = Client(cluster)
         client._fivebar_cluster = cluster  # closed with the client, see close_client
-    if not quiet:
+    n = len(client.scheduler_info(n_workers=-1)["workers"])
+    if n == 0:
+        if not quiet:
+            print(f"dask: waiting for a worker to join {client.scheduler.address} ...",
+                  file=sys.stderr)
+        try:
+            client.wait_for_workers(1, timeout=300)
+        except (OSError, TimeoutError) as e:
+            close_client(client)
+            raise EngineLost(f"no Dask worker joined {client.scheduler.address} in 300 s")\
+                from e
         n = len(client.scheduler_info(n_workers=-1)["workers"])
+    if not quiet:
         link = client.dashboard_link if dashboard or address else "off"
         print(f"dask: scheduler {client.scheduler.address}, {n} workers, dashboard {link}",
               file=sys.stderr)

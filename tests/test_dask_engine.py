@@ -1,0 +1,217 @@
+"""The Dask engine: bit-identical to the serial sweep on a LocalCluster and on a scheduler
+and workers started as separate processes on loopback (the way a cluster of machines is
+started); a killed worker loses nothing; a run that raises is failed once; a lost
+scheduler stops the sweep with a clear message and the same command resumes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from orchestration import sweep
+from orchestration.paths import ROOT
+from orchestration.samples import table4, write_csv
+
+pytest.importorskip("distributed")
+DASK = Path(sys.executable).parent / "dask"
+
+
+def _jobs(freqs=(4.0, 8.0, 16.0), ids=(0, 11, 12)):
+    cfg = sweep.CONFIGS["closed_loop"]
+    return [(s, dict(table4()[s]), f, cfg["model_source"], cfg["outer_loop"], 1e-3)
+            for s in ids for f in freqs]
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return sweep.run_points(_jobs(), workers=1, progress=False)
+
+
+@pytest.fixture(scope="module")
+def local_cluster():
+    from distributed import LocalCluster
+
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                           host="127.0.0.1", dashboard_address=None)
+    try:
+        yield cluster
+    finally:
+        cluster.close()
+
+
+@pytest.mark.parametrize("batch", [1, 4])
+def test_local_cluster_is_bit_identical_to_serial(serial, local_cluster, batch):
+    points = sweep.run_points(_jobs(), workers=2, progress=False, engine="dask",
+                              scheduler=local_cluster.scheduler_address, batch=batch)
+    assert points == serial
+
+
+def test_a_run_that_raises_is_failed_not_retried(serial, local_cluster):
+    jobs = _jobs()
+    jobs.insert(2, (5, dict(table4()[5]), 8.0, 2, 2, 1e-3, 7))  # controller=7: TypeError
+    points = sweep.run_points(jobs, workers=2, progress=False, engine="dask",
+                              scheduler=local_cluster.scheduler_address, batch=2)
+    bad = [p for p in points if p.sample == 5]
+    assert len(bad) == 2 and all(p.error.startswith("TypeError") for p in bad)
+    assert [p for p in points if p.sample != 5] == serial
+
+
+def _count(path: Path) -> int:
+    try:
+        with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=10) as db:
+            return db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    except sqlite3.OperationalError:
+        return 0
+
+
+def test_a_killed_worker_loses_nothing(local_cluster, tmp_path):
+    from distributed import Client
+
+    jobs = _jobs(freqs=(2.0, 4.0), ids=(0, 1, 2, 3, 11, 12))  # 12 runs
+    reference = sweep.run_points(jobs, workers=1, progress=False)
+    client = Client(local_cluster)
+    pids = set(client.run(os.getpid).values())
+    store = tmp_path / "runs.sqlite"
+    at_kill = []
+
+    def kill_one():
+        t0 = time.time()
+        while _count(store) < 1 and time.time() - t0 < 120:
+            time.sleep(0.01)
+        at_kill.append(_count(store))
+        os.kill(sorted(pids)[0], signal.SIGKILL)
+
+    killer = threading.Thread(target=kill_one)
+    killer.start()
+    points = sweep.run_points(jobs, workers=2, progress=False, store=store, engine="dask",
+                              scheduler=local_cluster.scheduler_address, batch=1)
+    killer.join()
+    assert points == reference
+    assert 1 <= at_kill[0] < len(jobs), at_kill  # killed mid-sweep
+    client.wait_for_workers(2, timeout=60)
+    assert set(client.run(os.getpid).values()) != pids  # the nanny started a new worker
+    client.close()
+
+
+class LoopbackCluster:
+    """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1."""
+
+    def __init__(self, root: Path):
+        self.root = root
+        root.mkdir(parents=True, exist_ok=True)
+        self.file = root / "scheduler.json"
+        self.procs: list[subprocess.Popen] = []
+        self.scheduler = self._start([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                                      "--no-dashboard", "--scheduler-file", self.file], "s")
+        t0 = time.time()
+        while not self.file.exists():
+            assert self.scheduler.poll() is None, (self.root / "s.log").read_text()
+            assert time.time() - t0 < 60, "the scheduler did not start"
+            time.sleep(0.1)
+        self.address = json.loads(self.file.read_text())["address"]
+        assert self.address.startswith("tcp://127.0.0.1:")
+        for i in range(2):
+            self._start([DASK, "worker", "--scheduler-file", self.file, "--nthreads", "1",
+                         "--host", "127.0.0.1", "--no-dashboard"], f"w{i}")
+        from distributed import Client
+
+        with Client(self.address, timeout="30s") as c:
+            c.wait_for_workers(2, timeout=120)
+
+    def _start(self, cmd, name) -> subprocess.Popen:
+        log = open(self.root / f"{name}.log", "w")  # noqa: SIM115 (closed with the process)
+        proc = subprocess.Popen([str(c) for c in cmd], stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+        log.close()
+        self.procs.append(proc)
+        return proc
+
+    def kill_scheduler(self) -> None:
+        os.killpg(self.scheduler.pid, signal.SIGKILL)
+
+    def close(self) -> None:
+        for proc in self.procs:
+            if proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+            proc.wait(30)
+
+
+@pytest.fixture
+def loopback(tmp_path, request):
+    clusters = []
+
+    def start(name: str = "cluster") -> LoopbackCluster:
+        c = LoopbackCluster.__new__(LoopbackCluster)
+        c.procs = []
+        clusters.append(c)  # killed by the finalizer even if it fails to start
+        c.__init__(tmp_path / name)
+        return c
+
+    def stop_all():
+        for c in clusters:
+            c.close()
+
+    request.addfinalizer(stop_all)
+    return start
+
+
+def test_loopback_scheduler_and_workers_are_bit_identical_to_serial(serial, loopback):
+    cluster = loopback()
+    points = sweep.run_points(_jobs(), workers=2, progress=False, engine="dask",
+                              scheduler=cluster.address, batch=1)
+    assert points == serial
+
+
+def test_a_lost_scheduler_stops_the_sweep_and_the_command_resumes(loopback, tmp_path):
+    samples_csv = tmp_path / "samples.csv"
+    write_csv(table4()[:7], samples_csv)  # samples 0-6, 3 frequencies: 21 runs
+    out = tmp_path / "sweep"
+
+    def sweep_cmd(address: str) -> subprocess.Popen:
+        cmd = [sys.executable, "-m", "orchestration", "sweep", "--config", "fl_feedforward",
+               "--freqs", "2,4,8", "--samples-csv", str(samples_csv), "--no-progress",
+               "--out", str(out), "--scheduler", address]
+        return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+
+    first = loopback("first")
+    proc = sweep_cmd(first.address)
+    try:
+        t0 = time.time()
+        while _count(out / "runs.sqlite") < 2:
+            assert proc.poll() is None, proc.communicate()
+            assert time.time() - t0 < 180, "the sweep made no progress"
+            time.sleep(0.02)
+        first.kill_scheduler()
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 1
+    assert f"error: lost the Dask scheduler at {first.address}" in err
+    assert "run the same sweep again" in err
+    saved = _count(out / "runs.sqlite")
+    assert 2 <= saved < 21
+    first.close()
+    second = loopback("second")
+    proc = sweep_cmd(second.address)
+    stdout, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert f"resuming: {saved} of 21 runs already done" in stdout
+    cfg = sweep.CONFIGS["fl_feedforward"]
+    jobs = [(s, table4()[s], f, cfg["model_source"], cfg["outer_loop"], 1e-3, None)
+            for s in range(7) for f in (2.0, 4.0, 8.0)]
+    assert sweep.read_points(out / "responses.csv") == sweep.run_points(jobs, progress=False)
