@@ -66,10 +66,11 @@ def draw(n: int, method: str = "lhs", seed: int = 0, inertial_tol: float = 0.10,
     return [{p: float(v) for p, v in zip(PARAMETERS, row, strict=True)} for row in values]
 
 
-def _jobs(samples, ids, freqs, config, h):
+def _jobs(samples: dict[int, dict], freqs, config, h):
+    """Sweep jobs of ``config`` for every (sample number -> parameters) and frequency."""
     cfg = sweep.CONFIGS[config]
-    return [(s, dict(samples[k]), float(f), cfg["model_source"], cfg["outer_loop"], h, None)
-            for k, s in enumerate(ids) for f in freqs]
+    return [(s, dict(p), float(f), cfg["model_source"], cfg["outer_loop"], h, None)
+            for s, p in samples.items() for f in freqs]
 
 
 def _responses(points, freqs, ids) -> np.ndarray:
@@ -117,10 +118,11 @@ def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lh
     t4 = table4()
     fam_freqs = sorted({float(f) for f in family_freqs} | set(freqs))
     fam_ids = list(range(len(t4)))
-    jobs_fam = _jobs(t4, fam_ids, fam_freqs, FL, h)
-    jobs_fam_cl = _jobs(t4, fam_ids[1:], freqs, CL, h)
-    jobs_fl = _jobs(samples, ids, freqs, FL, h)
-    jobs_cl = _jobs(samples, ids, freqs, CL, h)
+    jobs_fam = _jobs(dict(enumerate(t4)), fam_freqs, FL, h)
+    jobs_fam_cl = _jobs({s: t4[s] for s in fam_ids[1:]}, freqs, CL, h)
+    mc = dict(zip(ids, samples, strict=True))
+    jobs_fl = _jobs(mc, freqs, FL, h)
+    jobs_cl = _jobs(mc, freqs, CL, h)
     jobs = jobs_fam + jobs_fam_cl + jobs_fl + jobs_cl
     t0 = time.perf_counter()
     points = sweep.run_points(jobs, workers, progress, store=Path(out) / "runs.sqlite",
