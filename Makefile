@@ -30,7 +30,7 @@ RRRSerialController_COMMON := fmu.c rrr.c linalg.c outer_loop.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing timedomain sweep design rrr reproduce update-reference test lint bench clean distclean venv
+.PHONY: all fmus freeswing timedomain sweep design montecarlo rrr reproduce update-reference test lint bench clean distclean venv
 
 all: reproduce
 
@@ -138,27 +138,40 @@ freeswing: fmus
 	$(PY) -m orchestration freeswing --out results/freeswing
 
 # Options: make timedomain SAMPLE=11 FREQS=1,2,4 ; make sweep CONFIG=closed_loop JOBS=2
+# ENGINE=dask runs the sweep-like scenarios on Dask (a LocalCluster of JOBS workers, or the
+# cluster at SCHEDULER=tcp://host:8786).
 SAMPLE ?= 11
 FREQS  ?=
 CONFIG ?= fl_feedforward
 JOBS   ?=
+ENGINE ?=
+SCHEDULER ?=
+ENGINE_ARGS = $(if $(ENGINE),--engine $(ENGINE)) $(if $(SCHEDULER),--scheduler $(SCHEDULER))
 
 timedomain: fmus
 	$(PY) -m orchestration timedomain --sample $(SAMPLE) $(if $(FREQS),--freqs $(FREQS))
 
 sweep: fmus
-	$(PY) -m orchestration sweep --config $(CONFIG) $(if $(FREQS),--freqs $(FREQS)) $(if $(JOBS),--jobs $(JOBS))
+	$(PY) -m orchestration sweep --config $(CONFIG) $(if $(FREQS),--freqs $(FREQS)) $(if $(JOBS),--jobs $(JOBS)) $(ENGINE_ARGS)
 
 design: fmus
-	$(PY) -m orchestration design $(if $(JOBS),--jobs $(JOBS))
+	$(PY) -m orchestration design $(if $(JOBS),--jobs $(JOBS)) $(ENGINE_ARGS)
+
+# Monte Carlo over the parameter box (results/montecarlo/<METHOD>-seed<SEED>/):
+# make montecarlo N=1000 FREQS=2,4,8,16 METHOD=lhs|sobol ENGINE=dask
+N      ?= 1000
+METHOD ?= lhs
+SEED   ?= 0
+montecarlo: fmus
+	$(PY) -m orchestration montecarlo --n $(N) --method $(METHOD) --seed $(SEED) $(if $(FREQS),--freqs $(FREQS)) $(if $(JOBS),--jobs $(JOBS)) $(ENGINE_ARGS)
 
 # The RRR arm of section 4.1 (Figs 11-12): results/rrr/.  Options: make rrr FREQS=0.5,1,2
 rrr: fmus
-	$(PY) -m orchestration rrr $(if $(FREQS),--freqs $(FREQS))
+	$(PY) -m orchestration rrr $(if $(FREQS),--freqs $(FREQS)) $(ENGINE_ARGS)
 
 # The whole study and its report (results/report/index.html); QUICK=1 for a first look.
 reproduce: fmus
-	$(PY) -m orchestration reproduce $(if $(QUICK),--quick) $(if $(JOBS),--jobs $(JOBS))
+	$(PY) -m orchestration reproduce $(if $(QUICK),--quick) $(if $(JOBS),--jobs $(JOBS)) $(ENGINE_ARGS)
 
 # Regenerate tests/reference/ after a deliberate change of the model or the controller.
 update-reference: fmus

@@ -146,6 +146,7 @@ def _main(argv: list[str] | None = None) -> int:
     rr.add_argument("--length-tol", type=float, default=0.05, help="lengths")
     rr.add_argument("--t-end", type=float, default=2.0, help="simulated time per run [s]")
     rr.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
+    rr.add_argument("--jobs", type=int, default=1, help="worker processes (default 1: serial)")
 
     lhs = sub.add_parser("samples", help="generate a Latin-hypercube parameter set (CSV)")
     lhs.add_argument("--out", type=Path, default=RESULTS_DIR / "samples.csv")
@@ -238,7 +239,7 @@ def _main(argv: list[str] | None = None) -> int:
         from . import rrr
 
         r = rrr.run(args.out, args.freqs, args.samples, args.seed, args.t_end, args.step,
-                    args.inertial_tol, args.length_tol)
+                    args.inertial_tol, args.length_tol, workers=args.jobs)
         print((args.out / "table.md").read_text())
         print(f"{r['runs']} runs, {r['failed']} failed; wrote {args.out}/table.md, rmse.csv, "
               "improvement.csv, samples.csv, fig11_*.png, fig12_*.png, summary.json")

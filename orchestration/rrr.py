@@ -221,39 +221,66 @@ def table_markdown(rows: Sequence[RunMetrics], factors: Sequence[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _run_one(master: Master, params: dict, f: float, mode: int, t_end: float,
+             h: float) -> Result:
+    """One closed-loop run (a failed one: what was recorded until the failure)."""
+    try:
+        return master.run(t_end, h, params | start_state(f), {"f_ref": f, "outer_loop": mode},
+                          record=RECORD)
+    except SimulationError as e:
+        return e.partial
+
+
 def run(out: Path, freqs: Sequence[float] = (0.5, 1.0, 2.0), n_samples: int = 10,
         seed: int = 0, t_end: float = 2.0, h: float = 1e-3, inertial_tol: float = 0.20,
-        length_tol: float = 0.05, master: Master | None = None) -> dict:
+        length_tol: float = 0.05, master: Master | None = None, engine: str | None = None,
+        scheduler: str | None = None, workers: int = 1) -> dict:
     """Every (frequency, sample, controller); writes rmse.csv, improvement.csv, table.md,
     samples.csv, the figures fig11_<f>Hz.png and fig12_<f>Hz.png, and summary.json.
-    Returns the summary's results."""
+    Returns the summary's results.
+
+    The runs are made on ``master`` (serially) if given, else on the sweep's engine
+    (``engine``, ``scheduler``, ``workers``: see :func:`orchestration.sweep.run_points`;
+    default :data:`orchestration.sweep.ENGINE`, serial for the local engine and one
+    worker); the results do not depend on it."""
+    from .engine import Failed, run_batches
+    from .sweep import ENGINE
+
     samples = uncertain_samples(n_samples, seed, inertial_tol, length_tol)
-    own = master is None
-    master = master or Master(RRR_PLANT_FMU, RRR_CONTROLLER_FMU)
     out.mkdir(parents=True, exist_ok=True)
+    jobs = [(params, float(f), mode, t_end, h) for f in freqs for params in samples
+            for mode in CONTROLLERS.values()]
+    results_all: list[Result | None] = [None] * len(jobs)
+    if master is not None:
+        for i, job in enumerate(jobs):
+            results_all[i] = _run_one(master, *job)
+    else:
+        for batch in run_batches(_run_one, jobs, range(len(jobs)),
+                                 (RRR_PLANT_FMU, RRR_CONTROLLER_FMU),
+                                 engine or ENGINE["engine"], workers,
+                                 scheduler or ENGINE["scheduler"]):
+            for i, r in batch:
+                if isinstance(r, Failed):
+                    r = Result(np.empty(0), {n: np.empty(0) for n in RECORD}, {}, False,
+                               r.error)
+                results_all[i] = r
     rows: list[RunMetrics] = []
-    try:
-        for f in freqs:
-            results: dict[tuple[str, int], Result] = {}
-            for s, params in enumerate(samples):
-                for name, mode in CONTROLLERS.items():
-                    try:
-                        r = master.run(t_end, h, params | start_state(f),
-                                       {"f_ref": f, "outer_loop": mode}, record=RECORD)
-                    except SimulationError as e:
-                        r = e.partial
-                    results[(name, s)] = r
-                    rows.append(metrics(r, f, s, name))
-            _plot(results, [0], f, f"RRR arm, nominal model, {f:g} Hz (Fig. 11)",
-                  out / f"fig11_{f:g}Hz.png")
-            _plot(results, list(range(1, len(samples))), f,
-                  f"RRR arm, {len(samples) - 1} uncertain samples, {f:g} Hz (Fig. 12)",
-                  out / f"fig12_{f:g}Hz.png")
+    k = 0
+    for f in freqs:
+        results: dict[tuple[str, int], Result] = {}
+        for s in range(len(samples)):
             for name in CONTROLLERS:
-                results[(name, 0)].write_csv(out / f"nominal_{f:g}Hz_{name}.csv")
-    finally:
-        if own:
-            master.close()
+                r = results_all[k]
+                k += 1
+                results[(name, s)] = r
+                rows.append(metrics(r, f, s, name))
+        _plot(results, [0], f, f"RRR arm, nominal model, {f:g} Hz (Fig. 11)",
+              out / f"fig11_{f:g}Hz.png")
+        _plot(results, list(range(1, len(samples))), f,
+              f"RRR arm, {len(samples) - 1} uncertain samples, {f:g} Hz (Fig. 12)",
+              out / f"fig12_{f:g}Hz.png")
+        for name in CONTROLLERS:
+            results[(name, 0)].write_csv(out / f"nominal_{f:g}Hz_{name}.csv")
     factors = improvement(rows)
     _write_csv(out / "rmse.csv", [asdict(m) for m in rows])
     _write_csv(out / "improvement.csv", factors)

@@ -65,6 +65,18 @@ def test_a_run_that_raises_is_failed_not_retried(serial, local_cluster):
     assert [p for p in points if p.sample != 5] == serial
 
 
+def test_the_rrr_family_on_dask_is_the_serial_one(local_cluster, tmp_path):
+    from orchestration import rrr
+
+    kw = dict(freqs=(1.0,), n_samples=3, seed=1, t_end=0.5)
+    serial = rrr.run(tmp_path / "serial", **kw)
+    on_dask = rrr.run(tmp_path / "dask", **kw, engine="dask",
+                      scheduler=local_cluster.scheduler_address, workers=2)
+    assert on_dask == serial and serial["failed"] == 0
+    assert (tmp_path / "dask" / "rmse.csv").read_text() == \
+        (tmp_path / "serial" / "rmse.csv").read_text()
+
+
 def _count(path: Path) -> int:
     try:
         with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=10) as db:
