@@ -338,6 +338,10 @@ def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> No
         rep.figure(rr / f"fig11_{f}Hz.png", f"Figure 11: nominal arm, {f} Hz")
         rep.figure(rr / f"fig12_{f}Hz.png", f"Figure 12: uncertain samples, {f} Hz")
 
+    from .montecarlo import report_section  # only when make montecarlo has run
+
+    report_section(rep, results_dir)
+
     rep.h(2, "How this was made")
     prov = provenance({"quick": quick})
     rep.table(["stage", "wall time [s]"], [[k, f"{v:.1f}"] for k, v in stages.items()])

@@ -47,7 +47,7 @@ def test_the_family_itself_gives_the_family_statistics(tmp_path):
     """Given Table 4's samples 1-12 as its samples, the Monte Carlo finds lm = the family's
     lm at every frequency, no sample above w_delta or the family's lm, and the family's
     closed-loop envelope."""
-    out = tmp_path / "mc"
+    out = tmp_path / "montecarlo" / "family"
     r = montecarlo.run(out, freqs=(8.0, 16.0), family_freqs=(4.0, 8.0, 16.0), workers=2,
                        progress=False, samples=table4()[1:13])
     assert r["runs"] == 13 * 3 + 12 * 2 + 12 * 2 * 2 and r["failed"] == 0
@@ -67,3 +67,12 @@ def test_the_family_itself_gives_the_family_statistics(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["results"]["worst_sample"]["lm_over_w_delta"] <= 1 + 1e-9
     assert (out / "montecarlo.png").stat().st_size > 10_000
+    # The report's section (make reproduce, once make montecarlo has run).
+    from orchestration.report import Report
+
+    rep = Report(tmp_path / "report")
+    montecarlo.report_section(rep, tmp_path)
+    text = rep.markdown()
+    assert "12 samples (lhs, seed 0)" in text and "| 16 | " in text
+    assert "0.0 % of the samples have an uncertainty above abs(w_delta)" in text
+    assert "figures/family_montecarlo.png" in text
