@@ -11,7 +11,11 @@ Rows of the table (results/bench/bench.md and bench.json):
 * the same loop written with fmpy's plain ``getReal``/``setReal``/``doStep`` helpers;
 * reusing an instance: ``fmi2Reset`` against freeing and instantiating again;
 * the default sweep (``fl_feedforward``: 13 samples x 18 frequencies) with 1 and 2 workers;
-* the RRR arm's closed loop (FL + K, default parameters) through the master's native loop.
+* the RRR arm's closed loop (FL + K, default parameters) through the master's native loop;
+* the engines (:func:`engine_rows`): runs per second of a fixed set of short sweep runs on
+  the local pool and on Dask (a LocalCluster) at 1 and 2 workers, timed in back-to-back
+  (local, Dask) pairs, and the engine's overhead per run against the run's own simulation
+  cost (the same runs in this process).
 """
 
 from __future__ import annotations
@@ -150,11 +154,88 @@ def _default_sweep_jobs():
             for s in range(len(samples)) for f in sweep.DEFAULT_FREQS]
 
 
+def _engine_jobs():
+    """48 short runs: samples 1-12 of Table 4 at 4, 6, 8 and 16 Hz, robust loop."""
+    from . import sweep
+    from .samples import table4
+
+    cfg = sweep.CONFIGS["closed_loop"]
+    return [(s, table4()[s], f, cfg["model_source"], cfg["outer_loop"], H)
+            for s in range(1, 13) for f in (4.0, 6.0, 8.0, 16.0)]
+
+
+def engine_rows(pairs: int = 3) -> dict[str, float]:
+    """Runs per second on the local engine and on Dask at 1 and 2 workers (median of
+    ``pairs`` back-to-back pairs, the order alternating), and the per-run overhead.
+
+    The run's own cost is the mean wall time of the same runs made in this process on one
+    master.  The local engine at 1 worker is that serial loop; at 2 workers a process pool
+    (started per sweep, as ``sweep.run`` does).  Dask runs on a LocalCluster started once
+    (its start-up time is its own row) through a new client per sweep, as a command does.
+    Overhead per run: ``workers * wall / runs - own cost``."""
+    from distributed import LocalCluster
+
+    from . import sweep
+
+    jobs = _engine_jobs()
+    n = len(jobs)
+    master = Master()
+    own = _best(lambda: [sweep._job(master, *j) for j in jobs], 2) / n
+    master.close()
+    rows = {f"engine bench: {n} runs (robust loop, 4-16 Hz), own cost per run [ms]":
+            1e3 * own}
+
+    def wall(engine, workers, address=None):
+        t0 = time.perf_counter()
+        points = sweep.run_points(jobs, workers, progress=False, engine=engine,
+                                  scheduler=address)
+        dt = time.perf_counter() - t0
+        assert not any(p.error for p in points)
+        return dt
+
+    for workers in (1, 2):
+        t0 = time.perf_counter()
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
+        start = time.perf_counter() - t0
+        address = cluster.scheduler_address
+        wall("dask", workers, address)  # warm: FMUs sent, masters made
+        local, dask = [], []
+        for k in range(pairs):
+            if k % 2:
+                dask.append(wall("dask", workers, address))
+                local.append(wall("local", workers))
+            else:
+                local.append(wall("local", workers))
+                dask.append(wall("dask", workers, address))
+        cluster.close()
+        lo, da = float(np.median(local)), float(np.median(dask))
+        ratio = float(np.median([d / b for d, b in zip(dask, local, strict=True)]))
+        label = f"{workers} worker" + ("s" if workers > 1 else "")
+        rows |= {
+            f"engine bench, {label}: local runs/s": n / lo,
+            f"engine bench, {label}: Dask runs/s": n / da,
+            f"engine bench, {label}: Dask / local wall time (paired median)": ratio,
+            f"engine bench, {label}: local overhead per run [ms]": 1e3 * (workers * lo / n
+                                                                         - own),
+            f"engine bench, {label}: Dask overhead per run [ms]": 1e3 * (workers * da / n - own),
+            f"engine bench, {label}: Dask LocalCluster start-up [s]": start,
+        }
+    return rows
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m orchestration.bench")
     parser.add_argument("--no-sweep", action="store_true", help="skip the sweep timings")
+    parser.add_argument("--no-engine", action="store_true",
+                        help="skip the local-pool / Dask timings")
+    parser.add_argument("--engine-only", action="store_true",
+                        help="only the local-pool / Dask timings")
     parser.add_argument("--out", type=Path, default=RESULTS_DIR / "bench")
     args = parser.parse_args(argv)
+    if args.engine_only:
+        _write_rows(engine_rows(), args.out)
+        return
     fast, slow = Master(fast=True), Master(fast=False)
     master = slow
     rows = {}
@@ -198,15 +279,22 @@ def main(argv: list[str] | None = None) -> None:
         jobs = len(_default_sweep_jobs())
         rows[f"default sweep ({jobs} runs), 1 worker [s]"] = sweep_wall(1)
         rows[f"default sweep ({jobs} runs), 2 workers [s]"] = sweep_wall(2)
+    if not args.no_engine:
+        rows |= engine_rows()
+    _write_rows(rows, args.out)
+
+
+def _write_rows(rows: dict[str, float], out: Path) -> None:
     width = max(len(k) for k in rows)
     lines = ["| measure | value |", "|---|---|"]
     for k, v in rows.items():
         print(f"  {k:<{width}}  {v:10.3f}")
         lines.append(f"| {k} | {v:.3f} |")
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "bench.md").write_text("\n".join(lines) + "\n")
-    (args.out / "bench.json").write_text(json.dumps(rows, indent=2) + "\n")
-    print(f"wrote {args.out}/bench.md, bench.json")
+    out.mkdir(parents=True, exist_ok=True)
+    name = "bench" if any("native" in k for k in rows) else "bench_engine"
+    (out / f"{name}.md").write_text("\n".join(lines) + "\n")
+    (out / f"{name}.json").write_text(json.dumps(rows, indent=2) + "\n")
+    print(f"wrote {out}/{name}.md, {name}.json")
 
 
 if __name__ == "__main__":

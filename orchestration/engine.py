@@ -152,9 +152,10 @@ def dask_client(workers: int, scheduler: str | None = None, dashboard: bool = Tr
                 from e
         n = len(client.scheduler_info(n_workers=-1)["workers"])
     if not quiet:
-        link = client.dashboard_link if dashboard or address else "off"
-        print(f"dask: scheduler {client.scheduler.address}, {n} workers, dashboard {link}",
-              file=sys.stderr)
+        served = bool(client.scheduler_info(n_workers=0).get("services", {}).get("dashboard"))
+        link = client.dashboard_link if served else "off"
+        print(f"dask: scheduler {client.scheduler.address}, {n} worker{'s' * (n != 1)}, "
+              f"dashboard {link}", file=sys.stderr)
     return client
 
 
