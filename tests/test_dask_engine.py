@@ -21,7 +21,6 @@ from orchestration import sweep
 from orchestration.paths import ROOT
 from orchestration.samples import table4, write_csv
 
-pytest.importorskip("distributed")
 DASK = Path(sys.executable).parent / "dask"
 
 
@@ -75,6 +74,22 @@ def test_the_rrr_family_on_dask_is_the_serial_one(local_cluster, tmp_path):
     assert on_dask == serial and serial["failed"] == 0
     assert (tmp_path / "dask" / "rmse.csv").read_text() == \
         (tmp_path / "serial" / "rmse.csv").read_text()
+
+
+def test_a_worker_caches_an_fmu_under_its_checksum_and_checks_it(tmp_path, monkeypatch,
+                                                                   plant_fmu):
+    import hashlib
+
+    from orchestration import engine
+
+    monkeypatch.setattr(engine, "_worker_dir", lambda: tmp_path)
+    data = plant_fmu.read_bytes()
+    sha = hashlib.sha256(data).hexdigest()
+    with pytest.raises(ValueError, match="do not have SHA-256"):
+        engine.worker_fmu("FiveBarPlant.fmu", sha, data[:-1])
+    path = engine.worker_fmu("FiveBarPlant.fmu", sha, data)
+    assert path == tmp_path / "fmus" / sha / "FiveBarPlant.fmu" and path.read_bytes() == data
+    assert engine.worker_fmu("FiveBarPlant.fmu", sha, b"") == path  # cached: not rewritten
 
 
 def _count(path: Path) -> int:
