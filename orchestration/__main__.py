@@ -250,7 +250,8 @@ def _main(argv: list[str] | None = None) -> int:
         r = montecarlo.run(out, args.n, args.freqs, args.method, args.seed, args.inertial_tol,
                            args.length_tol, args.step, args.jobs, not args.no_progress)
         print((out / "table.md").read_text())
-        print(f"{r['runs']} runs, {r['failed']} failed, {r['wall_s']:.0f} s; wrote "
+        print(f"{r['runs']} runs ({r['runs_computed']} computed), {r['failed']} failed, "
+              f"{r['wall_s']:.0f} s; wrote "
               f"{out}/table.md, lm_quantiles.csv, samples.csv, montecarlo.png, summary.json")
     elif args.scenario == "samples":
         from . import samples

@@ -37,10 +37,13 @@ from .engine import n_cores
 from .fitting import fit_centric_plant, fit_uncertainty_weight, worst_case_uncertainty
 from .provenance import write_summary
 from .samples import NOMINAL, PARAMETERS, latin_hypercube, table4, tolerances
-from .store import atomic_write
+from .store import RunStore, atomic_write
 
 METHODS = ("lhs", "sobol")
 QUANTILES = (0.5, 0.9, 0.99)
+#: A run whose phasor changes by more than this between the first and the last block of its
+#: record (``settle``) has not reached a periodic response: counted as unsettled.
+UNSETTLED = 1e-2
 FL, CL = "fl_feedforward", "closed_loop"
 
 
@@ -74,14 +77,16 @@ def _jobs(samples: dict[int, dict], freqs, config, h):
             for s, p in samples.items() for f in freqs]
 
 
-def _responses(points, freqs, ids) -> np.ndarray:
-    """[sample, joint, freq] complex responses (NaN for a failed run)."""
+def _responses(points, freqs, ids, field: str | None = None) -> np.ndarray:
+    """[sample, joint, freq] complex responses (or the values of ``field``; NaN for a
+    failed run)."""
     index = {s: k for k, s in enumerate(ids)}
     fpos = {float(f): k for k, f in enumerate(freqs)}
-    out = np.full((len(ids), 2, len(freqs)), np.nan + 0j)
+    out = np.full((len(ids), 2, len(freqs)), np.nan + (0j if field is None else 0.0))
     for p in points:
         if not p.error:
-            out[index[p.sample], p.joint - 1, fpos[p.f]] = complex(p.re, p.im)
+            out[index[p.sample], p.joint - 1, fpos[p.f]] = (complex(p.re, p.im) if field is None
+                                                            else getattr(p, field))
     return out
 
 
@@ -125,10 +130,16 @@ def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lh
     jobs_fl = _jobs(mc, freqs, FL, h)
     jobs_cl = _jobs(mc, freqs, CL, h)
     jobs = jobs_fam + jobs_fam_cl + jobs_fl + jobs_cl
+    path = Path(out) / "runs.sqlite"
+    stored = 0
+    if path.exists():  # for the summary: how many runs this call computes
+        with RunStore(path) as db:
+            stored = len(db.load([sweep._job_key(j) for j in jobs]))
     t0 = time.perf_counter()
-    points = sweep.run_points(jobs, workers, progress, store=Path(out) / "runs.sqlite",
-                              engine=engine, scheduler=scheduler)
+    points = sweep.run_points(jobs, workers, progress, store=path, engine=engine,
+                              scheduler=scheduler)
     wall = time.perf_counter() - t0
+    computed = len(jobs) - stored
     cuts = np.cumsum([0, len(jobs_fam), len(jobs_fam_cl), len(jobs_fl), len(jobs_cl)]) * 2
     fam, fam_cl, mc_fl, mc_cl = (points[a:b] for a, b in zip(cuts[:-1], cuts[1:], strict=True))
 
@@ -140,6 +151,7 @@ def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lh
     resp = _responses(mc_fl, freqs, ids)  # [sample, joint, freq]
     l_s = np.max(np.abs(resp - g[None, None, :]) / np.abs(g)[None, None, :], axis=1)
     ok = ~np.isnan(l_s).any(axis=1)
+    unsettled = np.max(_responses(mc_fl, freqs, ids, "settle"), axis=1) > UNSETTLED
     T = np.abs(_responses(mc_cl, freqs, ids))
     T_fam = np.abs(_responses(fam_cl, freqs, fam_ids[1:]))
     rows = []
@@ -152,6 +164,8 @@ def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lh
             "f": f, "samples": int(lk.size),
             **{f"lm_q{round(q * 100)}": float(np.quantile(lk, q)) for q in QUANTILES},
             "lm_max": float(lk.max()), "worst_sample": ids[worst],
+            "frac_unsettled": float(np.mean(unsettled[ok, k])),
+            "lm_max_settled": float(l_s[ok & ~unsettled[:, k], k].max()),
             "lm_12": float(lm12[k]), "w_delta": float(wd[k]),
             "frac_above_w_delta": float(np.mean(lk > wd[k])),
             "frac_above_lm_12": float(np.mean(lk > lm12[k])),
@@ -171,8 +185,8 @@ def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lh
           method)
     failed = sum(1 for p in points if p.error) // 2
     results = {
-        "runs": len(jobs), "failed": failed, "wall_s": wall,
-        "runs_per_s": len(jobs) / wall if wall > 0 else math.nan,
+        "runs": len(jobs), "failed": failed, "runs_computed": computed, "wall_s": wall,
+        "runs_per_s": computed / wall if computed and wall > 0 else math.nan,
         "workers": workers, "engine": engine or sweep.ENGINE["engine"],
         "centric_plant": str(G), "w_delta": str(wdelta),
         "per_frequency": rows,
@@ -193,13 +207,15 @@ def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lh
 def table_markdown(rows, n, method, results) -> str:
     lines = [f"Monte Carlo, {n} samples ({method}) against the 12-sample family (Table 4): "
              f"centric G = {results['centric_plant']}, w_delta = {results['w_delta']}.", "",
-             "| f [Hz] | lm median | lm 90 % | lm 99 % | lm max (sample) | lm, 12 samples | "
-             "abs(w_delta) | above w_delta | above 12-sample lm | abs(T) 1-99 % [dB] | "
-             "abs(T), 12 samples [dB] |", "|---" * 11 + "|"]
+             "| f [Hz] | lm median | lm 90 % | lm 99 % | lm max (sample) | unsettled | "
+             "lm max, settled | lm, 12 samples | abs(w_delta) | above w_delta | "
+             "above 12-sample lm | abs(T) 1-99 % [dB] | abs(T), 12 samples [dB] |",
+             "|---" * 13 + "|"]
     for r in rows:
         lines.append(
             f"| {r['f']:g} | {r['lm_q50']:.4f} | {r['lm_q90']:.4f} | {r['lm_q99']:.4f} | "
-            f"{r['lm_max']:.4f} ({r['worst_sample']}) | {r['lm_12']:.4f} | {r['w_delta']:.4f} "
+            f"{r['lm_max']:.4f} ({r['worst_sample']}) | {100 * r['frac_unsettled']:.1f} % | "
+            f"{r['lm_max_settled']:.4f} | {r['lm_12']:.4f} | {r['w_delta']:.4f} "
             f"| {100 * r['frac_above_w_delta']:.1f} % | {100 * r['frac_above_lm_12']:.1f} % | "
             f"{r['T_db_q1']:.2f} .. {r['T_db_q99']:.2f} | {r['T_db_12_min']:.2f} .. "
             f"{r['T_db_12_max']:.2f} |")
@@ -207,7 +223,10 @@ def table_markdown(rows, n, method, results) -> str:
     lines += ["", f"Samples with lm above abs(w_delta) at some frequency: "
               f"{100 * results['frac_samples_above_w_delta_anywhere']:.1f} %; worst sample "
               f"{w['sample']}: lm / abs(w_delta) = {w['lm_over_w_delta']:.3f}. "
-              f"{results['runs']} runs, {results['failed']} failed."]
+              f"{results['runs']} runs, {results['failed']} failed. Unsettled: FL runs whose "
+              f"phasor changes by more than {UNSETTLED:g} between the first and the last "
+              "block of the record (no periodic response), either joint; lm max, settled: "
+              "over the other samples."]
     return "\n".join(lines) + "\n"
 
 
@@ -269,13 +288,17 @@ def report_section(rep, results_dir: Path) -> None:
               f"{100 * cfg['inertial_tol']:g} % of masses and inertias and +/-"
               f"{100 * cfg['length_tol']:g} % of lengths, FL alone and the robust loop at "
               f"{', '.join(f'{f:g}' for f in cfg['freqs_Hz'])} Hz: {r['runs']} runs "
-              f"({r['failed']} failed) in {r['wall_s']:.0f} s on {r['workers']} workers "
-              f"({r['engine']}). The 12-sample reference (Table 4) as `make design` fits it: "
+              f"({r['failed']} failed; {r['runs_computed']} computed by the last command, "
+              f"in {r['wall_s']:.0f} s on {r['workers']} workers, {r['engine']}, the others "
+              "taken from the store). The 12-sample reference (Table 4) as `make design` "
+              "fits it: "
               f"G = {r['centric_plant']}, w_delta = {r['w_delta']}.")
-        rep.table(["f [Hz]", "lm median", "lm 99 %", "lm max", "lm, 12 samples",
-                   "abs(w_delta)", "above w_delta", "above the 12-sample lm"],
+        rep.table(["f [Hz]", "lm median", "lm 99 %", "lm max", "unsettled", "lm max, settled",
+                   "lm, 12 samples", "abs(w_delta)", "above w_delta",
+                   "above the 12-sample lm"],
                   [[f"{x['f']:g}", f"{x['lm_q50']:.4f}", f"{x['lm_q99']:.4f}",
-                    f"{x['lm_max']:.4f}", f"{x['lm_12']:.4f}", f"{x['w_delta']:.4f}",
+                    f"{x['lm_max']:.4f}", f"{100 * x['frac_unsettled']:.1f} %",
+                    f"{x['lm_max_settled']:.4f}", f"{x['lm_12']:.4f}", f"{x['w_delta']:.4f}",
                     f"{100 * x['frac_above_w_delta']:.1f} %",
                     f"{100 * x['frac_above_lm_12']:.1f} %"] for x in r["per_frequency"]])
         w = r["worst_sample"]

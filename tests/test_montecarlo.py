@@ -51,9 +51,11 @@ def test_the_family_itself_gives_the_family_statistics(tmp_path):
     r = montecarlo.run(out, freqs=(8.0, 16.0), family_freqs=(4.0, 8.0, 16.0), workers=2,
                        progress=False, samples=table4()[1:13])
     assert r["runs"] == 13 * 3 + 12 * 2 + 12 * 2 * 2 and r["failed"] == 0
+    assert r["runs_computed"] == r["runs"]
     for row in r["per_frequency"]:
         assert row["samples"] == 12
-        assert row["lm_max"] == row["lm_12"]
+        assert row["lm_max"] == row["lm_12"] == row["lm_max_settled"]
+        assert row["frac_unsettled"] == 0.0  # the family settles (settle < 1e-2)
         assert row["frac_above_lm_12"] == 0.0 and row["frac_above_w_delta"] == 0.0
         assert row["lm_q50"] < row["lm_q90"] <= row["lm_max"] <= row["w_delta"] * (1 + 1e-9)
         assert (row["T_db_min"], row["T_db_max"]) == (row["T_db_12_min"], row["T_db_12_max"])
@@ -74,5 +76,6 @@ def test_the_family_itself_gives_the_family_statistics(tmp_path):
     montecarlo.report_section(rep, tmp_path)
     text = rep.markdown()
     assert "12 samples (lhs, seed 0)" in text and "| 16 | " in text
+    assert f"{r['runs']} computed by the last command" in text
     assert "0.0 % of the samples have an uncertainty above abs(w_delta)" in text
     assert "figures/family_montecarlo.png" in text
