@@ -164,6 +164,11 @@ def _engine_jobs():
             for s in range(1, 13) for f in (4.0, 6.0, 8.0, 16.0)]
 
 
+def _noop_job(master: Master, *job) -> list:
+    """A run that simulates nothing: what is left of its wall time is the engine's."""
+    return [job[0], job[2]]
+
+
 def engine_rows(pairs: int = 3) -> dict[str, float]:
     """Runs per second on the local engine and on Dask at 1 and 2 workers (median of
     ``pairs`` back-to-back pairs, the order alternating), and the per-run overhead.
@@ -172,7 +177,9 @@ def engine_rows(pairs: int = 3) -> dict[str, float]:
     master.  The local engine at 1 worker is that serial loop; at 2 workers a process pool
     (started per sweep, as ``sweep.run`` does).  Dask runs on a LocalCluster started once
     (its start-up time is its own row) through a new client per sweep, as a command does.
-    Overhead per run: ``workers * wall / runs - own cost``."""
+    Overhead per run: ``workers * wall / runs - own cost`` (on a machine shared with other
+    work this includes the cores the workers did not get); Dask against local: the paired
+    ``workers * (wall_dask - wall_local) / runs``."""
     from distributed import LocalCluster
 
     from . import sweep
@@ -193,6 +200,22 @@ def engine_rows(pairs: int = 3) -> dict[str, float]:
         assert not any(p.error for p in points)
         return dt
 
+    def noop(engine, workers, address=None, runs=960):
+        """Engine cost per run [s]: ``runs`` empty runs through the same path."""
+        from .engine import dask_client, run_batches
+        from .paths import CONTROLLER_FMU, PLANT_FMU
+
+        client = dask_client(workers, address, quiet=True) if engine == "dask" else None
+        t0 = time.perf_counter()
+        got = sum(len(b) for b in run_batches(_noop_job, jobs * (runs // n), range(runs),
+                                              (PLANT_FMU, CONTROLLER_FMU), engine,
+                                              workers, client=client))
+        dt = time.perf_counter() - t0
+        if client is not None:
+            client.close()
+        assert got == runs
+        return dt / runs
+
     for workers in (1, 2):
         t0 = time.perf_counter()
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
@@ -208,18 +231,27 @@ def engine_rows(pairs: int = 3) -> dict[str, float]:
             else:
                 local.append(wall("local", workers))
                 dask.append(wall("dask", workers, address))
+        e_local = min(noop("local", workers) for _ in range(2))
+        e_dask = min(noop("dask", workers, address) for _ in range(2))
         cluster.close()
         lo, da = float(np.median(local)), float(np.median(dask))
         ratio = float(np.median([d / b for d, b in zip(dask, local, strict=True)]))
+        extra = float(np.median([workers * (d - b) / n for d, b in zip(dask, local,
+                                                                        strict=True)]))
         label = f"{workers} worker" + ("s" if workers > 1 else "")
         rows |= {
             f"engine bench, {label}: local runs/s": n / lo,
             f"engine bench, {label}: Dask runs/s": n / da,
             f"engine bench, {label}: Dask / local wall time (paired median)": ratio,
+            f"engine bench, {label}: Dask minus local per run and worker (paired median) [ms]":
+                1e3 * extra,
             f"engine bench, {label}: local overhead per run [ms]": 1e3 * (workers * lo / n
                                                                          - own),
             f"engine bench, {label}: Dask overhead per run [ms]": 1e3 * (workers * da / n - own),
             f"engine bench, {label}: Dask LocalCluster start-up [s]": start,
+            f"engine bench, {label}: local engine, empty runs: cost per run [ms]":
+                1e3 * e_local,
+            f"engine bench, {label}: Dask engine, empty runs: cost per run [ms]": 1e3 * e_dask,
         }
     return rows
 
