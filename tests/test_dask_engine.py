@@ -140,11 +140,15 @@ class LoopbackCluster:
         self.scheduler = self._start([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0",
                                       "--no-dashboard", "--scheduler-file", self.file], "s")
         t0 = time.time()
-        while not self.file.exists():
+        while True:  # the file appears before its content
+            try:
+                self.address = json.loads(self.file.read_text())["address"]
+                break
+            except (FileNotFoundError, ValueError, KeyError):
+                pass
             assert self.scheduler.poll() is None, (self.root / "s.log").read_text()
             assert time.time() - t0 < 60, "the scheduler did not start"
             time.sleep(0.1)
-        self.address = json.loads(self.file.read_text())["address"]
         assert self.address.startswith("tcp://127.0.0.1:")
         for i in range(2):
             self._start([DASK, "worker", "--scheduler-file", self.file, "--nthreads", "1",
