@@ -10,9 +10,10 @@ number of workers or the order in which the runs finish (tested bit for bit).
   ``workers`` processes, each loading the FMUs from their paths.
 * ``dask``: the scheduler at ``scheduler`` (or ``$DASK_SCHEDULER_ADDRESS``), else a
   ``LocalCluster`` of ``workers`` processes with one thread each on 127.0.0.1.  The FMU
-  files travel to the workers as bytes (sent once per worker, ``Client.scatter``); each
-  worker writes them into its own directory under their SHA-256, checks the checksum,
-  and keeps one master per FMU pair: a worker on another machine needs only this Python
+  files travel to the workers as bytes in a worker plugin (kept by the scheduler and given
+  to every worker once, restarted and late workers included); each worker writes them
+  into its own directory under their SHA-256, checks the checksum, and keeps one master
+  per FMU pair: a worker on another machine needs only this Python
   package (and, for speed, ``build/libfivebar_cosim.so``; without it the worker steps with
   the Python loop, same results).
 
@@ -94,11 +95,15 @@ def _worker_dir() -> Path:
         return Path(tempfile.gettempdir()) / f"fivebar-fmu-cache-{os.getuid()}"
 
 
-def worker_fmu(name: str, sha256: str, data: bytes) -> Path:
-    """The FMU ``name`` with checksum ``sha256`` in this worker's cache, written from
-    ``data`` once (checked against the checksum first)."""
-    path = _worker_dir() / "fmus" / sha256 / name
+def worker_fmu(name: str, sha256: str, data: bytes | None,
+               directory: Path | None = None) -> Path:
+    """The FMU ``name`` with checksum ``sha256`` in this worker's cache (``directory``,
+    default the worker's local directory), written from ``data`` once (checked against the
+    checksum first); ``data=None``: it must be there already."""
+    path = Path(directory or _worker_dir()) / "fmus" / sha256 / name
     if not path.exists():
+        if data is None:
+            raise FileNotFoundError(f"{name} (SHA-256 {sha256}) has not reached this worker")
         if _sha256(data) != sha256:
             raise ValueError(f"{name}: the bytes received do not have SHA-256 {sha256}")
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -108,13 +113,30 @@ def worker_fmu(name: str, sha256: str, data: bytes) -> Path:
     return path
 
 
-def _dask_batch(fn: Callable, plant: tuple[str, str], plant_data: bytes,
-                controller: tuple[str, str], controller_data: bytes,
+def _fmu_plugin(fmus: Sequence[tuple[str, str, bytes]]):
+    """A Dask worker plugin holding the FMU files: the scheduler keeps it and hands it to
+    every worker, those that join later (or restart after a crash) included, and each
+    worker writes the files into its directory under their SHA-256 (:func:`worker_fmu`)."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class FmuFiles(WorkerPlugin):
+        def __init__(self, files):
+            self.files = list(files)
+            self.name = "fivebar-fmus-" + "-".join(sha[:16] for _, sha, _ in self.files)
+
+        def setup(self, worker) -> None:
+            for name, sha, data in self.files:
+                worker_fmu(name, sha, data, Path(worker.local_directory))
+
+    return FmuFiles(fmus)
+
+
+def _dask_batch(fn: Callable, plant: tuple[str, str], controller: tuple[str, str],
                 python_loop: bool, jobs: Sequence[tuple]) -> list:
     key = (plant[1], controller[1], python_loop)
     master = _DASK_MASTERS.get(key)
     if master is None:
-        master = Master(worker_fmu(*plant, plant_data), worker_fmu(*controller, controller_data),
+        master = Master(worker_fmu(*plant, None), worker_fmu(*controller, None),
                         fast=not python_loop)
         _DASK_MASTERS[key] = master
     return _run_each(master, fn, jobs)
@@ -182,21 +204,21 @@ def _dask_batches(client, fn, jobs, todo, fmus, batch) -> Iterator[list[tuple[in
     from distributed.scheduler import KilledWorker
 
     address = client.scheduler.address
-    metas, blobs = [], []
+    metas, files = [], []
     for path in fmus:
         data = Path(path).read_bytes()
         metas.append((Path(path).name, _sha256(data)))
-        blobs.append(data)
+        files.append((*metas[-1], data))
     lost = _lost_types()
     try:
-        data_futs = client.scatter(blobs, hash=True)
+        client.register_plugin(_fmu_plugin(files))
         python_loop = os.environ.get("FIVEBAR_PYTHON_LOOP", "") == "1"
         token = _sha256(os.urandom(16))[:12]
         futures = {}
         for b in range(0, len(todo), batch):
             idx = todo[b:b + batch]
-            fut = client.submit(_dask_batch, fn, metas[0], data_futs[0], metas[1],
-                                data_futs[1], python_loop, [jobs[i] for i in idx],
+            fut = client.submit(_dask_batch, fn, metas[0], metas[1], python_loop,
+                                [jobs[i] for i in idx],
                                 key=f"fivebar-runs-{token}-{b // batch}", pure=False)
             futures[fut] = idx
         for fut in as_completed(futures):

@@ -92,6 +92,48 @@ def test_a_worker_caches_an_fmu_under_its_checksum_and_checks_it(tmp_path, monke
     assert engine.worker_fmu("FiveBarPlant.fmu", sha, b"") == path  # cached: not rewritten
 
 
+def _die_on_sample_5(master, *job):
+    """A job function whose run of sample 5 kills the worker process running it."""
+    if job[0] == 5:
+        os._exit(3)
+    return sweep._job(master, *job)
+
+
+def test_a_run_that_kills_its_workers_is_failed_not_retried_forever(serial):
+    """Dask reschedules a task whose worker died; one that kills every worker it lands on
+    is given up after ``allowed-failures`` and its runs are recorded failed."""
+    import dask
+    from distributed import LocalCluster
+
+    from orchestration import engine
+    from orchestration.paths import CONTROLLER_FMU, PLANT_FMU
+
+    jobs = _jobs()
+    jobs.insert(1, (5, dict(table4()[5]), 8.0, 2, 2, 1e-3))
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
+    try:
+        out = {}
+        for batch in engine.run_batches(_die_on_sample_5, jobs, range(len(jobs)),
+                                        (PLANT_FMU, CONTROLLER_FMU), "dask", 2,
+                                        cluster.scheduler_address, batch=1):
+            out.update(batch)
+    finally:
+        cluster.close()
+    assert sorted(out) == list(range(len(jobs)))
+    assert isinstance(out[1], engine.Failed) and "died repeatedly" in out[1].error
+    # A run that waited on a dying worker may share its fate (Dask counts every task on a
+    # worker that dies); every other run is the serial one.
+    others = [i for i in out if i != 1]
+    good = [i for i in others if not isinstance(out[i], engine.Failed)]
+    assert all("died repeatedly" in out[i].error for i in others if i not in good)
+    reference = dict(zip([i for i in range(len(jobs)) if i != 1],
+                         [serial[2 * k:2 * k + 2] for k in range(len(serial) // 2)],
+                         strict=True))
+    assert len(good) >= len(others) - 2 and all(out[i] == reference[i] for i in good)
+
+
 def _count(path: Path) -> int:
     try:
         with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=10) as db:
