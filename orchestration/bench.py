@@ -219,7 +219,7 @@ def engine_rows(pairs: int = 3) -> dict[str, float]:
     for workers in (1, 2):
         t0 = time.perf_counter()
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
+                               host="127.0.0.1", dashboard_address="127.0.0.1:0")
         start = time.perf_counter() - t0
         address = cluster.scheduler_address
         wall("dask", workers, address)  # warm: FMUs sent, masters made

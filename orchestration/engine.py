@@ -142,7 +142,7 @@ def _dask_batch(fn: Callable, plant: tuple[str, str], controller: tuple[str, str
     return _run_each(master, fn, jobs)
 
 
-def dask_client(workers: int, scheduler: str | None = None, dashboard: bool = True,
+def dask_client(workers: int, scheduler: str | None = None,
                 quiet: bool = False):
     """A ``distributed.Client``: to ``scheduler`` (or ``$DASK_SCHEDULER_ADDRESS``), else to
     a new ``LocalCluster`` (``workers`` processes, one thread each, on 127.0.0.1) that the
@@ -158,7 +158,7 @@ def dask_client(workers: int, scheduler: str | None = None, dashboard: bool = Tr
     else:
         cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
                                host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0" if dashboard else None)
+                               dashboard_address="127.0.0.1:0")
         client = Client(cluster)
         client._fivebar_cluster = cluster  # closed with the client, see close_client
     n = len(client.scheduler_info(n_workers=-1)["workers"])

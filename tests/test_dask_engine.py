@@ -40,7 +40,7 @@ def local_cluster():
     from distributed import LocalCluster
 
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           host="127.0.0.1", dashboard_address=None)
+                           host="127.0.0.1", dashboard_address="127.0.0.1:0")
     try:
         yield cluster
     finally:
@@ -112,7 +112,7 @@ def test_a_run_that_kills_its_workers_is_failed_not_retried_forever(serial):
     jobs.insert(1, (5, dict(table4()[5]), 8.0, 2, 2, 1e-3))
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
         cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
+                               host="127.0.0.1", dashboard_address="127.0.0.1:0")
     try:
         out = {}
         for batch in engine.run_batches(_die_on_sample_5, jobs, range(len(jobs)),
