@@ -32,7 +32,7 @@ RRRSerialController_COMMON := fmu.c fmu_me.c rrr.c linalg.c outer_loop.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing timedomain sweep design rrr model-exchange compare reproduce update-reference test lint bench clean distclean venv
+.PHONY: all fmus freeswing timedomain sweep design montecarlo rrr model-exchange compare reproduce update-reference test lint bench clean distclean venv
 
 all: reproduce
 
@@ -215,24 +215,38 @@ freeswing: fmus
 # Options: make timedomain SAMPLE=11 FREQS=1,2,4 I_MAX=8 ; make sweep CONFIG=closed_loop JOBS=2
 # (I_MAX: the motors' current limit [A] in plant and controller; default none.)
 I_MAX  ?=
+# ENGINE=dask runs the sweep-like scenarios on Dask (a LocalCluster of JOBS workers, or the
+# cluster at SCHEDULER=tcp://host:8786).
 SAMPLE ?= 11
 FREQS  ?=
 CONFIG ?= fl_feedforward
 JOBS   ?=
+ENGINE ?=
+SCHEDULER ?=
+ENGINE_ARGS = $(if $(ENGINE),--engine $(ENGINE)) $(if $(SCHEDULER),--scheduler $(SCHEDULER))
 
 timedomain: fmus
 	$(PY) -m orchestration timedomain --sample $(SAMPLE) $(if $(FREQS),--freqs $(FREQS)) \
 		$(if $(I_MAX),--i-max $(I_MAX))
 
 sweep: fmus
-	$(PY) -m orchestration sweep --config $(CONFIG) $(if $(FREQS),--freqs $(FREQS)) $(if $(JOBS),--jobs $(JOBS))
+	$(PY) -m orchestration sweep --config $(CONFIG) $(if $(FREQS),--freqs $(FREQS)) $(if $(JOBS),--jobs $(JOBS)) $(ENGINE_ARGS)
 
 design: fmus
-	$(PY) -m orchestration design $(if $(JOBS),--jobs $(JOBS)) $(if $(REDUCTION),--reduction $(REDUCTION))
+	$(PY) -m orchestration design $(if $(JOBS),--jobs $(JOBS)) $(if $(REDUCTION),--reduction $(REDUCTION)) \
+		$(ENGINE_ARGS)
+
+# Monte Carlo over the parameter box (results/montecarlo/<METHOD>-seed<SEED>/):
+# make montecarlo N=1000 FREQS=2,4,8,16 METHOD=lhs|sobol ENGINE=dask
+N      ?= 1000
+METHOD ?= lhs
+SEED   ?= 0
+montecarlo: fmus
+	$(PY) -m orchestration montecarlo --n $(N) --method $(METHOD) --seed $(SEED) $(if $(FREQS),--freqs $(FREQS)) $(if $(JOBS),--jobs $(JOBS)) $(ENGINE_ARGS)
 
 # The RRR arm of section 4.1 (Figs 11-12): results/rrr/.  Options: make rrr FREQS=0.5,1,2
 rrr: fmus
-	$(PY) -m orchestration rrr $(if $(FREQS),--freqs $(FREQS))
+	$(PY) -m orchestration rrr $(if $(FREQS),--freqs $(FREQS)) $(ENGINE_ARGS)
 
 # The plants' Model Exchange interface under fmpy's CVode against their own integrator (CS):
 # agreement, step counts, paired wall times; results/model_exchange/.
@@ -246,7 +260,7 @@ compare: fmus
 
 # The whole study and its report (results/report/index.html); QUICK=1 for a first look.
 reproduce: fmus
-	$(PY) -m orchestration reproduce $(if $(QUICK),--quick) $(if $(JOBS),--jobs $(JOBS))
+	$(PY) -m orchestration reproduce $(if $(QUICK),--quick) $(if $(JOBS),--jobs $(JOBS)) $(ENGINE_ARGS)
 
 # Regenerate tests/reference/ after a deliberate change of the model or the controller.
 update-reference: fmus

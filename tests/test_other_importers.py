@@ -12,7 +12,7 @@ t_k = (k * 1e6) / 1e9 in double precision, not (k * 1e-3, 1e-3).
 
 So the plant's currents over [t_k, t_k+1] are the controller's outputs read after its
 previous step, computed from the measurement it was given at t_k-1: a one-step delay in the
-loop (from the second step on), which our master (orchestration/master.py: plant outputs
+loop (from the second step on), which our master (orchestration/cosim/master.py: plant outputs
 at t_k -> controller -> currents at t_k -> plant, then both step) does not have.
 
 Here: (a) libcosim against that Jacobi ordering reproduced call by call with fmpy: bit for

@@ -399,6 +399,11 @@ def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> No
         rep.figure(rr / f"fig12_{f}Hz.png", f"Figure 12: uncertain samples, {f} Hz")
 
     _beyond_the_thesis(rep, results_dir)
+    from orchestration.scenarios.montecarlo import (
+        report_section,  # only when make montecarlo has run
+    )
+
+    report_section(rep, results_dir)
 
     rep.h(2, "How this was made")
     prov = provenance({"quick": quick})
