@@ -153,24 +153,26 @@ import multiprocessing as mp
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
-from orchestration.scenarios import sweep
+from orchestration.cosim import engine
+from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU
 
 
 def job(k):
-    return len(sweep._WORKER.run(0.01 * (k + 1)).time)
+    return len(engine._POOL_MASTER.run(0.01 * (k + 1)).time)
 
 
 if __name__ == "__main__":
     with ProcessPoolExecutor(2, mp_context=mp.get_context(sys.argv[1]),
-                             initializer=sweep._worker_init) as pool:
+                             initializer=engine._pool_init,
+                             initargs=(str(PLANT_FMU), str(CONTROLLER_FMU))) as pool:
         print(list(pool.map(job, range(4))))
 """
 
 
 @pytest.mark.parametrize("method", ["fork", "spawn"])
 def test_pool_workers_leave_no_extracted_fmus(tmp_path, method):
-    """A parallel sweep of 2 worker processes (the sweep's pool: ProcessPoolExecutor with a
-    Master per worker, sweep._worker_init): the temp folder holds no fivebar-* directory
+    """A parallel sweep of 2 worker processes (the sweeps' local pool: ProcessPoolExecutor with
+    a Master per worker, engine._pool_init): the temp folder holds no fivebar-* directory
     afterwards (before: one per FMU and worker, ~360 KB each)."""
     script = tmp_path / "pool_sweep.py"
     script.write_text(SWEEP_SCRIPT)

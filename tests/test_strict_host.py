@@ -119,24 +119,31 @@ def test_status_queries_answer_discard_where_nothing_is_provided(fmu, request):
 @pytest.mark.parametrize("fmu", FMUS)
 def test_model_structure_lists_the_dependencies_of_every_initial_unknown(fmu, request):
     """InitialUnknowns: the outputs, each on every parameter (initial = exact: the knowns of
-    Initialization Mode) and on the inputs it depends on in <Outputs>."""
+    Initialization Mode) and on the inputs it depends on in <Outputs> (there the plants'
+    outputs also name the continuous states, for Model Exchange: those are unknowns in
+    Initialization Mode, not listed); then the plants' state derivatives, on all knowns."""
     md = read_model_description(str(request.getfixturevalue(fmu)))
     variables = md.modelVariables
     params = {v.name for v in variables if v.causality == "parameter"}
     outputs = {u.variable.name: u for u in md.outputs}
-    assert [u.variable.name for u in md.initialUnknowns] == list(outputs)
+    derivatives = [d.variable.name for d in md.derivatives]
+    assert [u.variable.name for u in md.initialUnknowns] == list(outputs) + derivatives
     for u in md.initialUnknowns:
+        if u.variable.name in derivatives:
+            assert u.dependencies is None  # all knowns
+            continue
         deps = [d.name for d in u.dependencies]
-        run_deps = {d.name for d in outputs[u.variable.name].dependencies}
-        assert all(d.causality == "input" for d in outputs[u.variable.name].dependencies)
-        assert set(deps) == params | run_deps, u.variable.name
+        run_inputs = {d.name for d in outputs[u.variable.name].dependencies
+                      if d.causality == "input"}
+        assert set(deps) == params | run_inputs, u.variable.name
         assert u.dependenciesKind == ["dependent"] * len(deps)
         assert [variables.index(d) for d in u.dependencies] == \
             sorted(variables.index(d) for d in u.dependencies)
     if md.coSimulation.modelIdentifier == "FiveBarPlant":
-        assert {d.name for d in outputs["tau1"].dependencies} == {"i1"}
-        assert {d.name for d in outputs["tau2"].dependencies} == {"i2"}
-        assert outputs["theta11"].dependencies == []
+        def inputs_of(name):
+            return {d.name for d in outputs[name].dependencies if d.causality == "input"}
+        assert inputs_of("tau1") == {"i1"} and inputs_of("tau2") == {"i2"}
+        assert inputs_of("theta11") == set()
 
 
 @pytest.mark.parametrize("fmu", FMUS)
