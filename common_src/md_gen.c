@@ -171,6 +171,29 @@ static int put_dependencies(const fmu_model *m, const char *deps, int kinds)
     return n;
 }
 
+/* One <Unknown> of <Outputs> or <Derivatives>: variable i with the dependencies named in
+ * deps (NULL: no attribute, i.e. on all knowns); 1 (with a message) for a bad list. */
+static int write_unknown(const fmu_model *m, int i, const char *deps)
+{
+    printf("      <Unknown index=\"%d\"", i + 1);
+    if (deps) {
+        printf(" dependencies=\"");
+        if (put_dependencies(m, deps, 0) < 0) {
+            fprintf(stderr, "md_gen: %s depends on an unknown input or state, or out of "
+                    "order, in '%s'\n", m->vars[i].name, deps);
+            return 1;
+        }
+        printf("\"");
+        if (deps[0]) {
+            printf(" dependenciesKind=\"");
+            put_dependencies(m, deps, 1);
+            printf("\"");
+        }
+    }
+    printf("/>\n");
+    return 0;
+}
+
 /* <ModelExchange> for a model with continuous states (beside <CoSimulation>: one binary,
  * the same variables and GUID). */
 static void write_model_exchange(const fmu_model *m, int nsources, char **sources)
@@ -205,23 +228,8 @@ static int write_derivatives(const fmu_model *m)
     printf("    <Derivatives>\n");
     for (int k = 0; k < m->me->n; ++k) {
         const int i = m->me->der_vrs[k];
-        const char *deps = m->vars[i].depends_on;
-        printf("      <Unknown index=\"%d\"", i + 1);
-        if (deps) {
-            printf(" dependencies=\"");
-            if (put_dependencies(m, deps, 0) < 0) {
-                fprintf(stderr, "md_gen: %s depends on an unknown input or state, or out of order, in '%s'\n",
-                        m->vars[i].name, deps);
-                return 1;
-            }
-            printf("\"");
-            if (deps[0]) {
-                printf(" dependenciesKind=\"");
-                put_dependencies(m, deps, 1);
-                printf("\"");
-            }
-        }
-        printf("/>\n");
+        if (write_unknown(m, i, m->vars[i].depends_on) != 0)
+            return 1;
     }
     printf("    </Derivatives>\n");
     return 0;
@@ -357,19 +365,8 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
         const fmu_variable *v = &m->vars[i];
         if (v->causality != FMU_OUTPUT)
             continue;
-        const char *deps = v->depends_on ? v->depends_on : "";
-        printf("      <Unknown index=\"%d\" dependencies=\"", i + 1);
-        if (put_dependencies(m, deps, 0) < 0) {
-            fprintf(stderr, "md_gen: %s depends on an unknown input or state, or out of order, in '%s'\n", v->name, deps);
+        if (write_unknown(m, i, v->depends_on ? v->depends_on : "") != 0)
             return 1;
-        }
-        printf("\"");
-        if (deps[0]) {
-            printf(" dependenciesKind=\"");
-            put_dependencies(m, deps, 1);
-            printf("\"");
-        }
-        printf("/>\n");
     }
     printf("    </Outputs>\n");
     if (write_derivatives(m) != 0)

@@ -274,17 +274,25 @@ fb_status fb_C(const fb_params *p, const double q[6], double C[12])
     return C_of(A, C);
 }
 
-fb_status fb_Cdot(const fb_params *p, const double q[6], const double dq[6], double Cd[12])
+/* The trigonometry, C and Cdot at (q, dq), computed once for both. */
+static fb_status velocity_maps(const fb_params *p, const double q[6], const double dq[6],
+                               chain_trig *r, chain_trig *l, double C[12], double Cd[12])
 {
-    chain_trig r, l;
-    double A[24], Ad[24], C[12];
-    trig_of(q, &r, &l);
-    A_of(p, &r, &l, A);
+    double A[24], Ad[24];
+    trig_of(q, r, l);
+    A_of(p, r, l, A);
     fb_status st = C_of(A, C);
     if (st != FB_OK)
         return st;
-    Adot_of(p, &r, &l, dq, Ad);
+    Adot_of(p, r, l, dq, Ad);
     return Cdot_of(A, Ad, C, Cd);
+}
+
+fb_status fb_Cdot(const fb_params *p, const double q[6], const double dq[6], double Cd[12])
+{
+    chain_trig r, l;
+    double C[12];
+    return velocity_maps(p, q, dq, &r, &l, C, Cd);
 }
 
 double fb_type2_measure(const fb_params *p, const double q[6])
@@ -768,14 +776,8 @@ fb_status fb_inverse_dynamics(const fb_params *p, const double q[6], const doubl
     if (!all_finite(q, 6) || !all_finite(dq, 6))
         return FB_NOT_FINITE;
     chain_trig r, l;
-    double A[24], Ad[24], C[12], Cd[12], Hb[2][3], h[6];
-    trig_of(q, &r, &l);
-    A_of(p, &r, &l, A);
-    fb_status st = C_of(A, C);
-    if (st != FB_OK)
-        return st;
-    Adot_of(p, &r, &l, dq, Ad);
-    st = Cdot_of(A, Ad, C, Cd);
+    double C[12], Cd[12], Hb[2][3], h[6];
+    const fb_status st = velocity_maps(p, q, dq, &r, &l, C, Cd);
     if (st != FB_OK)
         return st;
     H_h_of(p, &r, &l, dq, Hb, h);
