@@ -224,8 +224,11 @@ def test_readers_see_whole_batches_only(tmp_path):
 
 
 def test_two_sweeps_of_one_config_at_once(tmp_path):
-    """Started together from the command line: one waits for the other, both finish,
-    and responses.csv is never seen partial."""
+    """Started together from the command line: both finish, the runs are computed once
+    (the other sweep finds all 9 in the store: it waited for the lock, or started after the
+    first had finished: which one depends on the machine's timing, so both are allowed;
+    the waiting itself is tested with a held store above), and responses.csv is never seen
+    partial."""
     samples_csv = tmp_path / "samples.csv"
     write_csv(table4()[:3], samples_csv)
     out = tmp_path / "sweep"
@@ -244,7 +247,7 @@ def test_two_sweeps_of_one_config_at_once(tmp_path):
         reads += 1
     outs = [p.communicate() for p in procs]
     assert all(p.returncode == 0 for p in procs), outs
-    assert sum("waiting for pid" in err for _, err in outs) == 1
+    assert sum("waiting for pid" in err for _, err in outs) <= 1
     assert sum("resuming: 9 of 9 runs" in o for o, _ in outs) == 1
     with sqlite3.connect(out / "runs.sqlite") as db:
         assert db.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 9
