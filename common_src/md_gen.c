@@ -472,6 +472,38 @@ static void put_variable_table(const fmu_model *m, fmu_causality causality, cons
     printf("</table>\n");
 }
 
+/* What the generic layer guarantees every model: threads, communication points, FMU
+ * states (one text for the four FMUs; the integrator sentence for those that have one). */
+static void put_layer_rules(const fmu_model *m)
+{
+    int integrates = 0;
+    for (int i = 0; i < m->nvars; ++i)
+        integrates |= strcmp(m->vars[i].name, "rtol") == 0;
+    printf("<h2>Threads, communication points and FMU states</h2>\n"
+           "<p>Any number of instances may be created and stepped at the same time, each from "
+           "its own thread: instances share no data (checked with ThreadSanitizer). "
+           "<strong>One instance must not be called from two threads at once</strong> (FMI "
+           "2.0 does not allow it, and this FMU does not lock): a master that moves an "
+           "instance between threads must serialize its calls.</p>\n"
+           "<p><code>fmi2DoStep</code> accepts a communication point that differs from the "
+           "FMU's time by at most 8 units in the last place of the time plus "
+           "10<sup>&minus;9</sup> of the step (the rounding of a master that adds its steps "
+           "up differently), and refuses a step that the time cannot resolve (t + h == t). "
+           "Any step size h &gt; 0 above that resolution %s. A defined tolerance "
+           "(<code>fmi2SetupExperiment</code>) must be in (0, 1)%s.</p>\n",
+           integrates ? "integrates, however small" : "is taken",
+           integrates ? "; the integrator's tolerances are the parameters <code>rtol</code>, "
+                        "<code>atol</code>" : "");
+    printf("<p>FMU states (get, set, serialize, deserialize) are supported. A state pointer "
+           "that is not a live state of the instance (freed already, another instance's) is "
+           "refused with <code>fmi2Error</code>. A state that is set or deserialized is "
+           "checked field by field as the FMU would have made it (its format and size, the "
+           "FMI state, time, every variable within its declared range, and the model's own "
+           "state against what its parameters give: dimensions, counts, tables, finite "
+           "values); a state that fails is refused with a message naming the field, and the "
+           "instance is unchanged.</p>\n");
+}
+
 static int write_html(const fmu_model *m, const char *fragment)
 {
     char guid[FMU_GUID_SIZE], n1[32], n2[32], n3[32];
@@ -520,7 +552,9 @@ static int write_html(const fmu_model *m, const char *fragment)
            "<code>sources/</code> (the C sources "
            "listed in <code>SourceFiles</code>: rebuild with <code>fmpy compile</code>), "
            "<code>documentation/</code> (this page), <code>model.png</code></td></tr>\n");
-    printf("</table>\n<h2>Variables</h2>\n<p>Value references are the indices of the "
+    printf("</table>\n");
+    put_layer_rules(m);
+    printf("<h2>Variables</h2>\n<p>Value references are the indices of the "
            "variable table; units are SI, declared in <code>modelDescription.xml</code> "
            "(1: dimensionless). Parameters are fixed: set them before "
            "<code>fmi2ExitInitializationMode</code>. Values outside [min, max] and "

@@ -143,8 +143,14 @@ def test_documentation_lists_every_variable_with_unit_default_and_description(fm
     page.feed(html)
     page.close()
     assert page.headings[0] == md.coSimulation.modelIdentifier
-    for heading in ("What the model does", "Reference", "Interface", "Variables"):
-        assert heading in page.headings
+    for heading in ("What the model does", "Reference", "Interface", "Variables",
+                    "Threads, communication points and FMU states"):
+        assert page.headings.count(heading) == 1, heading
+    assert "One instance must not be called from two threads at once" in html
+    # the integrator's tolerances are named only where there is an integrator
+    assert ("integrator's tolerances are the parameters" in html) == ("rtol" in
+                                                                     {v.name for v in
+                                                                      md.modelVariables})
     table = "Table 2" if fmu.startswith("rrr") else "Table 3"
     assert "thesis" in html and table in html and md.guid in html
     # one row per variable (name, value reference, type, unit, variability, [default,
