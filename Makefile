@@ -421,4 +421,10 @@ SOAK_SECONDS ?= 3600
 soak: fmus
 	$(PY) tools/soak.py --seconds $(SOAK_SECONDS) --out results/soak
 
-.PHONY: sanitize sanitize-fmus tsan tsan-fmus valgrind fuzz bad-inputs soak
+# make test-under-load: `make test` LOAD_RUNS times in a row beside one busy loop per core
+# (issue 18: the suite must not flake on a busy machine); times in results/under_load/.
+LOAD_RUNS ?= 5
+test-under-load: venv
+	$(PY) tools/under_load.py --runs $(LOAD_RUNS) --out results/under_load
+
+.PHONY: sanitize sanitize-fmus tsan tsan-fmus valgrind fuzz bad-inputs soak test-under-load
