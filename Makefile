@@ -415,10 +415,14 @@ fuzz: fmus sanitize-fmus
 bad-inputs: fmus
 	$(PY) tests/bad_inputs.py --write docs/bad_inputs.md
 
+# make cli-errors: regenerate docs/cli_errors.md (the command line's bad inputs, issue 18).
+cli-errors: fmus
+	$(PY) tests/cli_errors.py --write docs/cli_errors.md
+
 # make soak: one hour of simulated closed loop through the master (by hand, not in CI);
 # figures in results/soak/.
 SOAK_SECONDS ?= 3600
 soak: fmus
 	$(PY) tools/soak.py --seconds $(SOAK_SECONDS) --out results/soak
 
-.PHONY: sanitize sanitize-fmus tsan tsan-fmus valgrind fuzz bad-inputs soak
+.PHONY: sanitize sanitize-fmus tsan tsan-fmus valgrind fuzz bad-inputs cli-errors soak

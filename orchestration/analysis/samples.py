@@ -294,7 +294,7 @@ def read_csv(path: str | os.PathLike[str]) -> list[dict[str, float]]:
         Naming the file and the problem: a missing column, a non-numeric, non-finite or
         non-positive value, a malformed row or a sample number out of sequence.
     """
-    with open(path, encoding="utf-8", newline="") as f:
+    with open(path, encoding="utf-8-sig", newline="") as f:  # a byte-order mark tolerated
         text = f.read()
     return _parse(text, os.fspath(path))
 

@@ -41,13 +41,13 @@ def table_parameters(rows, kind: str = "table") -> dict:
 
 
 def read_csv(path: Path) -> list[tuple[float, float, float]]:
-    """The rows of a CSV file with the columns time, x, y (a header line naming them)."""
-    with open(path, newline="") as fh:
+    """The rows of a CSV file with the columns time, x, y (a header line naming them);
+    ValueError (without the file's name, which :func:`csv_parameters` adds) if not."""
+    with open(path, newline="", encoding="utf-8-sig") as fh:  # a byte-order mark tolerated
         reader = csv.DictReader(fh)
         missing = {"time", "x", "y"} - set(reader.fieldnames or ())
         if missing:
-            raise ValueError(f"{path}: the columns time, x, y are needed (missing "
-                             f"{sorted(missing)})")
+            raise ValueError(f"the columns time, x, y are needed (missing {sorted(missing)})")
         return [(float(r["time"]), float(r["x"]), float(r["y"])) for r in reader]
 
 

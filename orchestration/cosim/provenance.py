@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import platform
 import subprocess
 import sys
@@ -10,6 +9,7 @@ import time
 from importlib import metadata
 from pathlib import Path
 
+from orchestration.cosim.output import write_json
 from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU, ROOT
 
 PACKAGES = ("fmpy", "numpy", "scipy", "control", "slycot", "matplotlib")
@@ -69,6 +69,5 @@ def write_summary(path: Path, settings: dict, results: dict,
                   fmus: tuple[Path, ...] = (PLANT_FMU, CONTROLLER_FMU)) -> dict:
     """Write ``summary.json``: provenance plus the scenario's headline results."""
     summary = provenance(settings, fmus) | {"results": results}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    write_json(path, summary, default=_json_default)
     return summary

@@ -18,7 +18,6 @@ transactions only (SQLite's isolation): never a partial run.
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import fcntl
 import hashlib
@@ -27,10 +26,11 @@ import os
 import sqlite3
 import sys
 import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 from functools import cache
 from pathlib import Path
 
+from orchestration.cosim.output import atomic_write  # noqa: F401 (its public name here)
 from orchestration.cosim.paths import COSIM_LIB, ROOT
 
 SCHEMA = 1
@@ -229,20 +229,3 @@ class RunStore:
         return self.conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
 
 
-@contextlib.contextmanager
-def atomic_write(path: Path, mode: str = "w", **kw) -> Iterator:
-    """Write ``path`` through a temporary file of a unique name in the same directory,
-    renamed over it at the end: a reader sees the old file or the new one, never a part."""
-    import tempfile
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, mode, **kw) as fh:
-            yield fh
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise

@@ -30,6 +30,7 @@ import numpy as np
 from orchestration.analysis.samples import table4
 from orchestration.analysis.trajectories import TRAJECTORIES, start_state
 from orchestration.cosim.master import Master, SimulationError
+from orchestration.cosim.output import atomic_write, staged, write_text
 from orchestration.cosim.provenance import write_summary
 
 CURRENT_LIMIT = 8.0  # A, the thesis's drives
@@ -204,7 +205,7 @@ def run_all(out: Path, controllers=None, trajectories=None, samples=None,
         with ProcessPoolExecutor(max_workers=workers) as pool:
             for job, row in zip(todo, pool.map(partial(_job, paths=paths), todo, chunksize=8),
                                 strict=True):
-                (store / f"{_key(job, paths)}.json").write_text(json.dumps(row))
+                write_text(store / f"{_key(job, paths)}.json", json.dumps(row))
                 rows[job] = row
     return [rows[j] for j in jobs]
 
@@ -371,17 +372,19 @@ def run(out: Path, controllers=None, trajectories=None, samples=None,
     out.mkdir(parents=True, exist_ok=True)
     paths = trajectory_set(trajectories, csv_paths)
     rows = run_all(out, controllers, trajectories, samples, workers, csv_paths)
-    with open(out / "runs.csv", "w", newline="") as fh:
+    with atomic_write(out / "runs.csv", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    (out / "table.md").write_text(table_markdown(rows))
+    write_text(out / "table.md", table_markdown(rows))
     rank = ranking(rows)
-    (out / "ranking.md").write_text(ranking_markdown(rank))
+    write_text(out / "ranking.md", ranking_markdown(rank))
     for traj in dict.fromkeys(r["trajectory"] for r in rows):
-        plot_trajectory(rows, traj, out / f"error_{traj}.png")
+        with staged(out / f"error_{traj}.png") as tmp:
+            plot_trajectory(rows, traj, tmp)
     if not (out / "workspace.png").exists():  # the same for every run of the comparison
-        plot_workspace(out / "workspace.png", _master())
+        with staged(out / "workspace.png") as tmp:
+            plot_workspace(tmp, _master())
     failed = sum(not r["completed"] for r in rows)
     write_summary(out / "summary.json",
                   {"scenario": "compare", "controllers": {c: CONTROLLERS[c] for c in

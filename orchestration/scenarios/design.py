@@ -29,6 +29,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
+from orchestration.cosim.output import write_json, write_text
 from orchestration.cosim.paths import RESULTS_DIR
 from orchestration.cosim.provenance import write_summary
 from orchestration.design import certificate, fixed_structure, robust, uncertainty
@@ -203,7 +204,7 @@ def _twotone(G_zpk, pairs, amplitudes, sample_ids, workers, cache: Path) -> dict
             store[key] = {k: v for k, v in ident.items() if k != "G"} | {
                 "G_re": ident["G"].real.tolist(), "G_im": ident["G"].imag.tolist(),
                 "failed": [[s, list(f), e] for s, f, e in ident["failed"]]}
-            cache.write_text(json.dumps(store))
+            write_text(cache, json.dumps(store))
         rel = twotone.relative_errors(ident, G_zpk)
         out[f"{a:g}"] = rel | {"amplitude": a, "failed": len(ident["failed"]),
                                "failures": [f"sample {s}, {f}: {e}" for s, f, e in
@@ -391,7 +392,8 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
     lines.append("| thesis: its G, w_delta, K and rounded wP (eq. 4.25-4.27) | "
                  f"{reproduction['NP']:.4f} (0.7704) | {reproduction['RS']:.4f} (0.2171) | "
                  f"{reproduction['RP']:.4f} (0.9874) | | |")
-    (out / "norms.md").write_text(
+    write_text(
+        out / "norms.md",
         "NP/RS/RP with our centric G, our w_delta and the exact wP (SPEC section 2 item 3); "
         "'vs lm' uses the measured worst-case uncertainty (dense grid) instead of w_delta. "
         f"Grid: {len(robust.NORM_GRID)} points from 1e-4 to 1e5 rad/s, peaks refined.\n\n"
@@ -399,7 +401,7 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
     params = robust.fmu_coefficients(K_fmu)
     controller_file = {"name": fmu_name, "zpk": robust.zpk_string(K_fmu),
                        "parameters": params}
-    (out / "controller.json").write_text(json.dumps(controller_file, indent=2) + "\n")
+    write_json(out / "controller.json", controller_file)
     a_fmu = assessed[fmu_name]
     cert = {
         "controller": {"name": fmu_name, "zpk": robust.zpk_string(K_fmu)} | {
@@ -430,7 +432,7 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
             abs(wP(2j * np.pi * f) * S(2j * np.pi * f))
             + abs(wd_tf(2j * np.pi * f) * T(2j * np.pi * f)) for f in worst["freqs_hz"]))
         cert["worst_case"] = worst
-    (out / "certificate.md").write_text(certificate.markdown(cert))
+    write_text(out / "certificate.md", certificate.markdown(cert))
     results = {
         "centric_plant": str(G_zpk), "plant_gain": G_zpk.gain, "plant_poles": G_zpk.poles,
         "centre_criterion": centre,

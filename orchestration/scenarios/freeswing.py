@@ -7,12 +7,12 @@ a check of the plant's integration as much as a demonstration.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import fmpy
 import numpy as np
 
+from orchestration.cosim.output import staged, write_json
 from orchestration.cosim.paths import PLANT_FMU, require
 
 RECORDED = ["theta11", "theta12", "theta21", "theta22", "x", "y", "vx", "vy", "phi_norm",
@@ -78,10 +78,12 @@ def run(out: Path, stop_time: float = 1.0, step: float = 1e-3,
     """Simulate, write ``freeswing.csv``, ``freeswing.png`` and ``summary.json`` to ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     result = simulate(stop_time, step, start_values)
-    fmpy.util.write_csv(str(out / "freeswing.csv"), result)
-    plot(result, out / "freeswing.png")
+    with staged(out / "freeswing.csv") as tmp:
+        fmpy.util.write_csv(str(tmp), result)
+    with staged(out / "freeswing.png") as tmp:
+        plot(result, tmp)
     summary = summarize(result)
     summary.update({"step_s": step, "start_values": start_values or {},
                     "fmu": str(PLANT_FMU), "fmpy": fmpy.__version__})
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_json(out / "summary.json", summary)
     return summary

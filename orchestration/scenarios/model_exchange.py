@@ -24,6 +24,7 @@ import numpy as np
 
 from orchestration.cosim import me
 from orchestration.cosim.master import Master
+from orchestration.cosim.output import write_text
 from orchestration.cosim.paths import (
     CONTROLLER_FMU,
     PLANT_FMU,
@@ -163,6 +164,6 @@ def run(out: Path, repeats: int = 3) -> dict:
         "closed_loop": [closed_loop(name, repeats=repeats) for name in PLANTS],
     }
     out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    (out / "summary.md").write_text(_markdown(summary))
+    write_text(out / "summary.json", json.dumps(summary, indent=2))
+    write_text(out / "summary.md", _markdown(summary))
     return summary

@@ -28,6 +28,7 @@ import numpy as np
 
 from orchestration.analysis.samples import latin_hypercube
 from orchestration.cosim.master import Master, Result, SimulationError
+from orchestration.cosim.output import atomic_write, staged, write_text
 from orchestration.cosim.paths import RRR_CONTROLLER_FMU, RRR_PLANT_FMU
 from orchestration.cosim.provenance import write_summary
 from orchestration.models.rrr import RRRParams
@@ -274,18 +275,19 @@ def run(out: Path, freqs: Sequence[float] = (0.5, 1.0, 2.0), n_samples: int = 10
                 k += 1
                 results[(name, s)] = r
                 rows.append(metrics(r, f, s, name))
-        _plot(results, [0], f, f"RRR arm, nominal model, {f:g} Hz (Fig. 11)",
-              out / f"fig11_{f:g}Hz.png")
-        _plot(results, list(range(1, len(samples))), f,
-              f"RRR arm, {len(samples) - 1} uncertain samples, {f:g} Hz (Fig. 12)",
-              out / f"fig12_{f:g}Hz.png")
+        with staged(out / f"fig11_{f:g}Hz.png") as tmp:
+            _plot(results, [0], f, f"RRR arm, nominal model, {f:g} Hz (Fig. 11)", tmp)
+        with staged(out / f"fig12_{f:g}Hz.png") as tmp:
+            _plot(results, list(range(1, len(samples))), f,
+                  f"RRR arm, {len(samples) - 1} uncertain samples, {f:g} Hz (Fig. 12)", tmp)
         for name in CONTROLLERS:
-            results[(name, 0)].write_csv(out / f"nominal_{f:g}Hz_{name}.csv")
+            with staged(out / f"nominal_{f:g}Hz_{name}.csv") as tmp:
+                results[(name, 0)].write_csv(tmp)
     factors = improvement(rows)
     _write_csv(out / "rmse.csv", [asdict(m) for m in rows])
     _write_csv(out / "improvement.csv", factors)
     _write_csv(out / "samples.csv", [{"sample": i} | s for i, s in enumerate(samples)])
-    (out / "table.md").write_text(table_markdown(rows, factors))
+    write_text(out / "table.md", table_markdown(rows, factors))
     unc = [r["factor"] for r in factors if r["sample"] > 0]
     results_summary = {
         "runs": len(rows), "failed": sum(not m.completed for m in rows),
@@ -309,7 +311,7 @@ def run(out: Path, freqs: Sequence[float] = (0.5, 1.0, 2.0), n_samples: int = 10
 
 
 def _write_csv(path: Path, rows: Sequence[Mapping]) -> None:
-    with open(path, "w", newline="") as fh:
+    with atomic_write(path, newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)

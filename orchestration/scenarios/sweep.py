@@ -35,6 +35,7 @@ from orchestration.analysis.signals import (
     periods_for_record,
     thd,
 )
+from orchestration.cosim import output
 from orchestration.cosim.engine import ENGINES, EngineLost, Failed, run_batches
 from orchestration.cosim.master import Master, SimulationError
 from orchestration.cosim.provenance import write_summary
@@ -363,13 +364,7 @@ def plot_bode(points: list[Point], config: str, path: Path, model=None) -> None:
 
 def save_figure(fig, path: Path) -> None:
     """Save a matplotlib figure atomically (a temporary name, then renamed) and close it."""
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}{path.suffix}")
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
-    plt.close(fig)
+    output.save_figure(fig, path, dpi=110)
 
 
 def thesis_thd(config: str) -> dict[tuple[int, float], float]:

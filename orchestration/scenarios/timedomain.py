@@ -22,6 +22,7 @@ import numpy as np
 
 from orchestration.analysis.samples import table4
 from orchestration.cosim.master import Master, Result, SimulationError
+from orchestration.cosim.output import atomic_write, staged, write_text
 from orchestration.cosim.provenance import write_summary
 
 LOOPS = {0: "FL only (uR = qref)", 1: "unity feedback (uR = e)", 2: "robust K (uR = K e)",
@@ -154,18 +155,20 @@ def run(out: Path, sample: int = 11, freqs=(1.0, 2.0, 4.0), loops=(0, 1, 2),
                 result = e.partial
             m = metrics(result, f, loop, i_max)
             stem = f"f{f:g}Hz_loop{loop}"
-            result.write_csv(out / f"{stem}.csv")
+            with staged(out / f"{stem}.csv") as tmp:
+                result.write_csv(tmp)
             if len(result.time):
-                plot_run(result, m, sample, out / f"{stem}.png")
+                with staged(out / f"{stem}.png") as tmp:
+                    plot_run(result, m, sample, tmp)
             rows.append(m)
             print(f"  {f:g} Hz, {LOOPS[loop]}: RMSE {m.rmse_theta11:.4f} / "
                   f"{m.rmse_theta21:.4f} rad" + ("" if m.completed else f" ({m.error})"))
-    with open(out / "table7.csv", "w", newline="") as fh:
+    with atomic_write(out / "table7.csv", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(list(RunMetrics.__dataclass_fields__))
         for m in rows:
             writer.writerow(list(vars(m).values()))
-    (out / "table7.md").write_text(table_markdown(rows, i_max))
+    write_text(out / "table7.md", table_markdown(rows, i_max))
     write_summary(out / "summary.json",
                   {"scenario": "timedomain", "sample": sample, "plant_parameters": plant_params,
                    "freqs_Hz": list(freqs), "outer_loops": list(loops),

@@ -1,0 +1,275 @@
+"""The command line's bad inputs (issue 18, item 4): the cases and the generator of their table.
+
+Each case is a command line of ``python -m orchestration`` (and, where a make variable feeds
+the option, the make command that gives it), the option the one-line message must name, and
+the exit status: 2 for a bad option (found before anything is simulated or written), 1 for a
+results write that fails (a read-only folder or a full disk, injected in
+``orchestration.cosim.output``, since this machine's tests run as root, whom a read-only mode
+does not stop).  Every case runs in-process (``orchestration.__main__.main``) in a scratch
+folder holding the input files below and an earlier run's results in ``out/`` (the case's
+``--out``); those results must be byte-identical afterwards, except the files the message
+says were saved.
+
+``python tests/cli_errors.py --write docs/cli_errors.md`` (``make cli-errors``) writes the
+table from the messages the cases give; tests/test_cli_errors.py checks that the file is up
+to date and asserts each case's exit status, its one line and the earlier results.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import errno
+import io
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: the earlier good run in out/ (name -> content), and the input files of the scratch folder
+EARLIER = {"table7.md": "| earlier | good | run |\n", "table7.csv": "f,outer_loop\n1,0\n",
+           "summary.json": '{"earlier": true}\n', "freeswing.csv": "time,theta11\n0,1\n",
+           "freeswing.png": "not a real PNG\n", "responses.csv": "sample,f\n0,1\n"}
+_TABLE4_HEAD = "sample,m1,m2,l0,l1,l2,lg1,lg2,Jz1,Jz2\n"
+
+
+def _inputs() -> dict[str, str]:
+    table4 = (ROOT / "orchestration" / "data" / "table4.csv").read_text(encoding="utf-8")
+    return {
+        "bom.csv": "\ufeff" + table4,
+        "nocolumn.csv": _TABLE4_HEAD.replace(",Jz2", "") + "0,1,1,1,1,1,1,1,1\n",
+        "negative.csv": _TABLE4_HEAD + "0,-0.062,0.1105,0.05,0.12,0.16,0.06,0.068,2e-4,4e-4\n",
+        "list.json": "[1.7, 40.8]\n",
+        "broken.json": '{"parameters": {"K.b[7]": 1.7,\n',
+        "unknown.json": '{"parameters": {"K.bb[7]": 1.7}}\n',
+        "text.json": '{"parameters": {"K.b[7]": "1.7"}}\n',
+        "params_list.json": '{"name": "K", "parameters": [1.7, 40.8]}\n',
+        "short_path.csv": "time,x,y\n0,0,0.158\n",
+        "no_y.csv": "time,x\n0,0\n1,0.01\n",
+        "a_file": "not a folder\n",
+    }
+
+
+@dataclass(frozen=True)
+class Case:
+    argv: tuple[str, ...]   # after `python -m orchestration`
+    option: str             # the option (or file) the message names
+    make: str = ""          # the make command giving the same option, if any
+    status: int = 2
+    fault: str = ""         # injected write fault: EROFS, or ENOSPC@n (after n files saved)
+    out: bool = True        # give the subcommand --out out (the earlier run's folder)
+
+
+def cases() -> list[Case]:
+    C = Case
+    td, sw, fs, cp = ("timedomain",), ("sweep",), ("freeswing",), ("compare",)
+    return [
+        # frequencies
+        C(td + ("--freqs", "-1"), "--freqs", "make timedomain FREQS=-1"),
+        C(td + ("--freqs", "0"), "--freqs", "make timedomain FREQS=0"),
+        C(td + ("--freqs", "abc"), "--freqs", "make timedomain FREQS=abc"),
+        C(td + ("--freqs", "1,2,,x"), "--freqs"),
+        C(td + ("--freqs", "nan"), "--freqs"),
+        C(td + ("--freqs", "600"), "--freqs", "make timedomain FREQS=600"),
+        C(td + ("--freqs", "2", "--step", "0.25"), "--freqs"),
+        C(sw + ("--freqs", "abc"), "--freqs", "make sweep FREQS=abc"),
+        C(("rrr", "--freqs", "0"), "--freqs", "make rrr FREQS=0"),
+        C(("montecarlo", "--freqs", "-2"), "--freqs", "make montecarlo FREQS=-2"),
+        # samples and parameter sets
+        C(td + ("--sample", "99"), "--sample", "make timedomain SAMPLE=99"),
+        C(td + ("--sample", "-1"), "--sample", "make timedomain SAMPLE=-1"),
+        C(sw + ("--samples", "99"), "--samples"),
+        C(sw + ("--samples", "0,x"), "--samples"),
+        C(cp + ("--samples", "13"), "--samples"),
+        C(td + ("--samples-csv", "missing.csv"), "--samples-csv"),
+        C(sw + ("--samples-csv", "nocolumn.csv"), "--samples-csv"),
+        C(sw + ("--samples-csv", "negative.csv"), "--samples-csv"),
+        C(td + ("--samples-csv", "bom.csv", "--sample", "13"), "--sample"),
+        # modes, steps, durations, counts
+        C(td + ("--loops", "7"), "--loops"),
+        C(td + ("--step", "0"), "--step"),
+        C(td + ("--step", "0.5", "--t-end", "0.1", "--freqs", "0.5"), "--step"),
+        C(td + ("--t-end", "-2"), "--t-end"),
+        C(td + ("--i-max", "-8"), "--i-max", "make timedomain I_MAX=-8"),
+        C(fs + ("--stop-time", "0"), "--stop-time"),
+        C(sw + ("--jobs", "0"), "--jobs", "make sweep JOBS=0"),
+        C(("design", "--jobs", "0"), "--jobs", "make design JOBS=0"),
+        C(("reproduce", "--jobs", "0"), "--jobs", "make reproduce JOBS=0"),
+        C(cp + ("--jobs", "-1"), "--jobs", "make compare JOBS=-1"),
+        C(("montecarlo", "--n", "0"), "--n", "make montecarlo N=0"),
+        C(("montecarlo", "--seed", "-1"), "--seed", "make montecarlo SEED=-1"),
+        C(("montecarlo", "--method", "grid"), "--method", "make montecarlo METHOD=grid"),
+        C(sw + ("--config", "open_loop"), "--config", "make sweep CONFIG=open_loop"),
+        C(("design", "--reduction", "hankel"), "--reduction", "make design REDUCTION=hankel"),
+        C(("design", "--M", "0"), "--M"),
+        C(("rrr", "--length-tol", "1.5"), "--length-tol"),
+        C(("model-exchange", "--repeats", "0"), "--repeats"),
+        C(("samples", "--n", "0"), "--n", out=False),
+        C(sw + ("--lock-wait", "-1"), "--lock-wait"),
+        # names
+        C(fs + ("--set", "bogus=1"), "--set"),
+        C(fs + ("--set", "Jz_1=1e-4"), "--set"),
+        C(fs + ("--set", "g"), "--set"),
+        C(fs + ("--set", "g=abc"), "--set"),
+        C(fs + ("--set", "m1=-1"), "--set"),
+        C(cp + ("--controllers", "pid"), "--controllers"),
+        C(cp + ("--trajectories", "circle_3Hz"), "--trajectories"),
+        C(("bogus",), "scenario", out=False),
+        # files
+        C(td + ("--controller", "list.json"), "--controller"),
+        C(td + ("--controller", "params_list.json"), "--controller"),
+        C(sw + ("--controller", "broken.json"), "--controller"),
+        C(td + ("--controller", "unknown.json"), "--controller"),
+        C(td + ("--controller", "text.json"), "--controller"),
+        C(td + ("--controller", "missing.json"), "--controller"),
+        C(cp + ("--csv", "missing.csv"), "--csv"),
+        C(cp + ("--csv", "short_path.csv"), "--csv"),
+        C(cp + ("--csv", "no_y.csv"), "--csv"),
+        C(td + ("--out", "a_file"), "--out", out=False),
+        C(td + ("--out", "a_file/td"), "--out", out=False),
+        # results writes that fail
+        C(fs + ("--stop-time", "0.02"), "out/freeswing.csv", status=1, fault="EROFS"),
+        C(fs + ("--stop-time", "0.02"), "out/freeswing.png", status=1, fault="ENOSPC@1"),
+        C(td + ("--freqs", "1", "--loops", "0", "--t-end", "0.02"), "out/table7.md",
+          status=1, fault="ENOSPC@3"),
+    ]
+
+
+def command(case: Case) -> str:
+    return "python -m orchestration " + " ".join(case.argv)
+
+
+def argv(case: Case) -> list[str]:
+    """The arguments run: the case's, then ``--out`` into the earlier run's folder."""
+    out = ["--out", "out/samples.csv" if case.argv[0] == "samples" else "out"]
+    return list(case.argv) + (out if case.out else [])
+
+
+def prepare(folder: Path) -> None:
+    """The scratch folder: the input files and the earlier run's results in out/."""
+    for name, text in _inputs().items():
+        (folder / name).write_text(text, encoding="utf-8")
+    (folder / "out").mkdir(exist_ok=True)
+    for name, text in EARLIER.items():
+        (folder / "out" / name).write_text(text, encoding="utf-8")
+
+
+@contextlib.contextmanager
+def injected(fault: str):
+    """Make ``orchestration.cosim.output`` fail as a read-only folder (``EROFS``: creating
+    the temporary file fails) or a full disk (``ENOSPC@n``: the file after n saved ones
+    cannot be completed) would."""
+    from orchestration.cosim import output
+
+    if not fault:
+        yield
+        return
+    name, _, after = fault.partition("@")
+    code = getattr(errno, name)
+    original = output._temporary, output._commit
+    done = [0]
+
+    def temporary(path):
+        if name == "EROFS":
+            raise OSError(code, os.strerror(code), str(path.parent))
+        return original[0](path)
+
+    def commit(tmp, path):
+        if name == "ENOSPC" and done[0] >= int(after):
+            raise OSError(code, os.strerror(code), str(tmp))
+        done[0] += 1
+        original[1](tmp, path)
+
+    output._temporary, output._commit = temporary, commit
+    try:
+        yield
+    finally:
+        output._temporary, output._commit = original
+
+
+def run(case: Case, folder: Path) -> tuple[int, str, str]:
+    """Run ``case`` in-process in ``folder`` (made by :func:`prepare`): (exit status,
+    stderr, stdout)."""
+    sys.path.insert(0, str(ROOT))
+    from orchestration.__main__ import main
+
+    err, out = io.StringIO(), io.StringIO()
+    cwd = os.getcwd()
+    os.chdir(folder)
+    try:
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out), \
+                injected(case.fault):
+            try:
+                status = main(argv(case))
+            except SystemExit as e:
+                status = e.code if isinstance(e.code, int) else 1
+    finally:
+        os.chdir(cwd)
+    return status, err.getvalue(), out.getvalue()
+
+
+def markdown(rows: list[tuple[Case, int, str]]) -> str:
+    lines = [
+        "# Bad command-line input",
+        "",
+        "Generated by `python tests/cli_errors.py --write docs/cli_errors.md` (`make "
+        "cli-errors`) from the cases in `tests/cli_errors.py`; `tests/test_cli_errors.py` "
+        "checks that this file is up to date and runs every row. Do not edit by hand.",
+        "",
+        "Every option is checked before anything is simulated or written "
+        "(`orchestration/scenarios/options.py`): a bad one ends the command with exit "
+        "status 2 and the one line below on stderr. Results files are written to a "
+        "temporary file in the same folder and renamed (`orchestration/cosim/output.py`), "
+        "so a failed run never replaces an earlier result; a write that fails (a "
+        "read-only folder, a full disk: injected in the tests) ends the command with exit "
+        "status 1 and one line naming the file, what was saved before it and whether "
+        "`summary.json` was written. Each row runs in a folder holding an earlier run's "
+        "results in `out/` (the test adds `--out out`), which stay byte-identical apart "
+        "from the files the message says were saved.",
+        "",
+        f"{len(rows)} cases.",
+        "",
+        "| command | make | fault | exit | message (stderr) |",
+        "|---|---|---|---|---|",
+    ]
+    for case, status, message in rows:
+        make = f"`{case.make}`" if case.make else ""
+        fault = {"": "", "EROFS": "read-only folder"}.get(
+            case.fault, f"disk full after {case.fault.partition('@')[2]} files")
+        text = message.strip().replace("|", "\\|")
+        lines.append(f"| `{command(case)}` | {make} | {fault} | {status} | {text} |")
+    return "\n".join(lines) + "\n"
+
+
+def table(folder_factory) -> str:
+    """Run every case, each in a new folder from ``folder_factory()``; the Markdown table."""
+    rows = []
+    for case in cases():
+        folder = folder_factory()
+        prepare(folder)
+        status, err, _ = run(case, folder)
+        rows.append((case, status, err))
+    return markdown(rows)
+
+
+def main(argv_: list[str] | None = None) -> int:
+    import tempfile
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--write", type=Path, help="write the table here")
+    args = parser.parse_args(argv_)
+    with tempfile.TemporaryDirectory() as tmp:
+        n = iter(range(10**6))
+        text = table(lambda: Path(tempfile.mkdtemp(prefix=f"case{next(n)}-", dir=tmp)))
+    if args.write:
+        args.write.write_text(text, encoding="utf-8")
+        print(f"wrote {args.write}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
