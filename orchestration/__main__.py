@@ -39,12 +39,13 @@ WRITE_ERRNOS = {errno.ENOSPC, errno.EROFS, errno.EACCES, errno.EPERM, errno.EDQU
 def main(argv: list[str] | None = None) -> int:
     """Run one subcommand; returns the exit status (2: a bad option, 1: a failed run)."""
     from orchestration.cosim.engine import EngineLost
+    from orchestration.cosim.master import SimulationError
     from orchestration.cosim.store import StoreLocked
     from orchestration.scenarios.sweep import SweepInterrupted
 
     try:
         return _main(argv)
-    except (SweepInterrupted, StoreLocked, EngineLost) as e:
+    except (SweepInterrupted, StoreLocked, EngineLost, SimulationError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -3,12 +3,12 @@
 Each case is a command line of ``python -m orchestration`` (and, where a make variable feeds
 the option, the make command that gives it), the option the one-line message must name, and
 the exit status: 2 for a bad option (found before anything is simulated or written), 1 for a
-results write that fails (a read-only folder or a full disk, injected in
-``orchestration.cosim.output``, since this machine's tests run as root, whom a read-only mode
-does not stop).  Every case runs in-process (``orchestration.__main__.main``) in a scratch
-folder holding the input files below and an earlier run's results in ``out/`` (the case's
-``--out``); those results must be byte-identical afterwards, except the files the message
-says were saved.
+run the FMU refuses (its logged message in the line) or a results write that fails (a
+read-only folder or a full disk, injected in ``orchestration.cosim.output``: the tests run
+as root here, whom a read-only mode does not stop).  Every case runs in-process
+(``orchestration.__main__.main``) in a scratch folder holding the input files below and an
+earlier run's results in ``out/`` (the case's ``--out``); those results must be
+byte-identical afterwards, except the files the message says were saved.
 
 ``python tests/cli_errors.py --write docs/cli_errors.md`` (``make cli-errors``) writes the
 table from the messages the cases give; tests/test_cli_errors.py checks that the file is up
@@ -46,6 +46,8 @@ def _inputs() -> dict[str, str]:
         "unknown.json": '{"parameters": {"K.bb[7]": 1.7}}\n',
         "text.json": '{"parameters": {"K.b[7]": "1.7"}}\n',
         "params_list.json": '{"name": "K", "parameters": [1.7, 40.8]}\n',
+        "huge.json": '{"parameters": {"K.b[8]": 1e300}}\n',
+        "zero_denominator.json": '{"parameters": {"K.a[7]": 0, "K.a[8]": 0}}\n',
         "short_path.csv": "time,x,y\n0,0,0.158\n",
         "no_y.csv": "time,x\n0,0\n1,0.01\n",
         "a_file": "not a folder\n",
@@ -124,11 +126,17 @@ def cases() -> list[Case]:
         C(td + ("--controller", "unknown.json"), "--controller"),
         C(td + ("--controller", "text.json"), "--controller"),
         C(td + ("--controller", "missing.json"), "--controller"),
+        C(td + ("--controller", "huge.json"), "--controller"),
         C(cp + ("--csv", "missing.csv"), "--csv"),
         C(cp + ("--csv", "short_path.csv"), "--csv"),
         C(cp + ("--csv", "no_y.csv"), "--csv"),
         C(td + ("--out", "a_file"), "--out", out=False),
         C(td + ("--out", "a_file/td"), "--out", out=False),
+        # a value inside the declared range that the FMU refuses: its own message, status 1
+        C(fs + ("--set", "m1=0", "--stop-time", "0.01"), "parameter m1 = 0 is not physical",
+          status=1),
+        C(td + ("--controller", "zero_denominator.json", "--freqs", "1", "--loops", "2"),
+          "the denominator of K(s) is all zero", status=1),
         # results writes that fail
         C(fs + ("--stop-time", "0.02"), "out/freeswing.csv", status=1, fault="EROFS"),
         C(fs + ("--stop-time", "0.02"), "out/freeswing.png", status=1, fault="ENOSPC@1"),

@@ -1,7 +1,8 @@
 """Bad command-line input (issue 18, item 4): docs/cli_errors.md is the specification.
 
 Every case of tests/cli_errors.py runs once, in-process, in its own folder holding an
-earlier run's results: the exit status (2 for a bad option, 1 for a failed write), exactly
+earlier run's results: the exit status (2 for a bad option, 1 for a run the FMU refuses or
+a failed write), exactly
 one line on stderr naming the option, no traceback, and the earlier results byte-identical
 except the files the message says were saved.  The checks are also shown to let good input
 through (a check that refused everything would pass the bad cases).
@@ -57,9 +58,12 @@ def test_bad_input(case, outcomes):
     if case.status == 2:
         assert line.startswith("python -m orchestration") and \
             f": error: argument {case.option}: " in line, line
-    else:
+    elif case.fault:
         assert line.startswith(f"error: could not write {case.option}: "), line
         assert line.endswith("; summary.json not written"), line
+        assert "; nothing saved;" in line or "; saved before it: " in line, line
+    else:
+        assert line.startswith("error: ") and case.option in line, line
     saved = _saved(line)
     out = folder / "out"
     for name, text in cli_errors.EARLIER.items():
@@ -74,7 +78,6 @@ def test_bad_input(case, outcomes):
 def _saved(line: str) -> list[str]:
     """The files a write error's message lists as saved."""
     if "; saved before it: " not in line:
-        assert "; nothing saved;" in line or "error: argument" in line, line
         return []
     return line.split("; saved before it: ")[1].split(";")[0].split(", ")
 

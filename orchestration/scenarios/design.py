@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+from functools import partial
 from pathlib import Path
 
 import control as ct
@@ -289,27 +290,7 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
                             workers, progress)
     two = _twotone(G_zpk, twotone_pairs, twotone_amplitudes, ids, workers,
                    out / "twotone_runs.json") if twotone_pairs else {}
-    # the fitted lm: the circle's at its fitted frequencies and the 2x2's largest singular
-    # values at every tone frequency and amplitude
-    f_fit = list(ident["freqs"][ident["fit"]])
-    lm_fit = list(ident["lm"][ident["fit"]])
-    for rel in two.values():
-        if rel["amplitude"] not in twotone_fit_amplitudes:
-            continue
-        for fk, v in zip(rel["freqs_hz"], rel["lm_2x2"], strict=True):
-            if np.isfinite(v):
-                f_fit.append(fk)
-                lm_fit.append(v)
-    # below the band lm is held at its lowest measured value: the FL loop's relative error
-    # levels off at low frequency (0.2-0.36 Hz: within 10 %), and a weight free to fall
-    # below the band would claim an accuracy no run has shown
-    f_low = float(min(f_fit))
-    lm_low = float(lm_fit[int(np.argmin(f_fit))])
-    for k in (1, 2, 3):
-        f_fit.append(f_low / 10**k)
-        lm_fit.append(lm_low)
-    order_idx = np.argsort(f_fit)
-    f_fit, lm_fit = np.asarray(f_fit)[order_idx], np.asarray(lm_fit)[order_idx]
+    f_fit, lm_fit = _fitted_lm(ident, two, twotone_fit_amplitudes)
     wdelta, wcheck = uncertainty.fit_with_margin(
         f_fit, lm_fit, ident["freqs"][ident["held"]], ident["lm"][ident["held"]],
         margin=wdelta_margin, order=wdelta_order, hf_gain_max=wdelta_hf_max)
@@ -328,15 +309,114 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
              for name, K in controllers.items()}
     assessed = {name: certificate.assess(G, K, wP, wd_tf, wu, _order(K))
                 for name, K in controllers.items()}
+    gate_b = partial(_gate_b, out, G, controllers, wP, verify_freqs, verify_samples, workers,
+                     progress)
+    shipped, gb, rule = _ship(ladder, controllers, assessed, gate_b, verify, gate_b_all)
+    worst = _worst_case(out, G_zpk, wdelta, f_fit, lm_fit, ident, worstcase_n,
+                        worstcase_freqs, workers, progress) if worstcase_n else None
+    names = {"shipped": shipped, "reduced": f"{prefix}-{order}", "full": "full",
+             "thesis": "thesis"}
+    fmu_name = names[fmu_controller]
+    if fmu_name not in controllers:
+        raise ValueError(f"no controller {fmu_name!r} was designed")
+    K_fmu = controllers[fmu_name]
+    reproduction = robust.robustness(robust.THESIS_G, robust.THESIS_K, wPr,
+                                     robust.THESIS_W_DELTA)
+    reproduction["sum_of_norms"] = reproduction["NP"] + reproduction["RS"]
+    S, T = robust.loop_functions(G, K_fmu)
+    _figures(out, freqs, resp, G_zpk, lm, wdelta, wP, wu_tf, controllers, fmu_name, S, T,
+             ident, two)
 
-    def gate_b(name: str) -> dict:
-        params = robust.fmu_coefficients(controllers[name])
-        _, T = robust.loop_functions(G, controllers[name])
-        points = sweep.run(out / "gates" / name, "closed_loop", freqs=verify_freqs,
-                           sample_ids=verify_samples, workers=workers, progress=progress,
-                           controller=params, model=T)
-        return certificate.gate_b(points, wP) | {"points": points}
+    write_text(out / "norms.md", _norms_markdown(norms, reproduction))
+    params = robust.fmu_coefficients(K_fmu)
+    controller_file = {"name": fmu_name, "zpk": robust.zpk_string(K_fmu),
+                       "parameters": params}
+    write_json(out / "controller.json", controller_file)
+    cert = _certificate(fmu_name, K_fmu, assessed, rule, G, wd_tf, wdelta, wP, wu, syn,
+                        gamma_tol, full_effort, wcheck)
+    if worst is not None:
+        cert["worst_case"] = _worst_against_shipped(worst, G, K_fmu, wP, wd_tf, S, T)
+    write_text(out / "certificate.md", certificate.markdown(cert))
+    results = {
+        "centric_plant": str(G_zpk), "plant_gain": G_zpk.gain, "plant_poles": G_zpk.poles,
+        "centre_criterion": centre,
+        "lm_max": float(ident["lm"].max()), "lm": ident["lm"].tolist(),
+        "freqs_hz": ident["freqs"].tolist(), "lm_heldout": ident["held"].tolist(),
+        "lm_family_grid": {"freqs_hz": freqs.tolist(), "lm": lm.tolist()},
+        "twotone": two,
+        "w_delta": str(wdelta), "w_delta_margins": margins, "w_delta_check": wcheck,
+        "wP": robust.zpk_string(wP), "wP_rounded": robust.zpk_string(wPr), "wu": wu,
+        "gamma_opt": syn.gamma_opt, "gamma": syn.gamma, "gamma_rel_tol": gamma_tol,
+        "controllers": {n: {"zpk": robust.zpk_string(K), "order": _order(K)}
+                        for n, K in controllers.items()},
+        "fixed_structure": fs_info,
+        "norms": norms, "thesis_reproduction": reproduction,
+        "fmu_controller": controller_file, "S": robust.zpk_string(S),
+        "T": robust.zpk_string(T), "certificate": cert,
+    }
+    if verify and fmu_name in gb:
+        results["verification"] = _verification(gb[fmu_name]["points"], T,
+                                                out / "gates" / fmu_name / "bode.png")
+    if verify:
+        rows = timedomain.run(out / "timedomain", 11, (1.0, 2.0, 4.0), (2,), controller=params)
+        results.setdefault("verification", {})["timedomain"] = [vars(m) for m in rows]
+    write_summary(out / "summary.json",
+                  {"scenario": "design", "sweep": str(sweep_dir), "A": A, "M": M, "wB": wB,
+                   "wu": wu, "plant_order": plant_order, "centre": centre,
+                   "wdelta_order": wdelta_order, "wdelta_hf_max": wdelta_hf_max,
+                   "wdelta_margin": wdelta_margin, "heldout_every": heldout_every,
+                   "lm_freqs": list(lm_freqs) if lm_freqs is not None else None,
+                   "twotone_pairs": [list(p) for p in twotone_pairs or ()],
+                   "twotone_amplitudes": list(twotone_amplitudes),
+                   "twotone_fit_amplitudes": list(twotone_fit_amplitudes),
+                   "pole_max": pole_max,
+                   "worstcase_n": worstcase_n,
+                   "gamma_tol": gamma_tol,
+                   "reduction": reduction, "order": order, "fmu_controller": fmu_controller},
+                  results)
+    return results
 
+
+def _fitted_lm(ident: dict, two: dict, fit_amplitudes) -> tuple[np.ndarray, np.ndarray]:
+    """The lm that w_delta covers, sorted by frequency: the circle's at its fitted
+    frequencies and the 2x2's largest singular values at every tone frequency and amplitude
+    of ``fit_amplitudes``, held at its lowest measured value three decades below the band
+    (the FL loop's relative error levels off at low frequency, 0.2-0.36 Hz: within 10 %,
+    and a weight free to fall below the band would claim an accuracy no run has shown)."""
+    f_fit = list(ident["freqs"][ident["fit"]])
+    lm_fit = list(ident["lm"][ident["fit"]])
+    for rel in two.values():
+        if rel["amplitude"] not in fit_amplitudes:
+            continue
+        for fk, v in zip(rel["freqs_hz"], rel["lm_2x2"], strict=True):
+            if np.isfinite(v):
+                f_fit.append(fk)
+                lm_fit.append(v)
+    f_low = float(min(f_fit))
+    lm_low = float(lm_fit[int(np.argmin(f_fit))])
+    for k in (1, 2, 3):
+        f_fit.append(f_low / 10**k)
+        lm_fit.append(lm_low)
+    order_idx = np.argsort(f_fit)
+    return np.asarray(f_fit)[order_idx], np.asarray(lm_fit)[order_idx]
+
+
+def _gate_b(out: Path, G, controllers: dict, wP, verify_freqs, verify_samples, workers,
+            progress: bool, name: str) -> dict:
+    """Gate (b) of controller ``name``: the co-simulated closed-loop family sweep."""
+    params = robust.fmu_coefficients(controllers[name])
+    _, T = robust.loop_functions(G, controllers[name])
+    points = sweep.run(out / "gates" / name, "closed_loop", freqs=verify_freqs,
+                       sample_ids=verify_samples, workers=workers, progress=progress,
+                       controller=params, model=T)
+    return certificate.gate_b(points, wP) | {"points": points}
+
+
+def _ship(ladder: list[str], controllers: dict, assessed: dict, gate_b, verify: bool,
+          gate_b_all: bool) -> tuple[str, dict, str]:
+    """(shipped controller, gate (b) results by name, the rule in words): the lowest order
+    of the ladder passing both gates, else the lowest RP (marked as failing); gate (b)
+    results are also put into ``assessed``."""
     shipped, gb = None, {}
     if verify:
         for name in ladder:
@@ -360,51 +440,57 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
         rule += f"; none passes{' (gate (b) not run)' if not verify else ''}: {best} (the " \
                 "lowest RP) is shipped, marked as failing"
         shipped = best
-    worst = None
-    if worstcase_n:
-        from orchestration.scenarios import worstcase
+    return shipped, gb, rule
 
-        if worstcase_freqs is None:
-            ratio = np.abs(wdelta.freqresp(f_fit)) / lm_fit
-            cand = [k for k in np.argsort(ratio) if f_fit[k] >= 1.0 and f_fit[k] in
-                    set(ident["freqs"])]
-            worstcase_freqs = tuple(sorted(float(f_fit[k]) for k in cand[:3]))
-        print(f"design: searching the parameter box ({worstcase_n} LHS points at "
-              f"{', '.join(f'{f:.3g}' for f in worstcase_freqs)} Hz)")
-        worst = worstcase.search(out / "worstcase", G_zpk, wdelta, worstcase_freqs,
-                                 n=worstcase_n, workers=workers, progress=progress)
-    names = {"shipped": shipped, "reduced": f"{prefix}-{order}", "full": "full",
-             "thesis": "thesis"}
-    fmu_name = names[fmu_controller]
-    if fmu_name not in controllers:
-        raise ValueError(f"no controller {fmu_name!r} was designed")
-    K_fmu = controllers[fmu_name]
-    reproduction = robust.robustness(robust.THESIS_G, robust.THESIS_K, wPr,
-                                     robust.THESIS_W_DELTA)
-    reproduction["sum_of_norms"] = reproduction["NP"] + reproduction["RS"]
-    S, T = robust.loop_functions(G, K_fmu)
-    _figures(out, freqs, resp, G_zpk, lm, wdelta, wP, wu_tf, controllers, fmu_name, S, T,
-             ident, two)
 
+def _worst_case(out: Path, G_zpk, wdelta, f_fit, lm_fit, ident: dict, n: int, freqs,
+                workers, progress: bool) -> dict:
+    """The search of the parameter box for the member farthest outside w_delta, at
+    ``freqs`` (None: the three fitted frequencies >= 1 Hz where w_delta is tightest)."""
+    from orchestration.scenarios import worstcase
+
+    if freqs is None:
+        ratio = np.abs(wdelta.freqresp(f_fit)) / lm_fit
+        cand = [k for k in np.argsort(ratio) if f_fit[k] >= 1.0 and f_fit[k] in
+                set(ident["freqs"])]
+        freqs = tuple(sorted(float(f_fit[k]) for k in cand[:3]))
+    print(f"design: searching the parameter box ({n} LHS points at "
+          f"{', '.join(f'{f:.3g}' for f in freqs)} Hz)")
+    return worstcase.search(out / "worstcase", G_zpk, wdelta, freqs, n=n, workers=workers,
+                            progress=progress)
+
+
+def _worst_against_shipped(worst: dict, G, K, wP, wd_tf, S, T) -> dict:
+    """The worst case with the shipped controller's RP against it added."""
+    from orchestration.scenarios.worstcase import rp_against
+
+    worst["rp_shipped"] = rp_against(G, K, wP, worst["freqs_hz"], worst["worst"]["deviation"])
+    worst["rp_shipped_disc"] = float(max(
+        abs(wP(2j * np.pi * f) * S(2j * np.pi * f))
+        + abs(wd_tf(2j * np.pi * f) * T(2j * np.pi * f)) for f in worst["freqs_hz"]))
+    return worst
+
+
+def _norms_markdown(norms: dict, reproduction: dict) -> str:
+    """``norms.md``: NP/RS/RP of every controller and the thesis's reproduction."""
     lines = ["| controller | NP = max abs(wP S) | RS = max abs(w_delta T) | RP | RS vs lm "
              "| RP vs lm |", "|---|---|---|---|---|---|"]
     lines += [_norm_row(n, r) for n, r in norms.items()]
     lines.append("| thesis: its G, w_delta, K and rounded wP (eq. 4.25-4.27) | "
                  f"{reproduction['NP']:.4f} (0.7704) | {reproduction['RS']:.4f} (0.2171) | "
                  f"{reproduction['RP']:.4f} (0.9874) | | |")
-    write_text(
-        out / "norms.md",
-        "NP/RS/RP with our centric G, our w_delta and the exact wP (SPEC section 2 item 3); "
-        "'vs lm' uses the measured worst-case uncertainty (dense grid) instead of w_delta. "
-        f"Grid: {len(robust.NORM_GRID)} points from 1e-4 to 1e5 rad/s, peaks refined.\n\n"
-        + "\n".join(lines) + "\n")
-    params = robust.fmu_coefficients(K_fmu)
-    controller_file = {"name": fmu_name, "zpk": robust.zpk_string(K_fmu),
-                       "parameters": params}
-    write_json(out / "controller.json", controller_file)
+    return ("NP/RS/RP with our centric G, our w_delta and the exact wP (SPEC section 2 item "
+            "3); 'vs lm' uses the measured worst-case uncertainty (dense grid) instead of "
+            f"w_delta. Grid: {len(robust.NORM_GRID)} points from 1e-4 to 1e5 rad/s, peaks "
+            "refined.\n\n" + "\n".join(lines) + "\n")
+
+
+def _certificate(fmu_name: str, K, assessed: dict, rule: str, G, wd_tf, wdelta, wP, wu,
+                 syn, gamma_tol: float, full_effort, wcheck: dict) -> dict:
+    """The certificate of the shipped controller (certificate.md, summary.json)."""
     a_fmu = assessed[fmu_name]
     cert = {
-        "controller": {"name": fmu_name, "zpk": robust.zpk_string(K_fmu)} | {
+        "controller": {"name": fmu_name, "zpk": robust.zpk_string(K)} | {
             k: v for k, v in a_fmu.items() if k not in ("gate_a", "gate_b", "poles")},
         "gate_a": a_fmu["gate_a"],
         "gate_b": a_fmu.get("gate_b", {"value": math.nan, "passed": False,
@@ -423,60 +509,17 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
                          for n, a in assessed.items() if n != fmu_name},
     }
     cert["passed"] = bool(cert["gate_a"]["passed"] and cert["gate_b"]["passed"])
-    if worst is not None:
-        from orchestration.scenarios.worstcase import rp_against
+    return cert
 
-        worst["rp_shipped"] = rp_against(G, K_fmu, wP, worst["freqs_hz"],
-                                         worst["worst"]["deviation"])
-        worst["rp_shipped_disc"] = float(max(
-            abs(wP(2j * np.pi * f) * S(2j * np.pi * f))
-            + abs(wd_tf(2j * np.pi * f) * T(2j * np.pi * f)) for f in worst["freqs_hz"]))
-        cert["worst_case"] = worst
-    write_text(out / "certificate.md", certificate.markdown(cert))
-    results = {
-        "centric_plant": str(G_zpk), "plant_gain": G_zpk.gain, "plant_poles": G_zpk.poles,
-        "centre_criterion": centre,
-        "lm_max": float(ident["lm"].max()), "lm": ident["lm"].tolist(),
-        "freqs_hz": ident["freqs"].tolist(), "lm_heldout": ident["held"].tolist(),
-        "lm_family_grid": {"freqs_hz": freqs.tolist(), "lm": lm.tolist()},
-        "twotone": two,
-        "w_delta": str(wdelta), "w_delta_margins": margins, "w_delta_check": wcheck,
-        "wP": robust.zpk_string(wP), "wP_rounded": robust.zpk_string(wPr), "wu": wu,
-        "gamma_opt": syn.gamma_opt, "gamma": syn.gamma, "gamma_rel_tol": gamma_tol,
-        "controllers": {n: {"zpk": robust.zpk_string(K), "order": _order(K)}
-                        for n, K in controllers.items()},
-        "fixed_structure": fs_info,
-        "norms": norms, "thesis_reproduction": reproduction,
-        "fmu_controller": controller_file, "S": robust.zpk_string(S),
-        "T": robust.zpk_string(T), "certificate": cert,
-    }
-    if verify and fmu_name in gb:
-        good = [p for p in gb[fmu_name]["points"] if not p.error and p.sample >= 1]
-        dev = max(abs(complex(p.re, p.im) - T(2j * np.pi * p.f)) / abs(T(2j * np.pi * p.f))
-                  for p in good) if good else math.nan
-        pts = gb[fmu_name]["points"]
-        results["verification"] = {"runs": len(pts) // 2,
-                                   "failed": sum(1 for p in pts if p.error) // 2,
-                                   "closed_loop_deviation_max": dev,
-                                   "bode": str(out / "gates" / fmu_name / "bode.png")}
-    if verify:
-        rows = timedomain.run(out / "timedomain", 11, (1.0, 2.0, 4.0), (2,), controller=params)
-        results.setdefault("verification", {})["timedomain"] = [vars(m) for m in rows]
-    write_summary(out / "summary.json",
-                  {"scenario": "design", "sweep": str(sweep_dir), "A": A, "M": M, "wB": wB,
-                   "wu": wu, "plant_order": plant_order, "centre": centre,
-                   "wdelta_order": wdelta_order, "wdelta_hf_max": wdelta_hf_max,
-                   "wdelta_margin": wdelta_margin, "heldout_every": heldout_every,
-                   "lm_freqs": list(lm_freqs) if lm_freqs is not None else None,
-                   "twotone_pairs": [list(p) for p in twotone_pairs or ()],
-                   "twotone_amplitudes": list(twotone_amplitudes),
-                   "twotone_fit_amplitudes": list(twotone_fit_amplitudes),
-                   "pole_max": pole_max,
-                   "worstcase_n": worstcase_n,
-                   "gamma_tol": gamma_tol,
-                   "reduction": reduction, "order": order, "fmu_controller": fmu_controller},
-                  results)
-    return results
+
+def _verification(points: list, T, bode: Path) -> dict:
+    """The shipped controller's gate (b) sweep: runs, failures and the largest relative
+    deviation of the co-simulated closed loop from T."""
+    good = [p for p in points if not p.error and p.sample >= 1]
+    dev = max(abs(complex(p.re, p.im) - T(2j * np.pi * p.f)) / abs(T(2j * np.pi * p.f))
+              for p in good) if good else math.nan
+    return {"runs": len(points) // 2, "failed": sum(1 for p in points if p.error) // 2,
+            "closed_loop_deviation_max": dev, "bode": str(bode)}
 
 
 def robustness_or_nan(G, K, wP, wdelta, lm) -> dict:

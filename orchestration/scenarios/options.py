@@ -278,7 +278,17 @@ def _check_controller(args) -> None:
                 not math.isfinite(value):
             raise OptionError("--controller", f"{path}: {name} must be a finite number, got "
                               f"{json.dumps(value)}")
+        _in_range("--controller", known[name], value, f"{path}: ")
     args.controller_parameters = params
+
+
+def _in_range(option: str, v, x: float, where: str) -> None:
+    """``x`` within the declared min/max of the model variable ``v``."""
+    low, high = (float(b) if b is not None else None for b in (v.min, v.max))
+    if (low is not None and x < low) or (high is not None and x > high):
+        raise OptionError(option, f"{where}{v.name} = {x:g} is outside its declared range "
+                          f"[{'-inf' if low is None else f'{low:g}'}, "
+                          f"{'inf' if high is None else f'{high:g}'}]")
 
 
 def _check_set(args) -> None:
@@ -292,12 +302,7 @@ def _check_set(args) -> None:
     for name, x in args.values.items():
         if name not in settable:
             raise OptionError("--set", _unknown("plant parameter", name, settable))
-        v = known[name]
-        low, high = (float(b) if b is not None else None for b in (v.min, v.max))
-        if (low is not None and x < low) or (high is not None and x > high):
-            raise OptionError("--set", f"{name} = {x:g} is outside its range "
-                              f"[{'-inf' if low is None else f'{low:g}'}, "
-                              f"{'inf' if high is None else f'{high:g}'}]")
+        _in_range("--set", known[name], x, "")
 
 
 def _check_trajectory_tables(args) -> None:

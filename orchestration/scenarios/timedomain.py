@@ -152,6 +152,8 @@ def run(out: Path, sample: int = 11, freqs=(1.0, 2.0, 4.0), loops=(0, 1, 2),
             try:
                 result = master.run(t_end, h, plant_params, ctrl)
             except SimulationError as e:
+                if not len(e.partial.time):  # refused before recording: bad input, no row
+                    raise
                 result = e.partial
             m = metrics(result, f, loop, i_max)
             stem = f"f{f:g}Hz_loop{loop}"
