@@ -281,8 +281,9 @@ $(BUILD)/bench_closed_loop: bench/closed_loop.c bench/fmu_dlopen.h bench/host_ut
 
 # (build/cc/: the local cc -O2 builds of the FMU binaries, against which the shipped Zig
 # builds are timed)
-bench: fmus $(BUILD)/bench_plant_freeswing $(BUILD)/bench_plant_rhs $(BUILD)/bench_controller_step \
-		$(BUILD)/bench_closed_loop $(CC_BINS)
+BENCH_BINS := $(BUILD)/bench_plant_freeswing $(BUILD)/bench_plant_rhs \
+	$(BUILD)/bench_controller_step $(BUILD)/bench_closed_loop
+bench: fmus $(BENCH_BINS) $(CC_BINS)
 	$(BUILD)/bench_plant_rhs
 	$(BUILD)/bench_plant_freeswing 20
 	$(BUILD)/bench_controller_step 20
@@ -298,7 +299,8 @@ $(WIN_FMU_CHECK): tests/native/fmu_check.c bench/fmu_dlopen.h bench/host_util.h 
 	$(ZIG_CC) $(ZIG_TARGET_win64) -std=c11 $(WARN) -O2 -Icommon_src -I$(BUILD)/fmi-headers \
 		-Ibench tests/native/fmu_check.c -o $@
 
-test: fmus $(BUILD)/fmu_check $(WIN_FMU_CHECK)
+# (tests/test_bench_programs.py runs the bench programs briefly: they read what they print)
+test: fmus $(BUILD)/fmu_check $(WIN_FMU_CHECK) $(BENCH_BINS)
 	$(PY) -m ruff check orchestration tests tools
 	$(PY) -m pytest -q
 

@@ -12,13 +12,33 @@
 #include "fmu.h"
 #include "host_util.h"
 
-static fmi2ValueReference bench_vr(const char *name)
+/* The value reference of the linked model's variable NAME, which must be of TYPE (a Real
+ * read with fmi2GetInteger, or the reverse, is refused by the FMU: the bench stops here
+ * with the reason instead). */
+static fmi2ValueReference bench_vr_typed(const char *name, fmu_type type)
 {
     for (int i = 0; i < fmu_model_definition.nvars; ++i)
-        if (strcmp(fmu_model_definition.vars[i].name, name) == 0)
+        if (fmu_model_definition.vars[i].name &&
+            strcmp(fmu_model_definition.vars[i].name, name) == 0) {
+            if (fmu_model_definition.vars[i].type != type) {
+                fprintf(stderr, "variable %s is not %s\n", name,
+                        type == FMU_REAL ? "a Real" : "an Integer");
+                exit(1);
+            }
             return (fmi2ValueReference)i;
+        }
     fprintf(stderr, "no variable %s\n", name);
     exit(1);
+}
+
+static fmi2ValueReference bench_vr(const char *name)
+{
+    return bench_vr_typed(name, FMU_REAL);
+}
+
+static fmi2ValueReference bench_vr_int(const char *name)
+{
+    return bench_vr_typed(name, FMU_INTEGER);
 }
 
 /* Instantiates the linked model with plain calloc/free callbacks. */

@@ -70,6 +70,6 @@ int main(int argc, char **argv)
         P.free_instance(p);
         C.free_instance(c);
     }
-    printf("%.4f %.12f\n", 1e6 * best / steps, meas[0]);
+    printf("%.4f %.17g\n", 1e6 * best / steps, meas[0]);
     return 0;
 }

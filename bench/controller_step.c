@@ -11,7 +11,7 @@
 static double run(int model_source, int steps, double h, double *i_peak)
 {
     fmi2Component c = bench_instantiate();
-    const fmi2ValueReference vr_ms = bench_vr("model_source");
+    const fmi2ValueReference vr_ms = bench_vr_int("model_source");
     const fmi2Integer ms = model_source;
     const fmi2ValueReference in[4] = {bench_vr("theta11"), bench_vr("theta21"),
                                       bench_vr("omega11"), bench_vr("omega21")};
@@ -47,7 +47,8 @@ int main(int argc, char **argv)
         double best = 1e300, peak = 0.0;
         for (int r = 0; r < repeats; ++r)
             best = fmin(best, run(ms, steps, 1e-3, &peak));
-        printf("  model_source %d: %.3f us per communication step\n", ms, 1e6 * best / steps);
+        printf("  model_source %d: %.3f us per communication step, peak |i| %.6f A\n", ms,
+               1e6 * best / steps, peak);
     }
     return 0;
 }

@@ -10,6 +10,7 @@
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
 #include <stdlib.h>
+#include <math.h>
 #include <time.h>
 
 #include "mechanism.h"
@@ -63,6 +64,18 @@ int main(int argc, char **argv)
         tau[i][0] = rand() / (double)RAND_MAX - 0.5;
         tau[i][1] = rand() / (double)RAND_MAX - 0.5;
     }
+    /* the two null spaces give the same accelerations (up to rounding) */
+    double diff = 0.0;
+    for (int i = 0; i < NSTATES; ++i) {
+        double a[6], b[6];
+        if (fb_forward_dynamics_by(&p, 100.0, q[i], dq[i], tau[i][0], tau[i][1],
+                                   FB_NULLSPACE_AUTO, a) != FB_OK ||
+            fb_forward_dynamics_by(&p, 100.0, q[i], dq[i], tau[i][0], tau[i][1],
+                                   FB_NULLSPACE_QR, b) != FB_OK)
+            return 1;
+        for (int j = 0; j < 6; ++j)
+            diff = fmax(diff, fabs(a[j] - b[j]) / fmax(1.0, fabs(b[j])));
+    }
     double closed[5], qr[5], ratio[5], sum = 0.0;
     for (int k = 0; k < 5; ++k) {
         closed[k] = time_rhs(&p, q, dq, tau, FB_NULLSPACE_AUTO, reps, &sum);
@@ -76,6 +89,7 @@ int main(int argc, char **argv)
            NSTATES, reps);
     printf("  closed-form null space (the plant's) : %.3f us\n", 1e6 * closed[2]);
     printf("  Householder QR null space            : %.3f us  (%.2fx)\n", 1e6 * qr[2], ratio[2]);
+    printf("  closed form - QR, largest relative difference of ddq : %.3g\n", diff);
     printf("  (checksum %.6g)\n", sum);
     return 0;
 }
