@@ -17,11 +17,14 @@ number of workers or the order in which the runs finish (tested bit for bit).
   package (and, for speed, ``build/libfivebar_cosim.so``; without it the worker steps with
   the Python loop, same results).
 
-Tasks are batches of runs, and the batches stream back to the caller as they finish
-(:func:`run_batches` is a generator).  A run that raises is returned as :class:`Failed`
-with its error, not retried; a batch whose worker dies is recomputed by Dask on another
-worker (a batch that kills ``distributed.scheduler.allowed-failures`` workers is returned
-as failed); a lost scheduler or a dead pool process raises :class:`EngineLost`.
+Tasks are batches of runs (in this process too), and the batches stream back to the
+caller as they finish (:func:`run_batches` is a generator).  A job function decorated with
+:func:`batched` makes the runs of one task together (the sweep's: through
+:meth:`~.master.Master.run_batch`, no Python between the runs, bit-identical to one by
+one).  A run that raises is returned as :class:`Failed` with its error, not retried; a
+batch whose worker dies is recomputed by Dask on another worker (a batch that kills
+``distributed.scheduler.allowed-failures`` workers is returned as failed); a lost
+scheduler or a dead pool process raises :class:`EngineLost`.
 """
 
 from __future__ import annotations
@@ -55,13 +58,40 @@ def default_batch(n_runs: int, workers: int) -> int:
     return max(1, min(32, n_runs // max(1, 4 * workers)))
 
 
+def failed(e: BaseException) -> Failed:
+    """The :class:`Failed` of a run that raised ``e``."""
+    return Failed(f"{type(e).__name__}: {e}")
+
+
+def batched(many: Callable[[Master, Sequence[tuple]], list]) -> Callable:
+    """Decorator giving a job function ``fn(master, *job)`` a way to make the runs of one
+    task together: ``many(master, jobs)`` returns one result per job (a :class:`Failed`
+    for a run that failed), equal to ``[fn(master, *job) for job in jobs]`` (e.g. through
+    :meth:`~.master.Master.run_batch`, no Python between the runs).  The engines call it
+    for every task of more than one run; if it raises, the task's runs are made one by
+    one with ``fn``, so that each gets its own result or error."""
+    def attach(fn: Callable) -> Callable:
+        fn.many = many
+        return fn
+
+    return attach
+
+
 def _run_each(master: Master, fn: Callable, jobs: Sequence[tuple]) -> list:
+    many = getattr(fn, "many", None)
+    if many is not None and len(jobs) > 1:
+        try:
+            out = many(master, jobs)
+        except Exception:  # noqa: BLE001 (the runs are made one by one below)
+            out = None
+        if out is not None and len(out) == len(jobs):
+            return list(out)
     out = []
     for job in jobs:
         try:
             out.append(fn(master, *job))
         except Exception as e:  # noqa: BLE001 (recorded as the run's error)
-            out.append(Failed(f"{type(e).__name__}: {e}"))
+            out.append(failed(e))
     return out
 
 
@@ -249,7 +279,8 @@ def run_batches(fn: Callable, jobs: Sequence[tuple], todo: Sequence[int],
     ``engine``: ``local`` (``workers`` processes; 1: this process) or ``dask`` (the
     scheduler at ``scheduler``/``$DASK_SCHEDULER_ADDRESS``, else a LocalCluster of
     ``workers`` processes; or an existing ``client``).  ``batch``: runs per task (default
-    :func:`default_batch`)."""
+    :func:`default_batch`; the serial engine too makes its runs in tasks of that size).
+    A job function decorated with :func:`batched` makes the runs of a task together."""
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
@@ -269,15 +300,17 @@ def run_batches(fn: Callable, jobs: Sequence[tuple], todo: Sequence[int],
             if own:
                 close_client(client)
         return
+    batch = batch or default_batch(len(todo), max(1, workers))
     if workers <= 1 or len(todo) <= 1:
         master = Master(*fmus)
         try:
-            for i in todo:
-                yield [(i, _run_each(master, fn, [jobs[i]])[0])]
+            for b in range(0, len(todo), batch):
+                idx = todo[b:b + batch]
+                yield list(zip(idx, _run_each(master, fn, [jobs[i] for i in idx]),
+                               strict=True))
         finally:
             master.close()
         return
-    batch = batch or default_batch(len(todo), workers)
     with ProcessPoolExecutor(max_workers=workers, initializer=_pool_init,
                              initargs=tuple(str(f) for f in fmus)) as pool:
         futures = {pool.submit(_pool_batch, fn, [jobs[i] for i in todo[b:b + batch]]):
@@ -300,5 +333,5 @@ def n_cores() -> int:
         (os.cpu_count() or 1)
 
 
-__all__ = ["ENGINES", "EngineLost", "Failed", "close_client", "dask_client", "default_batch",
-           "n_cores", "run_batches", "worker_fmu"]
+__all__ = ["ENGINES", "EngineLost", "Failed", "batched", "close_client", "dask_client",
+           "default_batch", "failed", "n_cores", "run_batches", "worker_fmu"]

@@ -133,6 +133,54 @@ def batch_python_overhead(master: Master, runs: int = 50) -> float:
         total, native = master.last_batch_seconds
         shares.append(100.0 * (total - native) / native)
     return float(np.median(shares))
+def sweep_python_overhead(chunks: int = 5) -> tuple[float, float]:
+    """The sweep's per-run Python overhead, in % of the runs' own simulation cost: the
+    default sweep's runs in the engine's tasks (record lengths together, as
+    ``sweep.run_points`` orders them, :func:`engine.default_batch` runs per task), each
+    task made by the sweep's batched job function; ``(total - native) / native`` with
+    ``native`` the time inside the native batch loop.  Returns ``(with the analysis,
+    without it)``: the share of the whole task (set-up, runs, DFT and THD of every run)
+    and that of the runs' set-up alone (the task minus its post-processing), the medians
+    over the first ``chunks`` tasks."""
+    from orchestration.cosim.engine import default_batch
+    from orchestration.scenarios import sweep
+
+    jobs = _default_sweep_jobs()
+    jobs = sorted(jobs, key=sweep._run_length)
+    size = default_batch(len(jobs), 1)
+    master = Master()
+    native, post = [0.0], [0.0]
+    run_batch, points = master.run_batch, sweep._points
+
+    def timed_batch(*args, **kw):
+        out = run_batch(*args, **kw)
+        native[0] += master.last_batch_seconds[1]
+        return out
+
+    def timed_points(*args):
+        t0 = time.perf_counter()
+        out = points(*args)
+        post[0] += time.perf_counter() - t0
+        return out
+
+    master.run_batch = timed_batch
+    whole, setup = [], []
+    sweep._points = timed_points
+    try:
+        for b in range(chunks):
+            native[0] = post[0] = 0.0
+            t0 = time.perf_counter()
+            out = sweep._job.many(master, jobs[b * size:(b + 1) * size])
+            total = time.perf_counter() - t0
+            assert all(isinstance(o, list) for o in out), out  # no run failed
+            whole.append(100.0 * (total - native[0]) / native[0])
+            setup.append(100.0 * (total - post[0] - native[0]) / native[0])
+    finally:
+        sweep._points = points
+        master.close()
+    return float(np.median(whole)), float(np.median(setup))
+
+
 def _rhs_evaluations(master: Master) -> int:
     """The plant's right-hand-side evaluations over a T_SIM run (its Integer n_rhs, read
     after the run)."""
@@ -378,6 +426,11 @@ def main(argv: list[str] | None = None) -> None:
         rows[f"{system}: Zig / cc (paired)"] = pc["ratio"]
         rows[f"{system}: Zig - cc, first output at 2 s [abs]"] = pc["end_difference"]
     if not args.no_sweep:
+        whole, setup = sweep_python_overhead()
+        rows["sweep task (batched runs): per-run Python overhead with the DFT/THD analysis, "
+             "% of the runs' simulation cost"] = whole
+        rows["sweep task (batched runs): per-run Python overhead of the runs alone, "
+             "% of the runs' simulation cost"] = setup
         jobs = len(_default_sweep_jobs())
         rows[f"default sweep ({jobs} runs), 1 worker [s]"] = sweep_wall(1)
         rows[f"default sweep ({jobs} runs), 2 workers [s]"] = sweep_wall(2)

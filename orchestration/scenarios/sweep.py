@@ -35,7 +35,7 @@ from orchestration.analysis.signals import (
     periods_for_record,
     thd,
 )
-from orchestration.cosim.engine import ENGINES, EngineLost, Failed, run_batches
+from orchestration.cosim.engine import ENGINES, EngineLost, Failed, batched, failed, run_batches
 from orchestration.cosim.master import Master, SimulationError
 from orchestration.cosim.provenance import write_summary
 from orchestration.cosim.store import RunStore, atomic_write, code_version, run_key
@@ -89,18 +89,25 @@ def _failed_points(sample: int, f: float, h: float, error: str) -> list[Point]:
     return [Point(sample, f, j, *(math.nan,) * 6, n_periods, error) for j in (1, 2)]
 
 
-def _job(master: Master, sample: int, params: dict, f: float, model_source: int,
-         outer_loop: int, h: float, controller: dict | None = None) -> list[Point]:
-    block, n_periods, k0, n_samples = _record_length(f, h)
-    t_end = (k0 + n_samples - 1) * h
+_RECORD = ("plant.theta11", "plant.theta21", "controller.theta11_ref",
+           "controller.theta21_ref")
+
+
+def _run_args(f: float, model_source: int, outer_loop: int, h: float,
+              controller: dict | None) -> tuple[float, dict]:
+    """(t_end, controller parameters) of the run of one job."""
+    _, _, k0, n_samples = _record_length(f, h)
     ctrl = dict(controller or {}) | {"f_ref": f, "model_source": model_source,
                                      "outer_loop": outer_loop}
-    record = ("plant.theta11", "plant.theta21", "controller.theta11_ref",
-              "controller.theta21_ref")
-    try:
-        r = master.run(t_end, h, params, ctrl, record)
-    except SimulationError as e:
-        return _failed_points(sample, f, h, str(e))
+    return (k0 + n_samples - 1) * h, ctrl
+
+
+def _points(r, sample: int, f: float, h: float) -> list[Point]:
+    """The two joints' points of a run's record ``r`` (a Result, or the SimulationError of
+    a run that failed)."""
+    if isinstance(r, SimulationError):
+        return _failed_points(sample, f, h, str(r))
+    block, n_periods, k0, _ = _record_length(f, h)
     # Settling check: the phasor over the first and over the last block.
     points = []
     for j in (1, 2):
@@ -114,6 +121,41 @@ def _job(master: Master, sample: int, params: dict, f: float, model_source: int,
                             math.degrees(math.atan2(g.imag, g.real)), thd(y, 1.0 / h),
                             change, n_periods))
     return points
+
+
+def _jobs_together(master: Master, jobs) -> list:
+    """The runs of one task of the engine, equal to ``_job`` on each: the jobs of the same
+    record length (t_end, h) in one :meth:`Master.run_batch` (no Python between the runs),
+    the points computed from each record as ``_job`` does."""
+    out: list = [None] * len(jobs)
+    groups: dict[tuple[float, float], list[tuple[int, dict, dict]]] = {}
+    for i, job in enumerate(jobs):
+        try:
+            _, params, f, ms, loop, h, *rest = job
+            t_end, ctrl = _run_args(f, ms, loop, h, rest[0] if rest else None)
+            groups.setdefault((t_end, h), []).append((i, dict(params), ctrl))
+        except Exception as e:  # noqa: BLE001 (the run's error, as _job would raise it)
+            out[i] = failed(e)
+    for (t_end, h), group in groups.items():
+        results = master.run_batch(t_end, [(pp, cp) for _, pp, cp in group], h, _RECORD)
+        for (i, _, _), r in zip(group, results, strict=True):
+            sample, _, f = jobs[i][:3]
+            try:
+                out[i] = _points(r, sample, f, h)
+            except Exception as e:  # noqa: BLE001
+                out[i] = failed(e)
+    return out
+
+
+@batched(_jobs_together)
+def _job(master: Master, sample: int, params: dict, f: float, model_source: int,
+         outer_loop: int, h: float, controller: dict | None = None) -> list[Point]:
+    t_end, ctrl = _run_args(f, model_source, outer_loop, h, controller)
+    try:
+        r = master.run(t_end, h, params, ctrl, _RECORD)
+    except SimulationError as e:
+        r = e
+    return _points(r, sample, f, h)
 
 
 class SweepInterrupted(RuntimeError):
@@ -250,7 +292,10 @@ def _load(db: RunStore, jobs: list[tuple], keys: list[str], results: list) -> No
 
 
 def _compute(jobs, results, db, keys, workers, progress, engine, scheduler, batch, tqdm):
-    todo = [i for i, r in enumerate(results) if r is None]
+    # (the runs of one record length next to each other: the engine's tasks make them in
+    # one native batch; each run starts from a reset instance, so the order changes nothing)
+    todo = sorted((i for i, r in enumerate(results) if r is None),
+                  key=lambda i: _run_length(jobs[i]))
     done_before = len(jobs) - len(todo)
     bar = tqdm(total=len(jobs), initial=done_before, unit="run", disable=not progress,
                smoothing=0.1)
@@ -289,6 +334,14 @@ def _compute(jobs, results, db, keys, workers, progress, engine, scheduler, batc
         gen.close()
     bar.close()
     return [p for points in results for p in points]
+
+
+def _run_length(job: tuple) -> tuple[float, float]:
+    """(h, f) of a job, or (inf, inf) for a job that does not unpack (it fails alone)."""
+    try:
+        return float(job[5]), float(job[2])
+    except (TypeError, ValueError, IndexError):
+        return math.inf, math.inf
 
 
 def _job_repr(job: tuple) -> dict:
