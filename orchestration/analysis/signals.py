@@ -10,13 +10,17 @@
   in dBc with the definition of MATLAB's ``thd`` as SPEC section 5 fixes it
   (Kaiser window, beta = 38, powers summed over spectral lobes).
 
-All functions are pure: no module state, no side effects.
+All functions are pure: no side effects; the only module state is a small cache of the
+DFT kernels and Kaiser windows by record length (:func:`_kernel`, :func:`_kaiser`): a
+sweep evaluates the same ones for every sample at a frequency, and they cost more than
+the products they enter (read-only arrays, the values those of a fresh computation).
 """
 
 from __future__ import annotations
 
 import math
 from fractions import Fraction
+from functools import lru_cache
 
 import numpy as np
 
@@ -112,6 +116,22 @@ def periods_for_record(f: float, h: float, min_periods: int = 10) -> tuple[int, 
     return min_periods, int(round(min_periods * per_period))
 
 
+@lru_cache(maxsize=16)
+def _kernel(f: float, h: float, n: int) -> np.ndarray:
+    """exp(-j 2 pi f h k), k = 0 .. n-1 (read-only)."""
+    kernel = np.exp(-2j * np.pi * f * h * np.arange(n))
+    kernel.setflags(write=False)
+    return kernel
+
+
+@lru_cache(maxsize=16)
+def _kaiser(n: int) -> np.ndarray:
+    """The Kaiser window of n samples, beta = :data:`KAISER_BETA` (read-only)."""
+    window = np.kaiser(n, KAISER_BETA)
+    window.setflags(write=False)
+    return window
+
+
 def fundamental_phasor(x: np.ndarray, f: float, h: float) -> complex:
     """Complex amplitude of ``x`` at frequency ``f``.
 
@@ -140,9 +160,7 @@ def fundamental_phasor(x: np.ndarray, f: float, h: float) -> complex:
     """
     _check_step(f, h)
     arr = _as_signal(x, "x")
-    n = np.arange(arr.size)
-    kernel = np.exp(-2j * np.pi * f * h * n)
-    return complex(2.0 / arr.size * np.dot(arr - arr.mean(), kernel))
+    return complex(2.0 / arr.size * np.dot(arr - arr.mean(), _kernel(f, h, arr.size)))
 
 
 def fundamental_response(u: np.ndarray, y: np.ndarray, f: float, h: float) -> complex:
@@ -273,7 +291,7 @@ def thd_details(x: np.ndarray, fs: float, n_harmonics: int = 6) -> dict:
         raise ValueError("x is constant: THD is undefined without a fundamental")
 
     n = arr.size
-    window = np.kaiser(n, KAISER_BETA)
+    window = _kaiser(n)
     spectrum = np.fft.rfft(window * (arr - arr.mean()))
     psd = np.abs(spectrum) ** 2 / (fs * np.sum(window**2))
     psd[1:] *= 2.0
