@@ -6,7 +6,9 @@
  * usage: closed_loop PLANT.so PLANT_GUID CONTROLLER.so CONTROLLER_GUID
  *        VR_MEAS_PLANT VR_CMD_PLANT VR_MEAS_CTRL VR_CMD_CTRL [repeats]
  * (comma-separated value references: measured outputs and commands, either mechanism)
- * prints: "<microseconds per communication step> <first measured output at the end>"
+ * prints: "<microseconds per communication step> <first measured output at the end>
+ *          <microseconds per step including the run's set-up>" (set-up: fmi2SetupExperiment,
+ *          Initialization Mode, the exchange of t = 0, as the master makes it per run)
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -40,12 +42,15 @@ int main(int argc, char **argv)
     const fmi2CallbackFunctions cb = {bench_logger, calloc, free, NULL, NULL};
     const int steps = 2000;
     const double h = 1e-3;
-    double best = 1e300;
+    double best = 1e300, best_run = 1e300;
     fmi2Real meas[HOST_MAX_VRS] = {0}, cur[HOST_MAX_VRS];
     for (int r = 0; r < repeats; ++r) {
         fmi2Component p = P.instantiate("plant", fmi2CoSimulation, argv[2], "", &cb, 0, 0);
         fmi2Component c = C.instantiate("controller", fmi2CoSimulation, argv[4], "", &cb, 0, 0);
-        if (!p || !c || P.setup(p, 0, 0, 0, 0, 0) || C.setup(c, 0, 0, 0, 0, 0) ||
+        if (!p || !c)
+            return 1;
+        const double t_run = bench_now(); /* the run's set-up as the master makes it */
+        if (P.setup(p, 0, 0, 0, 0, 0) || C.setup(c, 0, 0, 0, 0, 0) ||
             P.enter_init(p) || C.enter_init(c))
             return 1;
         P.get_real(p, mp, nm, meas);
@@ -64,12 +69,13 @@ int main(int argc, char **argv)
                 C.do_step(c, k * h, h, fmi2True) > fmi2Warning)
                 return 1;
         }
-        const double dt = bench_now() - t0;
-        best = fmin(best, dt);
+        const double t1 = bench_now();
+        best = fmin(best, t1 - t0);
+        best_run = fmin(best_run, t1 - t_run);
         P.get_real(p, mp, nm, meas);
         P.free_instance(p);
         C.free_instance(c);
     }
-    printf("%.4f %.17g\n", 1e6 * best / steps, meas[0]);
+    printf("%.4f %.17g %.4f\n", 1e6 * best / steps, meas[0], 1e6 * best_run / steps);
     return 0;
 }

@@ -75,12 +75,12 @@ def test_controller_bench_steps_both_model_sources():
 
 def test_native_closed_loop_ends_where_the_master_ends():
     args = [str(require(BUILD_DIR / "bench_closed_loop"))] + native_host_args() + ["1"]
-    us, theta = (float(x) for x in subprocess.run(args, capture_output=True, text=True,
-                                                  check=True, timeout=120).stdout.split())
+    us, theta, us_with_setup = (float(x) for x in subprocess.run(
+        args, capture_output=True, text=True, check=True, timeout=120).stdout.split())
     master = Master()
     try:
         r = master.run(T_SIM, H, record=["plant.theta11"])
     finally:
         master.close()
-    assert us > 0
+    assert 0 < us < us_with_setup  # the set-up is work of its own
     assert theta == r["plant.theta11"][-1]

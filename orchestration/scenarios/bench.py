@@ -4,6 +4,11 @@ Rows of the table (results/bench/bench.md and bench.json):
 
 * the two shipped FMU binaries stepped by a minimal native C master (``bench/closed_loop.c``,
   dlopen, same ordering): the limit of this design;
+* the same native C master timed with each run's set-up (fmi2SetupExperiment,
+  Initialization Mode, the exchange of t = 0: the FMUs' own initialization work, e.g. the
+  controller's check of the whole reference and its feedforward table, about 0.4 us per
+  step of a 2 s run), against which :meth:`Master.run` (which makes that set-up per run)
+  is also paired;
 * the master (:class:`orchestration.cosim.master.Master`) with its native inner loop (the
   default) and with its Python loop (fmpy low-level calls with preallocated arrays),
   recording 12 signals every step or every 10 ms; each variant is timed in pairs with the
@@ -19,6 +24,9 @@ Rows of the table (results/bench/bench.md and bench.json):
   linux64 binaries (cross-built by Zig for baseline x86_64 and glibc 2.17) and over the
   same sources built by the machine's ``cc -O2`` (``build/cc/``), run alternately (median
   of 5 pairs), for both mechanisms;
+* the sweep's tasks (:func:`sweep_python_overhead`): the per-run Python overhead of the
+  batched runs, with and without the DFT/THD analysis of each run;
+* the machine's load average at the start and at the end (other work shares the cores);
 * the engines (:func:`engine_rows`): runs per second of a fixed set of short sweep runs on
   the local pool and on Dask (a LocalCluster) at 1 and 2 workers, timed in back-to-back
   (local, Dask) pairs, and the engine's overhead per run against the run's own simulation
@@ -29,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import time
 from pathlib import Path
@@ -68,18 +77,22 @@ def native_host_args(plant_fmu: Path = PLANT_FMU,
     return args
 
 
-def _closed_loop(host_args: list[str]) -> tuple[float, float]:
+def _closed_loop(host_args: list[str], with_setup: bool = False) -> tuple[float, float]:
     """bench/closed_loop.c over the given binaries: (microseconds per step, first measured
-    output at the end)."""
+    output at the end); ``with_setup``: the microseconds per step including the run's
+    set-up (set-up, Initialization Mode, the exchange of t = 0)."""
     args = [str(require(BUILD_DIR / "bench_closed_loop"))] + host_args
     out = subprocess.run(args + ["20"], capture_output=True, text=True, check=True).stdout
-    return float(out.split()[0]), float(out.split()[1])
+    words = out.split()
+    return float(words[2] if with_setup else words[0]), float(words[1])
 
 
-def native_closed_loop(plant_fmu: Path = PLANT_FMU,
-                       controller_fmu: Path = CONTROLLER_FMU) -> float:
-    """Microseconds per step of the native C master over the shipped binaries."""
-    return _closed_loop(native_host_args(plant_fmu, controller_fmu))[0]
+def native_closed_loop(plant_fmu: Path = PLANT_FMU, controller_fmu: Path = CONTROLLER_FMU,
+                       with_setup: bool = False) -> float:
+    """Microseconds per step of the native C master over the shipped binaries (``with_setup``:
+    the run's set-up included, the FMUs' initialization work that :meth:`Master.run` makes
+    per run too)."""
+    return _closed_loop(native_host_args(plant_fmu, controller_fmu), with_setup)[0]
 
 
 def portable_against_cc(plant_fmu: Path = PLANT_FMU, controller_fmu: Path = CONTROLLER_FMU,
@@ -189,12 +202,13 @@ def _rhs_evaluations(master: Master) -> int:
     return plant.slave.getInteger([plant.variables["n_rhs"].valueReference])[0]
 
 
-def paired(variant, pairs: int = 5) -> tuple[float, float]:
+def paired(variant, pairs: int = 5, with_setup: bool = False) -> tuple[float, float]:
     """Median over ``pairs`` back-to-back (native, variant) runs of the variant's cost and of
-    its ratio to the native loop, so that drift of the machine cancels."""
+    its ratio to the native loop (``with_setup``: the native loop's cost including each
+    run's set-up), so that drift of the machine cancels."""
     costs, ratios = [], []
     for _ in range(pairs):
-        native = native_closed_loop()
+        native = native_closed_loop(with_setup=with_setup)
         cost = variant()
         costs.append(cost)
         ratios.append(cost / native)
@@ -375,7 +389,7 @@ def main(argv: list[str] | None = None) -> None:
         return
     fast, slow = Master(fast=True), Master(fast=False)
     master = slow
-    rows = {}
+    rows = {"machine load average (1 min) at the start": os.getloadavg()[0]}
     native = float(np.median([native_closed_loop() for _ in range(5)]))
     rows["native C master, both FMUs [us/step]"] = native
     for label, variant in (
@@ -391,6 +405,10 @@ def main(argv: list[str] | None = None) -> None:
         cost, ratio = paired(variant)
         rows[f"{label} [us/step]"] = cost
         rows[f"{label} / native"] = ratio
+    rows["native C master, both FMUs, with each run's set-up [us/step]"] = float(np.median(
+        [native_closed_loop(with_setup=True) for _ in range(5)]))
+    _, rows["master, native inner loop (default), 12 signals every step / native with the "
+            "set-up"] = paired(lambda: master_per_step(fast, None), with_setup=True)
     n_steps = int(round(T_SIM / H))
     rows["plant right-hand-side evaluations per step (closed loop)"] = \
         _rhs_evaluations(fast) / n_steps
@@ -436,6 +454,7 @@ def main(argv: list[str] | None = None) -> None:
         rows[f"default sweep ({jobs} runs), 2 workers [s]"] = sweep_wall(2)
     if not args.no_engine:
         rows |= engine_rows()
+    rows["machine load average (1 min) at the end"] = os.getloadavg()[0]
     _write_rows(rows, args.out)
 
 
