@@ -84,7 +84,11 @@ def _plant():
     return _PLANT
 
 
-@lru_cache(maxsize=8)
+# (an identification runs every member through the same references, 2 per pair and
+# amplitude, member by member: the cache holds them all, 10 per amplitude for the design's
+# 5 pairs; with 8 it held fewer than one member's and each was recomputed for every member,
+# 30 % of the design's time)
+@lru_cache(maxsize=32)
 def _reference(f: tuple[float, float], amplitude: float, h: float, n_steps: int):
     """q_ref, dq_ref and the nominal Ha, ha along the two-tone reference (independent of
     the member: the controller's model is nominal), with the start pose and velocity."""
