@@ -5,10 +5,8 @@ Rows of the table (results/bench/bench.md and bench.json):
 * the two shipped FMU binaries stepped by a minimal native C master (``bench/closed_loop.c``,
   dlopen, same ordering): the limit of this design;
 * the same native C master timed with each run's set-up (fmi2SetupExperiment,
-  Initialization Mode, the exchange of t = 0: the FMUs' own initialization work, e.g. the
-  controller's check of the whole reference and its feedforward table, about 0.4 us per
-  step of a 2 s run), against which :meth:`Master.run` (which makes that set-up per run)
-  is also paired;
+  Initialization Mode, the exchange of t = 0: the FMUs' own initialization work), against
+  which :meth:`Master.run` (which makes that set-up per run) is also paired;
 * the master (:class:`orchestration.cosim.master.Master`) with its native inner loop (the
   default) and with its Python loop (fmpy low-level calls with preallocated arrays),
   recording 12 signals every step or every 10 ms; each variant is timed in pairs with the
