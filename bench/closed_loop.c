@@ -8,7 +8,8 @@
  * (comma-separated value references: measured outputs and commands, either mechanism)
  * prints: "<microseconds per communication step> <first measured output at the end>
  *          <microseconds per step including the run's set-up>" (set-up: fmi2SetupExperiment,
- *          Initialization Mode, the exchange of t = 0, as the master makes it per run)
+ *          Initialization Mode, the exchange of t = 0, as the master makes it per run; the
+ *          best loop plus the best set-up of the repeats, each timed on its own)
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -42,7 +43,7 @@ int main(int argc, char **argv)
     const fmi2CallbackFunctions cb = {bench_logger, calloc, free, NULL, NULL};
     const int steps = 2000;
     const double h = 1e-3;
-    double best = 1e300, best_run = 1e300;
+    double best = 1e300, best_setup = 1e300;
     fmi2Real meas[HOST_MAX_VRS] = {0}, cur[HOST_MAX_VRS];
     for (int r = 0; r < repeats; ++r) {
         fmi2Component p = P.instantiate("plant", fmi2CoSimulation, argv[2], "", &cb, 0, 0);
@@ -69,13 +70,12 @@ int main(int argc, char **argv)
                 C.do_step(c, k * h, h, fmi2True) > fmi2Warning)
                 return 1;
         }
-        const double t1 = bench_now();
-        best = fmin(best, t1 - t0);
-        best_run = fmin(best_run, t1 - t_run);
+        best = fmin(best, bench_now() - t0);
+        best_setup = fmin(best_setup, t0 - t_run);
         P.get_real(p, mp, nm, meas);
         P.free_instance(p);
         C.free_instance(c);
     }
-    printf("%.4f %.17g %.4f\n", 1e6 * best / steps, meas[0], 1e6 * best_run / steps);
+    printf("%.4f %.17g %.4f\n", 1e6 * best / steps, meas[0], 1e6 * (best + best_setup) / steps);
     return 0;
 }
