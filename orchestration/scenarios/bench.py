@@ -4,6 +4,9 @@ Rows of the table (results/bench/bench.md and bench.json):
 
 * the two shipped FMU binaries stepped by a minimal native C master (``bench/closed_loop.c``,
   dlopen, same ordering): the limit of this design;
+* the same native C master timed with each run's set-up (fmi2SetupExperiment,
+  Initialization Mode, the exchange of t = 0: the FMUs' own initialization work), against
+  which :meth:`Master.run` (which makes that set-up per run) is also paired;
 * the master (:class:`orchestration.cosim.master.Master`) with its native inner loop (the
   default) and with its Python loop (fmpy low-level calls with preallocated arrays),
   recording 12 signals every step or every 10 ms; each variant is timed in pairs with the
@@ -19,6 +22,9 @@ Rows of the table (results/bench/bench.md and bench.json):
   linux64 binaries (cross-built by Zig for baseline x86_64 and glibc 2.17) and over the
   same sources built by the machine's ``cc -O2`` (``build/cc/``), run alternately (median
   of 5 pairs), for both mechanisms;
+* the sweep's tasks (:func:`sweep_python_overhead`): the per-run Python overhead of the
+  batched runs, with and without the DFT/THD analysis of each run;
+* the machine's load average at the start and at the end (other work shares the cores);
 * the engines (:func:`engine_rows`): runs per second of a fixed set of short sweep runs on
   the local pool and on Dask (a LocalCluster) at 1 and 2 workers, timed in back-to-back
   (local, Dask) pairs, and the engine's overhead per run against the run's own simulation
@@ -29,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import time
 from pathlib import Path
@@ -68,18 +75,22 @@ def native_host_args(plant_fmu: Path = PLANT_FMU,
     return args
 
 
-def _closed_loop(host_args: list[str]) -> tuple[float, float]:
+def _closed_loop(host_args: list[str], with_setup: bool = False) -> tuple[float, float]:
     """bench/closed_loop.c over the given binaries: (microseconds per step, first measured
-    output at the end)."""
+    output at the end); ``with_setup``: the microseconds per step including the run's
+    set-up (set-up, Initialization Mode, the exchange of t = 0)."""
     args = [str(require(BUILD_DIR / "bench_closed_loop"))] + host_args
     out = subprocess.run(args + ["20"], capture_output=True, text=True, check=True).stdout
-    return float(out.split()[0]), float(out.split()[1])
+    words = out.split()
+    return float(words[2] if with_setup else words[0]), float(words[1])
 
 
-def native_closed_loop(plant_fmu: Path = PLANT_FMU,
-                       controller_fmu: Path = CONTROLLER_FMU) -> float:
-    """Microseconds per step of the native C master over the shipped binaries."""
-    return _closed_loop(native_host_args(plant_fmu, controller_fmu))[0]
+def native_closed_loop(plant_fmu: Path = PLANT_FMU, controller_fmu: Path = CONTROLLER_FMU,
+                       with_setup: bool = False) -> float:
+    """Microseconds per step of the native C master over the shipped binaries (``with_setup``:
+    the run's set-up included, the FMUs' initialization work that :meth:`Master.run` makes
+    per run too)."""
+    return _closed_loop(native_host_args(plant_fmu, controller_fmu), with_setup)[0]
 
 
 def portable_against_cc(plant_fmu: Path = PLANT_FMU, controller_fmu: Path = CONTROLLER_FMU,
@@ -133,6 +144,54 @@ def batch_python_overhead(master: Master, runs: int = 50) -> float:
         total, native = master.last_batch_seconds
         shares.append(100.0 * (total - native) / native)
     return float(np.median(shares))
+def sweep_python_overhead(chunks: int = 5) -> tuple[float, float]:
+    """The sweep's per-run Python overhead, in % of the runs' own simulation cost: the
+    default sweep's runs in the engine's tasks (record lengths together, as
+    ``sweep.run_points`` orders them, :func:`engine.default_batch` runs per task), each
+    task made by the sweep's batched job function; ``(total - native) / native`` with
+    ``native`` the time inside the native batch loop.  Returns ``(with the analysis,
+    without it)``: the share of the whole task (set-up, runs, DFT and THD of every run)
+    and that of the runs' set-up alone (the task minus its post-processing), the medians
+    over the first ``chunks`` tasks."""
+    from orchestration.cosim.engine import default_batch
+    from orchestration.scenarios import sweep
+
+    jobs = _default_sweep_jobs()
+    jobs = sorted(jobs, key=sweep._run_length)
+    size = default_batch(len(jobs), 1)
+    master = Master()
+    native, post = [0.0], [0.0]
+    run_batch, points = master.run_batch, sweep._points
+
+    def timed_batch(*args, **kw):
+        out = run_batch(*args, **kw)
+        native[0] += master.last_batch_seconds[1]
+        return out
+
+    def timed_points(*args):
+        t0 = time.perf_counter()
+        out = points(*args)
+        post[0] += time.perf_counter() - t0
+        return out
+
+    master.run_batch = timed_batch
+    whole, setup = [], []
+    sweep._points = timed_points
+    try:
+        for b in range(chunks):
+            native[0] = post[0] = 0.0
+            t0 = time.perf_counter()
+            out = sweep._job.many(master, jobs[b * size:(b + 1) * size])
+            total = time.perf_counter() - t0
+            assert all(isinstance(o, list) for o in out), out  # no run failed
+            whole.append(100.0 * (total - native[0]) / native[0])
+            setup.append(100.0 * (total - post[0] - native[0]) / native[0])
+    finally:
+        sweep._points = points
+        master.close()
+    return float(np.median(whole)), float(np.median(setup))
+
+
 def _rhs_evaluations(master: Master) -> int:
     """The plant's right-hand-side evaluations over a T_SIM run (its Integer n_rhs, read
     after the run)."""
@@ -141,12 +200,13 @@ def _rhs_evaluations(master: Master) -> int:
     return plant.slave.getInteger([plant.variables["n_rhs"].valueReference])[0]
 
 
-def paired(variant, pairs: int = 5) -> tuple[float, float]:
+def paired(variant, pairs: int = 5, with_setup: bool = False) -> tuple[float, float]:
     """Median over ``pairs`` back-to-back (native, variant) runs of the variant's cost and of
-    its ratio to the native loop, so that drift of the machine cancels."""
+    its ratio to the native loop (``with_setup``: the native loop's cost including each
+    run's set-up), so that drift of the machine cancels."""
     costs, ratios = [], []
     for _ in range(pairs):
-        native = native_closed_loop()
+        native = native_closed_loop(with_setup=with_setup)
         cost = variant()
         costs.append(cost)
         ratios.append(cost / native)
@@ -327,7 +387,7 @@ def main(argv: list[str] | None = None) -> None:
         return
     fast, slow = Master(fast=True), Master(fast=False)
     master = slow
-    rows = {}
+    rows = {"machine load average (1 min) at the start": os.getloadavg()[0]}
     native = float(np.median([native_closed_loop() for _ in range(5)]))
     rows["native C master, both FMUs [us/step]"] = native
     for label, variant in (
@@ -343,6 +403,10 @@ def main(argv: list[str] | None = None) -> None:
         cost, ratio = paired(variant)
         rows[f"{label} [us/step]"] = cost
         rows[f"{label} / native"] = ratio
+    rows["native C master, both FMUs, with each run's set-up [us/step]"] = float(np.median(
+        [native_closed_loop(with_setup=True) for _ in range(5)]))
+    _, rows["master, native inner loop (default), 12 signals every step / native with the "
+            "set-up"] = paired(lambda: master_per_step(fast, None), with_setup=True)
     n_steps = int(round(T_SIM / H))
     rows["plant right-hand-side evaluations per step (closed loop)"] = \
         _rhs_evaluations(fast) / n_steps
@@ -378,11 +442,17 @@ def main(argv: list[str] | None = None) -> None:
         rows[f"{system}: Zig / cc (paired)"] = pc["ratio"]
         rows[f"{system}: Zig - cc, first output at 2 s [abs]"] = pc["end_difference"]
     if not args.no_sweep:
+        whole, setup = sweep_python_overhead()
+        rows["sweep task (batched runs): per-run Python overhead with the DFT/THD analysis, "
+             "% of the runs' simulation cost"] = whole
+        rows["sweep task (batched runs): per-run Python overhead of the runs alone, "
+             "% of the runs' simulation cost"] = setup
         jobs = len(_default_sweep_jobs())
         rows[f"default sweep ({jobs} runs), 1 worker [s]"] = sweep_wall(1)
         rows[f"default sweep ({jobs} runs), 2 workers [s]"] = sweep_wall(2)
     if not args.no_engine:
         rows |= engine_rows()
+    rows["machine load average (1 min) at the end"] = os.getloadavg()[0]
     _write_rows(rows, args.out)
 
 
