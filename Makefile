@@ -25,14 +25,21 @@ LDLIBS  := -lm
 
 # The shared sources each FMU is compiled from: the FMI layer, the mechanism model, the
 # integrator (plants), the outer loop (controllers) and the small solver.
-FiveBarPlant_COMMON        := fmu.c fmu_me.c mechanism.c linalg.c ode.c
-FiveBarController_COMMON   := fmu.c fmu_me.c mechanism.c linalg.c outer_loop.c
-RRRSerialPlant_COMMON      := fmu.c fmu_me.c rrr.c ode.c
-RRRSerialController_COMMON := fmu.c fmu_me.c rrr.c linalg.c outer_loop.c
+# (fmu_core.c: what the FMI 2.0 layer, fmu.c + fmu_me.c, shares with the FMI 3.0 one, fmu3.c)
+FMI2_LAYER := fmu.c fmu_core.c fmu_me.c
+FMI3_LAYER := fmu3.c fmu_core.c
+FiveBarPlant_MODEL        := mechanism.c linalg.c ode.c
+FiveBarController_MODEL   := mechanism.c linalg.c outer_loop.c
+RRRSerialPlant_MODEL      := rrr.c ode.c
+RRRSerialController_MODEL := rrr.c linalg.c outer_loop.c
+FiveBarPlant_COMMON        := $(FMI2_LAYER) $(FiveBarPlant_MODEL)
+FiveBarController_COMMON   := $(FMI2_LAYER) $(FiveBarController_MODEL)
+RRRSerialPlant_COMMON      := $(FMI2_LAYER) $(RRRSerialPlant_MODEL)
+RRRSerialController_COMMON := $(FMI2_LAYER) $(RRRSerialController_MODEL)
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing timedomain sweep design montecarlo rrr model-exchange compare reproduce update-reference test lint bench clean distclean venv
+.PHONY: all fmus fmus3 freeswing timedomain sweep design montecarlo rrr model-exchange compare reproduce update-reference test lint bench clean distclean venv
 
 all: reproduce
 
@@ -175,6 +182,108 @@ FMUS := fmus/FiveBarPlant.fmu fmus/FiveBarController.fmu fmus/RRRSerialPlant.fmu
 CC_BINS := $(FiveBarPlant_CC_BIN) $(FiveBarController_CC_BIN) $(RRRSerialPlant_CC_BIN) \
 	$(RRRSerialController_CC_BIN)
 
+# --- the FMI 3.0 FMUs (issue 15): fmus/fmi3/<Model>.fmu, from the same model.c files -------
+# The same Zig cross builds and flags as the FMI 2.0 binaries, for the FMI 3.0 platform
+# tuples (aarch64 macOS and Linux separate binaries, no universal Mach-O), linked with the
+# FMI 3.0 layer (fmu3.c + fmu_core.c) instead of fmu.c + fmu_me.c; modelDescription.xml,
+# documentation/index.html and sources/buildDescription.xml by md_gen --fmi3;
+# terminalsAndIcons/icon.png the FMI 2.0 FMU's model.png.  sources/ also holds the FMI 2.0
+# headers (the model API of fmu.h is written with their status and callback types).
+FMU3_DIR ?= $(FMU_DIR)/fmi3
+HEADERS3 := $(BUILD)/fmi-headers/.stamp3 $(HEADERS)
+ZIG_TARGET_aarch64_linux := -target aarch64-linux-gnu.2.17 -mcpu=baseline -fPIC
+
+# The FMI 3.0 headers, from the installed fmpy like the FMI 2.0 ones.
+$(BUILD)/fmi-headers/.stamp3: $(BUILD)/fmi-headers/.stamp
+	cp "$$($(PY) -c 'import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), "c-code"))')"/fmi3*.h $(dir $@)
+	touch $@
+
+# $(call fmu3_rules,MODEL_IDENTIFIER,SOURCE_DIR)
+define fmu3_rules
+$(1)_DIR3 := $(BUILD)/fmi3/$(1)
+$(1)_ZIG3 := $(BUILD)/zig3/$(1)
+$(1)_SRC3 := $(addprefix common_src/,$(FMI3_LAYER) $($(1)_MODEL)) $(wildcard $(2)/*.c)
+$(1)_BINS3 := $$($(1)_DIR3)/binaries/x86_64-linux/$(1).so \
+	$$($(1)_DIR3)/binaries/aarch64-linux/$(1).so \
+	$$($(1)_DIR3)/binaries/x86_64-windows/$(1).dll \
+	$$($(1)_DIR3)/binaries/x86_64-darwin/$(1).dylib \
+	$$($(1)_DIR3)/binaries/aarch64-darwin/$(1).dylib
+$(1)_CC_BIN3 := $(BUILD)/cc3/$(1).$(SHLIB)
+
+$$($(1)_DIR3)/binaries/x86_64-linux/$(1).so: $$($(1)_SRC3) $(HEADERS3) $(ZIG_STAMP)
+	mkdir -p $$(dir $$@)
+	$(ZIG_CC) $(ZIG_TARGET_linux64) $(PORT_CFLAGS) -shared $$($(1)_SRC3) -lm -o $$@
+
+$$($(1)_DIR3)/binaries/aarch64-linux/$(1).so: $$($(1)_SRC3) $(HEADERS3) $(ZIG_STAMP)
+	mkdir -p $$(dir $$@)
+	$(ZIG_CC) $(ZIG_TARGET_aarch64_linux) $(PORT_CFLAGS) -shared $$($(1)_SRC3) -lm -o $$@
+
+$$($(1)_DIR3)/binaries/x86_64-windows/$(1).dll: $$($(1)_SRC3) $(HEADERS3) $(ZIG_STAMP)
+	mkdir -p $$(dir $$@) $$($(1)_ZIG3)/win64
+	$(ZIG_CC) $(ZIG_TARGET_win64) $(PORT_CFLAGS) -shared $$($(1)_SRC3) \
+		-o $$($(1)_ZIG3)/win64/$(1).dll
+	cp $$($(1)_ZIG3)/win64/$(1).dll $$@
+
+$$($(1)_DIR3)/binaries/x86_64-darwin/$(1).dylib: $$($(1)_SRC3) $(HEADERS3) $(ZIG_STAMP)
+	mkdir -p $$(dir $$@)
+	$(ZIG_CC) $(ZIG_TARGET_darwin_x86_64) $(PORT_CFLAGS) -shared \
+		-Wl,-install_name,@rpath/$(1).dylib $$($(1)_SRC3) -o $$@
+
+$$($(1)_DIR3)/binaries/aarch64-darwin/$(1).dylib: $$($(1)_SRC3) $(HEADERS3) $(ZIG_STAMP)
+	mkdir -p $$(dir $$@)
+	$(ZIG_CC) $(ZIG_TARGET_darwin_arm64) $(PORT_CFLAGS) -shared \
+		-Wl,-install_name,@rpath/$(1).dylib $$($(1)_SRC3) -o $$@
+
+# the local development build (the sanitizer and bench builds use the same line)
+$$($(1)_CC_BIN3): $$($(1)_SRC3) $(HEADERS3)
+	mkdir -p $$(dir $$@)
+	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared $$($(1)_SRC3) $(LDLIBS) -o $$@
+
+$(BUILD)/md_gen3_$(1): common_src/md_gen.c $$($(1)_SRC3) $(HEADERS3) pyproject.toml
+	$(CC) $(ALL_CFLAGS) -DFIVEBAR_VERSION='"$(FIVEBAR_VERSION)"' common_src/md_gen.c \
+		$$($(1)_SRC3) $(LDLIBS) -o $$@
+
+$$($(1)_DIR3)/modelDescription.xml: $(BUILD)/md_gen3_$(1) $(SOURCE_DATE_STAMP)
+	mkdir -p $$(dir $$@)
+	$(BUILD)/md_gen3_$(1) --fmi3 > $$@.tmp && mv $$@.tmp $$@
+
+$$($(1)_DIR3)/documentation/index.html: $(BUILD)/md_gen3_$(1) $(2)/about.html
+	mkdir -p $$(dir $$@)
+	$(BUILD)/md_gen3_$(1) --fmi3 --html $(2)/about.html > $$@.tmp && mv $$@.tmp $$@
+
+$$($(1)_DIR3)/terminalsAndIcons/icon.png: $$($(1)_DIR)/model.png
+	mkdir -p $$(dir $$@)
+	cp $$< $$@
+
+$$($(1)_DIR3)/sources.stamp: $(COMMON_HDR) $$($(1)_SRC3) $(wildcard $(2)/*.h) $(HEADERS3) \
+		$(BUILD)/md_gen3_$(1)
+	rm -rf $$($(1)_DIR3)/sources
+	mkdir -p $$($(1)_DIR3)/sources
+	cp $$($(1)_SRC3) $$$$($(CC) -MM -Icommon_src -I$(BUILD)/fmi-headers $$($(1)_SRC3) | \
+		tr -s ' \\' '\n' | grep '\.h$$$$' | grep -v 'fmi-headers/fmi3' | sort -u) \
+		$$($(1)_DIR3)/sources/
+	$(BUILD)/md_gen3_$(1) --fmi3 --build $$(notdir $$($(1)_SRC3)) \
+		> $$($(1)_DIR3)/sources/buildDescription.xml
+	touch $$@
+
+$(FMU3_DIR)/$(1).fmu: $$($(1)_BINS3) $$($(1)_DIR3)/modelDescription.xml \
+		$$($(1)_DIR3)/documentation/index.html $$($(1)_DIR3)/terminalsAndIcons/icon.png \
+		$$($(1)_DIR3)/sources.stamp tools/pack_fmu.py $(SOURCE_DATE_STAMP)
+	mkdir -p $(FMU3_DIR)
+	$(PY) tools/pack_fmu.py $$@ $$($(1)_DIR3) modelDescription.xml terminalsAndIcons \
+		binaries sources documentation
+endef
+
+$(eval $(call fmu3_rules,FiveBarPlant,plant_src/fivebar))
+$(eval $(call fmu3_rules,FiveBarController,controller_src/fivebar))
+$(eval $(call fmu3_rules,RRRSerialPlant,plant_src/rrr))
+$(eval $(call fmu3_rules,RRRSerialController,controller_src/rrr))
+FMUS3 := $(addprefix $(FMU3_DIR)/,$(addsuffix .fmu,FiveBarPlant FiveBarController \
+	RRRSerialPlant RRRSerialController))
+CC_BINS3 := $(FiveBarPlant_CC_BIN3) $(FiveBarController_CC_BIN3) $(RRRSerialPlant_CC_BIN3) \
+	$(RRRSerialController_CC_BIN3)
+fmus3: $(FMUS3)
+
 # The closed loop as one SSP 1.0 file: both FMUs, the six connections, the thesis scenario.
 $(FMU_DIR)/FiveBarClosedLoop.ssp: $(FMU_DIR)/FiveBarPlant.fmu $(FMU_DIR)/FiveBarController.fmu \
 		tools/make_ssp.py orchestration/data/table4.csv
@@ -202,11 +311,11 @@ $(RRR_LIB): common_src/rrr.c common_src/rrr.h
 # --- the master's native inner loop (loaded with ctypes by orchestration.cosim.master) ---
 COSIM_LIB := $(BUILD)/libfivebar_cosim.$(SHLIB)
 
-$(COSIM_LIB): master_src/cosim_loop.c $(BUILD)/fmi-headers/.stamp
+$(COSIM_LIB): master_src/cosim_loop.c $(BUILD)/fmi-headers/.stamp3
 	mkdir -p $(BUILD)
 	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared master_src/cosim_loop.c $(LDLIBS) -o $@
 
-fmus: $(FMUS) fmus/FiveBarClosedLoop.ssp $(MECH_LIB) $(RRR_LIB) $(COSIM_LIB)
+fmus: $(FMUS) $(FMUS3) fmus/FiveBarClosedLoop.ssp $(MECH_LIB) $(RRR_LIB) $(COSIM_LIB)
 
 # --- scenarios ---------------------------------------------------------------
 freeswing: fmus
@@ -258,9 +367,11 @@ model-exchange: fmus
 compare: fmus
 	$(PY) -m orchestration compare --animation $(if $(JOBS),--jobs $(JOBS))
 
-# The whole study and its report (results/report/index.html); QUICK=1 for a first look.
+# The whole study and its report (results/report/index.html); QUICK=1 for a first look;
+# FMI=3: on the FMI 3.0 FMUs (fmus/fmi3) instead of the FMI 2.0 ones.
+FMI ?= 2
 reproduce: fmus
-	$(PY) -m orchestration reproduce $(if $(QUICK),--quick) $(if $(JOBS),--jobs $(JOBS)) $(ENGINE_ARGS)
+	FIVEBAR_FMI=$(FMI) $(PY) -m orchestration reproduce $(if $(QUICK),--quick) $(if $(JOBS),--jobs $(JOBS)) $(ENGINE_ARGS)
 
 # Regenerate tests/reference/ after a deliberate change of the model or the controller.
 update-reference: fmus

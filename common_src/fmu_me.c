@@ -270,33 +270,3 @@ fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal
         x_nominal[i] = me->nominals ? me->nominals[i] : 1.0;
     return fmi2OK;
 }
-
-fmi2Status fmu_me_derivative_variables(fmu_instance *inst, const fmi2ValueReference vr[],
-                                       size_t nvr)
-{
-    const fmu_me_interface *me = inst->model->me;
-    int wanted = 0;
-    for (size_t i = 0; i < nvr && !wanted; ++i)
-        for (int k = 0; k < me->n; ++k)
-            wanted |= vr[i] == (fmi2ValueReference)me->der_vrs[k];
-    /* Computed where the outputs are (not in Instantiated, nor after an error). */
-    if (!wanted || !inst->started ||
-        !(inst->state & (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)))
-        return fmi2OK;
-    double dx[64];
-    if (me->n > (int)(sizeof dx / sizeof dx[0]))
-        return me_error(inst, "fmi2GetReal", "too many states");
-    const fmi2Status s = me->derivatives(inst, dx);
-    if (s > fmi2Warning)
-        return s;
-    for (int k = 0; k < me->n; ++k) {
-        if (!isfinite(dx[k])) {
-            fmu_log(inst, fmi2Error, "logStatusError", "fmi2GetReal: %s = %g at t = %.17g is "
-                    "not a finite number", inst->model->vars[me->der_vrs[k]].name, dx[k],
-                    inst->time);
-            return fmi2Error;
-        }
-        inst->v[me->der_vrs[k]] = dx[k];
-    }
-    return s;
-}

@@ -8,6 +8,9 @@
  *
  * usage: md_gen [SOURCE_FILE...] > modelDescription.xml
  *        md_gen --html [FRAGMENT.html] > documentation/index.html
+ *        md_gen --fmi3 > modelDescription.xml (FMI 3.0; the same variables, arrays as such)
+ *        md_gen --fmi3 --html [FRAGMENT.html] > documentation/index.html
+ *        md_gen --fmi3 --build SOURCE_FILE... > sources/buildDescription.xml
  *
  * The source files named on the command line (relative to the FMU's sources/
  * directory) are listed in <CoSimulation><SourceFiles>, so that an importer
@@ -22,7 +25,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "fmu.h"
+#include "fmu_internal.h"
 
 #ifndef FIVEBAR_VERSION
 #define FIVEBAR_VERSION "unknown" /* the Makefile passes the project's version */
@@ -396,6 +399,286 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
     return 0;
 }
 
+/* ------------------------------------------------------------------ FMI 3.0 */
+
+/* FMI 3.0 display units of the SI units (modelDescription.xml and the documentation). */
+typedef struct {
+    const char *unit, *display;
+    double factor;
+} display_unit;
+
+static const display_unit kDisplayUnits[] = {
+    {"rad", "deg", 57.295779513082323},
+    {"rad/s", "deg/s", 57.295779513082323},
+    {"rad/s2", "deg/s2", 57.295779513082323},
+};
+
+static const display_unit *find_display_unit(const char *unit)
+{
+    for (size_t i = 0; unit && i < sizeof kDisplayUnits / sizeof kDisplayUnits[0]; ++i)
+        if (strcmp(kDisplayUnits[i].unit, unit) == 0)
+            return &kDisplayUnits[i];
+    return NULL;
+}
+
+/* The FMI 3.0 name of the variable starting at table index i: an array's base name. */
+static void fmi3_name(const fmu_model *m, int i, int len, char *out, size_t size)
+{
+    snprintf(out, size, "%s", m->vars[i].name);
+    char *b = strrchr(out, '[');
+    if (len > 1 && b)
+        *b = '\0';
+}
+
+/* The FMI 3.0 value references of the inputs named in deps (their array's, each once),
+ * ascending (table order); the continuous states a Model Exchange plant also names are no
+ * dependencies in co-simulation.  -1 for an unknown name. */
+static int put_fmi3_dependencies(const fmu_model *m, const int *len, const char *deps,
+                                 int kinds)
+{
+    const char *p = deps;
+    int n = 0, last = -1;
+    while (*p) {
+        while (*p == ' ')
+            ++p;
+        const char *e = p;
+        while (*e && *e != ' ')
+            ++e;
+        if (e > p) {
+            int k = index_of(m, p, (size_t)(e - p));
+            if (k < 0 || (m->vars[k].causality != FMU_INPUT && state_position(m, k) < 0))
+                return -1;
+            if (m->vars[k].causality != FMU_INPUT) {
+                p = e;
+                continue;
+            }
+            while (len[k] == 0)
+                --k; /* an element: its array */
+            if (k > last) {
+                printf(kinds ? (n ? " dependent" : "dependent") : (n ? " %d" : "%d"), k);
+                ++n;
+                last = k;
+            }
+        }
+        p = e;
+    }
+    return n;
+}
+
+static void put_fmi3_attributes(const fmu_model *m, int i, int len)
+{
+    const fmu_variable *v = &m->vars[i];
+    char num[32];
+    if (v->unit && v->type == FMU_REAL) {
+        printf(" unit=\"%s\"", v->unit);
+        const display_unit *d = find_display_unit(v->unit);
+        if (d)
+            printf(" displayUnit=\"%s\"", d->display);
+    }
+    if (v->type == FMU_INTEGER) {
+        if (!isnan(v->min))
+            printf(" min=\"%.0f\"", v->min);
+        if (!isnan(v->max))
+            printf(" max=\"%.0f\"", v->max);
+    } else {
+        if (!isnan(v->min))
+            printf(" min=\"%s\"", fmt_real(v->min, num));
+        if (!isnan(v->max))
+            printf(" max=\"%s\"", fmt_real(v->max, num));
+    }
+    if (v->causality == FMU_PARAMETER || v->causality == FMU_INPUT) {
+        printf(" start=\"");
+        for (int e = 0; e < len; ++e) {
+            const double x = m->vars[i + e].start;
+            if (v->type == FMU_INTEGER)
+                printf(e ? " %.0f" : "%.0f", x);
+            else
+                printf(e ? " %s" : "%s", fmt_real(x, num));
+        }
+        printf("\"");
+    }
+}
+
+static void write_fmi3_variables(const fmu_model *m, const int *len)
+{
+    printf("  <ModelVariables>\n");
+    /* the independent variable, after the table's value references (not readable: the
+     * time is fmi3DoStep's lastSuccessfulTime) */
+    printf("    <Float64 name=\"time\" valueReference=\"%d\" causality=\"independent\" "
+           "variability=\"continuous\"\n      description=\"simulation time\" unit=\"s\"/>\n",
+           m->nvars);
+    for (int i = 0; i < m->nvars; ++i) {
+        if (len[i] == 0)
+            continue;
+        const fmu_variable *v = &m->vars[i];
+        const char *type = v->type == FMU_REAL ? "Float64" : "Int32";
+        char name[256];
+        fmi3_name(m, i, len[i], name, sizeof name);
+        printf("    <%s name=\"", type);
+        put_escaped(name);
+        printf("\" valueReference=\"%d\" causality=\"%s\" variability=\"%s\"", i,
+               causality_name(v->causality), variability_name(v->variability));
+        if (v->causality == FMU_PARAMETER)
+            printf(" initial=\"exact\"");
+        printf("\n      description=\"");
+        if (len[i] > 1)
+            printf("array of %d; element 0: ", len[i]);
+        put_escaped(v->description);
+        printf("\"");
+        put_fmi3_attributes(m, i, len[i]);
+        if (len[i] > 1)
+            printf(">\n      <Dimension start=\"%d\"/>\n    </%s>\n", len[i], type);
+        else
+            printf("/>\n");
+    }
+    printf("  </ModelVariables>\n\n");
+}
+
+/* <Output> and <InitialUnknown> of every output: during the run the inputs it names in
+ * depends_on; in Initialization Mode also every parameter (initial = exact), as FMI 2.0. */
+static int write_fmi3_structure(const fmu_model *m, const int *len)
+{
+    printf("  <ModelStructure>\n");
+    for (int i = 0; i < m->nvars; ++i) {
+        const fmu_variable *v = &m->vars[i];
+        if (v->causality != FMU_OUTPUT || len[i] == 0)
+            continue;
+        const char *deps = v->depends_on ? v->depends_on : "";
+        printf("    <Output valueReference=\"%d\" dependencies=\"", i);
+        const int nd = put_fmi3_dependencies(m, len, deps, 0);
+        if (nd < 0) {
+            fprintf(stderr, "md_gen: %s depends on an unknown input in '%s'\n", v->name,
+                    deps);
+            return 1;
+        }
+        printf("\"");
+        if (nd > 0) {
+            printf(" dependenciesKind=\"");
+            put_fmi3_dependencies(m, len, deps, 1);
+            printf("\"");
+        }
+        printf("/>\n");
+    }
+    for (int i = 0; i < m->nvars; ++i) {
+        const fmu_variable *v = &m->vars[i];
+        if (v->causality != FMU_OUTPUT || len[i] == 0)
+            continue;
+        int n = 0;
+        printf("    <InitialUnknown valueReference=\"%d\" dependencies=\"", i);
+        for (int j = 0; j < m->nvars; ++j)
+            if (len[j] > 0 && initial_known_of(m, v, j))
+                printf(n++ ? " %d" : "%d", j);
+        printf("\"");
+        if (n > 0) {
+            printf(" dependenciesKind=\"");
+            for (int k = 0; k < n; ++k)
+                printf(k ? " dependent" : "dependent");
+            printf("\"");
+        }
+        printf("/>\n");
+    }
+    printf("  </ModelStructure>\n\n");
+    return 0;
+}
+
+static void write_fmi3_units(const fmu_model *m)
+{
+    printf("  <UnitDefinitions>\n");
+    for (size_t u = 0; u < sizeof kUnits / sizeof kUnits[0]; ++u) {
+        int used = strcmp(kUnits[u].name, "s") == 0; /* the time's */
+        for (int i = 0; i < m->nvars; ++i)
+            if (m->vars[i].unit && strcmp(m->vars[i].unit, kUnits[u].name) == 0)
+                used = 1;
+        if (!used)
+            continue;
+        const unit_def *d = &kUnits[u];
+        printf("    <Unit name=\"%s\">\n      <BaseUnit", d->name);
+        if (d->kg) printf(" kg=\"%d\"", d->kg);
+        if (d->m) printf(" m=\"%d\"", d->m);
+        if (d->s) printf(" s=\"%d\"", d->s);
+        if (d->A) printf(" A=\"%d\"", d->A);
+        if (strncmp(d->name, "rad", 3) == 0) printf(" rad=\"1\"");
+        printf("/>\n");
+        const display_unit *du = find_display_unit(d->name);
+        char num[32];
+        if (du)
+            printf("      <DisplayUnit name=\"%s\" factor=\"%s\"/>\n", du->display,
+                   fmt_real(du->factor, num));
+        printf("    </Unit>\n");
+    }
+    printf("  </UnitDefinitions>\n\n");
+}
+
+static int write_model_description3(const fmu_model *m)
+{
+    char guid[FMU_GUID_SIZE];
+    fmu_guid(m, guid);
+    int *len = calloc((size_t)m->nvars, sizeof *len);
+    if (!len)
+        return 1;
+    fmu_array_lengths(m, len);
+    printf("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    printf("<fmiModelDescription fmiVersion=\"3.0\" modelName=\"%s\"\n"
+           "  instantiationToken=\"%s\"\n  description=\"", m->identifier, guid);
+    put_escaped(m->description);
+    printf("\"\n  version=\"%s\" generationTool=\"fivebar-fmi %s (md_gen)\"", m->version,
+           FIVEBAR_VERSION);
+    char when[32];
+    if (generation_time(when))
+        printf(" generationDateAndTime=\"%s\"", when);
+    printf("\n  variableNamingConvention=\"flat\">\n\n");
+    printf("  <CoSimulation modelIdentifier=\"%s\" needsExecutionTool=\"false\"\n"
+           "    canBeInstantiatedOnlyOncePerProcess=\"false\" canGetAndSetFMUState=\"true\"\n"
+           "    canSerializeFMUState=\"true\" providesDirectionalDerivatives=\"false\"\n"
+           "    providesAdjointDerivatives=\"false\" providesPerElementDependencies=\"false\"\n"
+           "    canHandleVariableCommunicationStepSize=\"true\" maxOutputDerivativeOrder=\"0\"\n"
+           "    providesIntermediateUpdate=\"false\" mightReturnEarlyFromDoStep=\"false\"\n"
+           "    canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\"\n"
+           "    providesEvaluateDiscreteStates=\"false\"/>\n\n", m->identifier);
+    write_fmi3_units(m);
+    printf("  <LogCategories>\n"
+           "    <Category name=\"logEvents\" description=\"instantiation and events\"/>\n"
+           "    <Category name=\"logStatusWarning\" description=\"warnings\"/>\n"
+           "    <Category name=\"logStatusError\" description=\"errors\"/>\n"
+           "    <Category name=\"logAll\" description=\"all messages\"/>\n"
+           "  </LogCategories>\n\n");
+    char n1[32], n2[32], n3[32];
+    printf("  <DefaultExperiment startTime=\"0\" stopTime=\"%s\" tolerance=\"%s\" "
+           "stepSize=\"%s\"/>\n\n", fmt_real(m->default_stop, n1),
+           fmt_real(m->default_tolerance, n2), fmt_real(m->default_step, n3));
+    for (int i = 0; i < m->nvars; ++i)
+        if (m->vars[i].unit && !find_unit(m->vars[i].unit)) {
+            fprintf(stderr, "md_gen: %s: unknown unit '%s'\n", m->vars[i].name,
+                    m->vars[i].unit);
+            free(len);
+            return 1;
+        }
+    write_fmi3_variables(m, len);
+    const int bad = write_fmi3_structure(m, len);
+    free(len);
+    if (bad)
+        return 1;
+    printf("</fmiModelDescription>\n");
+    return 0;
+}
+
+/* sources/buildDescription.xml (FMI 3.0): the C files to compile, for importers that
+ * build the FMU for their own platform. */
+static int write_build_description(const fmu_model *m, int nsources, char **sources)
+{
+    printf("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+           "<fmiBuildDescription fmiVersion=\"3.0\">\n"
+           "  <BuildConfiguration modelIdentifier=\"%s\">\n"
+           "    <SourceFileSet language=\"C11\">\n", m->identifier);
+    for (int i = 0; i < nsources; ++i) {
+        printf("      <SourceFile name=\"");
+        put_escaped(sources[i]);
+        printf("\"/>\n");
+    }
+    printf("    </SourceFileSet>\n  </BuildConfiguration>\n</fmiBuildDescription>\n");
+    return 0;
+}
+
 /* ------------------------------------------------------------ documentation */
 
 static void put_cell(const char *s)
@@ -426,7 +709,10 @@ static int put_file(const char *path)
     return failed ? -1 : 0;
 }
 
-static void put_variable_table(const fmu_model *m, fmu_causality causality, const char *title)
+/* len: FMI 3.0 (fmu_array_lengths; an array element's value reference is its array's, with
+ * the element index), NULL: FMI 2.0. */
+static void put_variable_table(const fmu_model *m, fmu_causality causality, const char *title,
+                               const int *len)
 {
     int count = 0;
     for (int i = 0; i < m->nvars; ++i)
@@ -449,13 +735,19 @@ static void put_variable_table(const fmu_model *m, fmu_causality causality, cons
         const fmu_variable *v = &m->vars[i];
         if (v->causality != causality)
             continue;
-        char vr[16];
+        char vr[32];
         snprintf(vr, sizeof vr, "%d", i);
+        if (len && len[i] != 1) {
+            int first = i;
+            while (len[first] == 0)
+                --first;
+            snprintf(vr, sizeof vr, "%d [%d]", first, i - first);
+        }
         printf("<tr><td><code>");
         put_escaped(v->name);
         printf("</code></td>");
         put_cell(vr);
-        put_cell(v->type == FMU_REAL ? "Real" : "Integer");
+        put_cell(v->type == FMU_REAL ? (len ? "Float64" : "Real") : (len ? "Int32" : "Integer"));
         put_cell(v->unit ? v->unit : "1");
         put_cell(variability_name(v->variability));
         if (has_start)
@@ -474,7 +766,7 @@ static void put_variable_table(const fmu_model *m, fmu_causality causality, cons
 
 /* What the generic layer guarantees every model: threads, communication points, FMU
  * states (one text for the four FMUs; the integrator sentence for those that have one). */
-static void put_layer_rules(const fmu_model *m)
+static void put_layer_rules(const fmu_model *m, int v3)
 {
     int integrates = 0;
     for (int i = 0; i < m->nvars; ++i)
@@ -483,31 +775,44 @@ static void put_layer_rules(const fmu_model *m)
            "<p>Any number of instances may be created and stepped at the same time, each from "
            "its own thread: instances share no data (checked with ThreadSanitizer). "
            "<strong>One instance must not be called from two threads at once</strong> (FMI "
-           "2.0 does not allow it, and this FMU does not lock): a master that moves an "
+           "%s does not allow it, and this FMU does not lock): a master that moves an "
            "instance between threads must serialize its calls.</p>\n"
-           "<p><code>fmi2DoStep</code> accepts a communication point that differs from the "
+           "<p><code>fmi%dDoStep</code> accepts a communication point that differs from the "
            "FMU's time by at most 8 units in the last place of the time plus "
            "10<sup>&minus;9</sup> of the step (the rounding of a master that adds its steps "
            "up differently), and refuses a step that the time cannot resolve (t + h == t). "
            "Any step size h &gt; 0 above that resolution %s. A defined tolerance "
-           "(<code>fmi2SetupExperiment</code>) must be in (0, 1)%s.</p>\n",
+           "(<code>%s</code>) must be in (0, 1)%s.</p>\n",
+           v3 ? "3.0" : "2.0", v3 ? 3 : 2,
            integrates ? "integrates, however small" : "is taken",
+           v3 ? "fmi3EnterInitializationMode" : "fmi2SetupExperiment",
            integrates ? "; the integrator's tolerances are the parameters <code>rtol</code>, "
                         "<code>atol</code>" : "");
     printf("<p>FMU states (get, set, serialize, deserialize) are supported. A state pointer "
            "that is not a live state of the instance (freed already, another instance's) is "
-           "refused with <code>fmi2Error</code>. A state that is set or deserialized is "
+           "refused with <code>fmi%dError</code>. A state that is set or deserialized is "
            "checked field by field as the FMU would have made it (its format and size, the "
            "FMI state, time, every variable within its declared range, and the model's own "
            "state against what its parameters give: dimensions, counts, tables, finite "
            "values); a state that fails is refused with a message naming the field, and the "
-           "instance is unchanged.</p>\n");
+           "instance is unchanged.</p>\n", v3 ? 3 : 2);
 }
 
-static int write_html(const fmu_model *m, const char *fragment)
+static void write_html_interface2(const fmu_model *m, const char *guid);
+static void write_html_interface3(const fmu_model *m, const char *guid);
+
+/* The documentation page; v3: of the FMI 3.0 FMU (its interface, value references, arrays). */
+static int write_html(const fmu_model *m, const char *fragment, int v3)
 {
-    char guid[FMU_GUID_SIZE], n1[32], n2[32], n3[32];
+    char guid[FMU_GUID_SIZE];
     fmu_guid(m, guid);
+    int *len = NULL;
+    if (v3) {
+        len = calloc((size_t)m->nvars, sizeof *len);
+        if (!len)
+            return 1;
+        fmu_array_lengths(m, len);
+    }
     printf("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
            "<title>%s</title>\n<style>\n"
            "body { font-family: sans-serif; max-width: 70em; margin: 2em auto; padding: 0 1em; "
@@ -517,15 +822,44 @@ static int write_html(const fmu_model *m, const char *fragment)
            "vertical-align: top; }\n"
            "th { background: #eee; }\ncode { font-size: 95%%; }\n</style>\n</head>\n<body>\n",
            m->identifier);
-    printf("<img src=\"../model.png\" alt=\"\" style=\"float: right; width: 96px\">\n");
+    printf("<img src=\"../%s\" alt=\"\" style=\"float: right; width: 96px\">\n",
+           v3 ? "terminalsAndIcons/icon.png" : "model.png");
     printf("<h1>%s</h1>\n<p>", m->identifier);
     put_escaped(m->description);
     printf(".</p>\n");
     if (fragment && put_file(fragment) != 0) {
         fprintf(stderr, "md_gen: cannot read %s\n", fragment);
+        free(len);
         return 1;
     }
     printf("<h2>Interface</h2>\n<table>\n");
+    if (v3)
+        write_html_interface3(m, guid);
+    else
+        write_html_interface2(m, guid);
+    put_layer_rules(m, v3);
+    printf("<h2>Variables</h2>\n<p>Value references are the indices of the "
+           "variable table; units are SI, declared in <code>modelDescription.xml</code> "
+           "(1: dimensionless). Parameters are fixed: set them before "
+           "<code>fmi%dExitInitializationMode</code>. Values outside [min, max] and "
+           "non-finite values are refused by <code>%s</code>.%s</p>\n", v3 ? 3 : 2,
+           v3 ? "fmi3SetFloat64" : "fmi2SetReal",
+           v3 ? " An array (K.b, K.a, ...) is one FMI 3.0 variable with the value reference "
+                "of its element 0; its elements are listed as <code>vr [i]</code>, and "
+                "<code>fmi3SetFloat64</code> takes all of them (nValues = the array's "
+                "length)." : "");
+    put_variable_table(m, FMU_PARAMETER, "Parameters", len);
+    put_variable_table(m, FMU_INPUT, "Inputs", len);
+    put_variable_table(m, FMU_OUTPUT, "Outputs", len);
+    put_variable_table(m, FMU_LOCAL, "Local variables (diagnostics)", len);
+    printf("</body>\n</html>\n");
+    free(len);
+    return 0;
+}
+
+static void write_html_interface2(const fmu_model *m, const char *guid)
+{
+    char n1[32], n2[32], n3[32];
     printf("<tr><th>standard</th><td>FMI 2.0, co-simulation%s</td></tr>\n",
            m->me ? " and model exchange (one binary, the same variables)" : "");
     if (m->me)
@@ -553,29 +887,59 @@ static int write_html(const fmu_model *m, const char *fragment)
            "listed in <code>SourceFiles</code>: rebuild with <code>fmpy compile</code>), "
            "<code>documentation/</code> (this page), <code>model.png</code></td></tr>\n");
     printf("</table>\n");
-    put_layer_rules(m);
-    printf("<h2>Variables</h2>\n<p>Value references are the indices of the "
-           "variable table; units are SI, declared in <code>modelDescription.xml</code> "
-           "(1: dimensionless). Parameters are fixed: set them before "
-           "<code>fmi2ExitInitializationMode</code>. Values outside [min, max] and "
-           "non-finite values are refused by <code>fmi2SetReal</code>.</p>\n");
-    put_variable_table(m, FMU_PARAMETER, "Parameters");
-    put_variable_table(m, FMU_INPUT, "Inputs");
-    put_variable_table(m, FMU_OUTPUT, "Outputs");
-    put_variable_table(m, FMU_LOCAL, "Local variables (diagnostics)");
-    printf("</body>\n</html>\n");
-    return 0;
+}
+
+static void write_html_interface3(const fmu_model *m, const char *guid)
+{
+    char n1[32], n2[32], n3[32];
+    printf("<tr><th>standard</th><td>FMI 3.0, co-simulation (Model Exchange: the FMI 2.0 "
+           "FMU)</td></tr>\n");
+    printf("<tr><th>modelIdentifier</th><td><code>%s</code></td></tr>\n", m->identifier);
+    printf("<tr><th>version</th><td>%s</td></tr>\n", m->version);
+    printf("<tr><th>instantiationToken</th><td><code>%s</code> (derived from the variable "
+           "table and the version, checked by <code>fmi3InstantiateCoSimulation</code>)"
+           "</td></tr>\n", guid);
+    printf("<tr><th>default experiment</th><td>start 0 s, stop %s s, communication step %s s, "
+           "tolerance %s</td></tr>\n", fmt_real(m->default_stop, n1),
+           fmt_real(m->default_step, n2), fmt_real(m->default_tolerance, n3));
+    printf("<tr><th>capabilities</th><td>variable communication step size, any number of "
+           "instances per process, <code>fmi3Get/SetFMUState</code> and FMU state "
+           "serialization, <code>fmi3Reset</code>; outputs valid in Initialization Mode; "
+           "Float64 and Int32 variables, arrays with <code>&lt;Dimension&gt;</code>. Not "
+           "provided: Event Mode, clocks, intermediate update, early return, directional "
+           "derivatives (those functions return <code>fmi3Error</code> with a message)"
+           "</td></tr>\n");
+    printf("<tr><th>files</th><td><code>binaries/</code>: <code>x86_64-linux</code> and "
+           "<code>aarch64-linux</code> (glibc 2.17 or newer, libc and libm only), "
+           "<code>x86_64-windows</code> (Windows 10 or newer, system DLLs only), "
+           "<code>x86_64-darwin</code> (macOS 10.15 or newer), <code>aarch64-darwin</code> "
+           "(macOS 11 or newer), each exporting only the <code>fmi3*</code> functions; "
+           "<code>sources/</code> (the C sources and <code>buildDescription.xml</code>), "
+           "<code>documentation/</code> (this page), <code>terminalsAndIcons/icon.png</code></td>"
+           "</tr>\n");
+    printf("</table>\n");
 }
 
 int main(int argc, char **argv)
 {
     const fmu_model *m = &fmu_model_definition;
+    /* --fmi3: the FMI 3.0 files (modelDescription.xml, --html, --build: buildDescription.xml) */
+    const int v3 = argc > 1 && strcmp(argv[1], "--fmi3") == 0;
+    if (v3) {
+        --argc;
+        ++argv;
+    }
     if (argc > 1 && strcmp(argv[1], "--html") == 0) {
         if (argc > 3) {
-            fprintf(stderr, "usage: md_gen --html [FRAGMENT.html]\n");
+            fprintf(stderr, "usage: md_gen [--fmi3] --html [FRAGMENT.html]\n");
             return 2;
         }
-        return write_html(m, argc == 3 ? argv[2] : NULL);
+        return write_html(m, argc == 3 ? argv[2] : NULL, v3);
+    }
+    const int build = v3 && argc > 1 && strcmp(argv[1], "--build") == 0;
+    if (build) {
+        --argc;
+        ++argv;
     }
     for (int i = 1; i < argc; ++i) {
         if (argv[i][0] == '-' || argv[i][0] == '\0') {
@@ -584,5 +948,7 @@ int main(int argc, char **argv)
             return 2;
         }
     }
-    return write_model_description(m, argc - 1, argv + 1);
+    if (build)
+        return write_build_description(m, argc - 1, argv + 1);
+    return v3 ? write_model_description3(m) : write_model_description(m, argc - 1, argv + 1);
 }
