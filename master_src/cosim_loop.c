@@ -11,6 +11,9 @@
  * Where the recorded values are those the exchange reads anyway (no recorded plant output
  * depends on the plant's inputs), a record step reads them in the exchange's own calls.
  *
+ * The FMUs may be FMI 2.0 or FMI 3.0 ones (cosim_fmu.fmi_version): the same calls in the
+ * same order, through each version's functions.
+ *
  * cosim_batch runs many such runs (one parameter set each) over the same two instances in
  * one call, with no Python between them: per run fmi2Reset, fmi2SetupExperiment(t = 0),
  * the parameters, fmi2EnterInitializationMode, the exchange of t = 0, fmi2ExitInitialization
@@ -22,6 +25,15 @@
 #include <stddef.h>
 
 #include "fmi2FunctionTypes.h"
+/* (its preemption-lock callback types have no prototype) */
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wstrict-prototypes"
+#endif
+#include "fmi3FunctionTypes.h"
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
 
 #if defined(_WIN32)
 #define COSIM_EXPORT __declspec(dllexport)
@@ -40,6 +52,12 @@ typedef struct {
     fmi2SetIntegerTYPE *set_integer;
     fmi2EnterInitializationModeTYPE *enter_init;
     fmi2ExitInitializationModeTYPE *exit_init;
+    /* 3: the pointers are the FMI 3.0 functions of the same role (fmi3GetFloat64,
+     * fmi3SetFloat64, fmi3DoStep, fmi3Reset, fmi3EnterInitializationMode in place of
+     * setup_experiment, fmi3SetInt32, enter_init unused, fmi3ExitInitializationMode),
+     * called through their own types by the functions below; 0 or 2: FMI 2.0.  Scalar
+     * variables only (nValues = the number of value references). */
+    int fmi_version;
 } cosim_fmu;
 
 /* The parameters of the runs of a batch, for one FMU: run r sets the n_real[r] Real values
@@ -122,7 +140,63 @@ static int all_finite(const fmi2Real *x, size_t n)
 
 static int fmu_valid(const cosim_fmu *f)
 {
-    return f && f->get_real && f->set_real && f->do_step && f->component;
+    return f && f->get_real && f->set_real && f->do_step && f->component &&
+           (f->fmi_version == 0 || f->fmi_version == 2 || f->fmi_version == 3);
+}
+
+/* The version-neutral calls of the loop (FMI 3.0 statuses number like FMI 2.0's). */
+static fmi2Status get_real(const cosim_fmu *f, const fmi2ValueReference *vr, size_t n,
+                           fmi2Real *x)
+{
+    if (f->fmi_version == 3)
+        return (fmi2Status)((fmi3GetFloat64TYPE *)(void (*)(void))f->get_real)(
+            f->component, vr, n, x, n);
+    return f->get_real(f->component, vr, n, x);
+}
+
+static fmi2Status set_real(const cosim_fmu *f, const fmi2ValueReference *vr, size_t n,
+                           const fmi2Real *x)
+{
+    if (f->fmi_version == 3)
+        return (fmi2Status)((fmi3SetFloat64TYPE *)(void (*)(void))f->set_real)(
+            f->component, vr, n, x, n);
+    return f->set_real(f->component, vr, n, x);
+}
+
+static fmi2Status set_integer(const cosim_fmu *f, const fmi2ValueReference *vr, size_t n,
+                              const fmi2Integer *x)
+{
+    if (f->fmi_version == 3)
+        return (fmi2Status)((fmi3SetInt32TYPE *)(void (*)(void))f->set_integer)(
+            f->component, vr, n, x, n);
+    return f->set_integer(f->component, vr, n, x);
+}
+
+/* reset and exit_init: the same signature in both versions, called through their own */
+static fmi2Status reset_fmu(const cosim_fmu *f)
+{
+    if (f->fmi_version == 3)
+        return (fmi2Status)((fmi3ResetTYPE *)(void (*)(void))f->reset)(f->component);
+    return f->reset(f->component);
+}
+
+static fmi2Status exit_init(const cosim_fmu *f)
+{
+    if (f->fmi_version == 3)
+        return (fmi2Status)((fmi3ExitInitializationModeTYPE *)(void (*)(void))f->exit_init)(
+            f->component);
+    return f->exit_init(f->component);
+}
+
+static fmi2Status do_step(const cosim_fmu *f, double t, double h)
+{
+    if (f->fmi_version == 3) {
+        fmi3Boolean event = fmi3False, terminate = fmi3False, early = fmi3False;
+        fmi3Float64 last = t;
+        return (fmi2Status)((fmi3DoStepTYPE *)(void (*)(void))f->do_step)(
+            f->component, t, h, fmi3True, &event, &terminate, &early, &last);
+    }
+    return f->do_step(f->component, t, h, fmi2True);
 }
 
 /* Every pointer the loop uses is set, h > 0 and finite, n >= 0 with n h finite,
@@ -193,29 +267,29 @@ COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const 
         const int record = k % every == 0, both = merged && record && k > 0;
         if (k > 0) {
             if (both)
-                CALL(0, 0, plant->get_real(plant->component, vr_p, v->n_meas + v->n_rec_plant,
+                CALL(0, 0, get_real(plant, vr_p, v->n_meas + v->n_rec_plant,
                                            val_p));
             else
-                CALL(0, 0, plant->get_real(plant->component, v->meas_plant, v->n_meas, meas));
+                CALL(0, 0, get_real(plant, v->meas_plant, v->n_meas, meas));
             if (!all_finite(meas, v->n_meas)) {
                 res->code = COSIM_NOT_FINITE;
                 res->fmu = 0;
                 res->step = k;
                 return res->code;
             }
-            CALL(1, 1, ctrl->set_real(ctrl->component, v->meas_ctrl, v->n_meas, meas));
+            CALL(1, 1, set_real(ctrl, v->meas_ctrl, v->n_meas, meas));
             if (both)
-                CALL(1, 0, ctrl->get_real(ctrl->component, vr_c, v->n_cmd + v->n_rec_ctrl,
+                CALL(1, 0, get_real(ctrl, vr_c, v->n_cmd + v->n_rec_ctrl,
                                           val_c));
             else
-                CALL(1, 0, ctrl->get_real(ctrl->component, v->cur_ctrl, v->n_cmd, cur));
+                CALL(1, 0, get_real(ctrl, v->cur_ctrl, v->n_cmd, cur));
             if (!all_finite(cur, v->n_cmd)) {
                 res->code = COSIM_NOT_FINITE;
                 res->fmu = 1;
                 res->step = k;
                 return res->code;
             }
-            CALL(0, 1, plant->set_real(plant->component, v->cur_plant, v->n_cmd, cur));
+            CALL(0, 1, set_real(plant, v->cur_plant, v->n_cmd, cur));
         }
         if (record) {
             if (both) {
@@ -224,9 +298,9 @@ COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const 
                 for (size_t i = 0; i < v->n_rec_ctrl; ++i)
                     rec_ctrl[i] = val_c[v->n_cmd + i];
             } else {
-                CALL(0, 0, plant->get_real(plant->component, v->rec_plant, v->n_rec_plant,
+                CALL(0, 0, get_real(plant, v->rec_plant, v->n_rec_plant,
                                            rec_plant));
-                CALL(1, 0, ctrl->get_real(ctrl->component, v->rec_ctrl, v->n_rec_ctrl,
+                CALL(1, 0, get_real(ctrl, v->rec_ctrl, v->n_rec_ctrl,
                                           rec_ctrl));
             }
             double *row = rows + (size_t)res->rows * v->n_cols;
@@ -238,8 +312,8 @@ COSIM_EXPORT int cosim_run(const cosim_fmu *plant, const cosim_fmu *ctrl, const 
         }
         if (k == n)
             break;
-        CALL(0, 2, plant->do_step(plant->component, t, h, fmi2True));
-        CALL(1, 2, ctrl->do_step(ctrl->component, t, h, fmi2True));
+        CALL(0, 2, do_step(plant, t, h));
+        CALL(1, 2, do_step(ctrl, t, h));
     }
     return COSIM_OK;
 }
@@ -250,19 +324,26 @@ static int batch_start(const cosim_fmu *fmu, int index, const cosim_params *pp, 
                        cosim_result *res)
 {
     const long k = 0;
-    CALL(index, CALL_RESET, fmu->reset(fmu->component));
-    CALL(index, CALL_SETUP, fmu->setup_experiment(fmu->component, fmi2False, 0.0, 0.0,
-                                                   fmi2False, 0.0));
+    CALL(index, CALL_RESET, reset_fmu(fmu));
+    if (fmu->fmi_version != 3) /* FMI 3.0: the set-up is fmi3EnterInitializationMode's */
+        CALL(index, CALL_SETUP, fmu->setup_experiment(fmu->component, fmi2False, 0.0, 0.0,
+                                                       fmi2False, 0.0));
     const long nr = pp->real_off[r + 1] - pp->real_off[r];
     if (nr > 0)
-        CALL(index, CALL_SET_REAL, fmu->set_real(fmu->component, pp->real_vr + pp->real_off[r],
+        CALL(index, CALL_SET_REAL, set_real(fmu, pp->real_vr + pp->real_off[r],
                                                  (size_t)nr, pp->real_val + pp->real_off[r]));
     const long ni = pp->int_off[r + 1] - pp->int_off[r];
     if (ni > 0)
         CALL(index, CALL_SET_INTEGER,
-             fmu->set_integer(fmu->component, pp->int_vr + pp->int_off[r], (size_t)ni,
+             set_integer(fmu, pp->int_vr + pp->int_off[r], (size_t)ni,
                               pp->int_val + pp->int_off[r]));
-    CALL(index, CALL_ENTER_INIT, fmu->enter_init(fmu->component));
+    if (fmu->fmi_version == 3)
+        CALL(index, CALL_ENTER_INIT,
+             (fmi2Status)((fmi3EnterInitializationModeTYPE *)(void (*)(void))
+                              fmu->setup_experiment)(fmu->component, fmi3False, 0.0, 0.0,
+                                                     fmi3False, 0.0));
+    else
+        CALL(index, CALL_ENTER_INIT, fmu->enter_init(fmu->component));
     return COSIM_OK;
 }
 
@@ -271,24 +352,24 @@ static int batch_exchange_at_start(const cosim_fmu *plant, const cosim_fmu *ctrl
 {
     const long k = 0;
     fmi2Real meas[COSIM_MAX_EXCHANGED], cur[COSIM_MAX_EXCHANGED];
-    CALL(0, CALL_GET_REAL, plant->get_real(plant->component, v->meas_plant, v->n_meas, meas));
+    CALL(0, CALL_GET_REAL, get_real(plant, v->meas_plant, v->n_meas, meas));
     if (!all_finite(meas, v->n_meas)) {
         res->code = COSIM_NOT_FINITE;
         res->fmu = 0;
         res->step = 0;
         return res->code;
     }
-    CALL(1, CALL_SET_REAL, ctrl->set_real(ctrl->component, v->meas_ctrl, v->n_meas, meas));
-    CALL(1, CALL_GET_REAL, ctrl->get_real(ctrl->component, v->cur_ctrl, v->n_cmd, cur));
+    CALL(1, CALL_SET_REAL, set_real(ctrl, v->meas_ctrl, v->n_meas, meas));
+    CALL(1, CALL_GET_REAL, get_real(ctrl, v->cur_ctrl, v->n_cmd, cur));
     if (!all_finite(cur, v->n_cmd)) {
         res->code = COSIM_NOT_FINITE;
         res->fmu = 1;
         res->step = 0;
         return res->code;
     }
-    CALL(0, CALL_SET_REAL, plant->set_real(plant->component, v->cur_plant, v->n_cmd, cur));
-    CALL(0, CALL_EXIT_INIT, plant->exit_init(plant->component));
-    CALL(1, CALL_EXIT_INIT, ctrl->exit_init(ctrl->component));
+    CALL(0, CALL_SET_REAL, set_real(plant, v->cur_plant, v->n_cmd, cur));
+    CALL(0, CALL_EXIT_INIT, exit_init(plant));
+    CALL(1, CALL_EXIT_INIT, exit_init(ctrl));
     return COSIM_OK;
 }
 
@@ -309,8 +390,9 @@ COSIM_EXPORT long cosim_batch(const cosim_fmu *plant, const cosim_fmu *ctrl, con
     if (n_runs < 1 || !plant_params || !ctrl_params ||
         !arguments_valid(plant, ctrl, v, h, n, every, times, rows, rec_plant, rec_ctrl) ||
         !plant->reset || !ctrl->reset || !plant->setup_experiment || !ctrl->setup_experiment ||
-        !plant->set_integer || !ctrl->set_integer || !plant->enter_init || !ctrl->enter_init ||
-        !plant->exit_init || !ctrl->exit_init) {
+        !plant->set_integer || !ctrl->set_integer ||
+        (!plant->enter_init && plant->fmi_version != 3) ||
+        (!ctrl->enter_init && ctrl->fmi_version != 3) || !plant->exit_init || !ctrl->exit_init) {
         res[0].code = COSIM_BAD_ARGUMENT;
         return -1;
     }

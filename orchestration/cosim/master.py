@@ -21,6 +21,13 @@ goes on.  An error or fatal status, an exception or
 a non-finite exchanged value stops the run with :class:`SimulationError`, which names the
 FMU, the time, the status and the FMU's last log messages, and carries the samples recorded
 up to then (``partial``).
+
+FMI 3.0 FMUs (``fmus/fmi3``) are run the same way, chosen from the FMU's ``fmiVersion``:
+fmpy's ``FMU3Slave``, the fmi3 functions of the same roles (``fmi3GetFloat64``,
+``fmi3SetFloat64``, ``fmi3DoStep``; ``fmi3EnterInitializationMode`` carries the start time),
+in the same order, so a closed loop of FMI 3.0 FMUs records the same bits as the FMI 2.0
+one.  Parameters keep their FMI 2.0 names: an element ``K.b[3]`` of an FMI 3.0 array is set
+with the whole array (the other elements at their start values).
 """
 
 from __future__ import annotations
@@ -52,6 +59,7 @@ from fmpy.fmi2 import (
     fmi2Warning,
 )
 from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
 from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU, require
 
@@ -93,7 +101,7 @@ class _CosimFmu(ct.Structure):
                 ("do_step", ct.c_void_p), ("component", ct.c_void_p),
                 ("reset", ct.c_void_p), ("setup_experiment", ct.c_void_p),
                 ("set_integer", ct.c_void_p), ("enter_init", ct.c_void_p),
-                ("exit_init", ct.c_void_p)]
+                ("exit_init", ct.c_void_p), ("fmi_version", ct.c_int)]
 
 
 class _CosimParams(ct.Structure):
@@ -215,6 +223,16 @@ def _unpacked(path: str) -> tuple[str, object, str]:
     return directory, read_model_description(path), digest
 
 
+def _array_elements(md) -> dict[str, tuple[str, int]]:
+    """FMI 3.0: ``{"K.b[3]": ("K.b", 3), ...}`` for every array variable of ``md``."""
+    out = {}
+    for v in md.modelVariables:
+        if v.dimensions:
+            n = int(v.dimensions[0].start)
+            out.update({f"{v.name}[{i}]": (v.name, i) for i in range(n)})
+    return out
+
+
 def fmu_checksum(path: Path) -> str:
     """SHA-256 of an FMU file (as loaded by this process)."""
     return _unpacked(str(require(path)))[2]
@@ -233,6 +251,17 @@ class LoadedFMU:
         self.warnings = 0
         if model_exchange and md.modelExchange is None:
             raise ValueError(f"{path} has no Model Exchange interface")
+        self.fmi3 = md.fmiVersion.startswith("3")
+        # FMI 3.0 arrays: the element names of the FMI 2.0 FMUs -> (array name, index)
+        self.elements = _array_elements(md) if self.fmi3 else {}
+        self._used = False
+        # (current run, warnings per run) while Master.run_batch runs, else None
+        self.batch: tuple[ct.c_long, list[int]] | None = None
+        if self.fmi3:
+            self.slave = FMU3Slave(guid=md.guid, unzipDirectory=directory, instanceName=name,
+                                   modelIdentifier=md.coSimulation.modelIdentifier)
+            self.slave.instantiate(logMessage=self._log3)
+            return
         kind, interface = ((FMU2Model, md.modelExchange) if model_exchange
                            else (FMU2Slave, md.coSimulation))
         self.slave = kind(guid=md.guid, unzipDirectory=directory, instanceName=name,
@@ -243,9 +272,6 @@ class LoadedFMU:
         callbacks.freeMemory = _fmpy_callbacks.freeMemory
         self._callbacks = callbacks  # the C side keeps pointers into it
         self.slave.instantiate(callbacks=callbacks)
-        self._used = False
-        # (current run, warnings per run) while Master.run_batch runs, else None
-        self.batch: tuple[ct.c_long, list[int]] | None = None
 
     def _log(self, _env, _instance, status, _category, message) -> None:
         text = (message or b"").decode(errors="replace")
@@ -255,6 +281,10 @@ class LoadedFMU:
             else:  # inside Master.run_batch: the run being made is batch[0].value
                 self.batch[1][self.batch[0].value] += 1
         self.messages.append(f"[{STATUS_NAMES[status] if 0 <= status < 6 else status}] {text}")
+
+    def _log3(self, env, status, category, message) -> None:
+        """The FMI 3.0 log-message callback: as :meth:`_log`."""
+        self._log(env, None, status, category, message)
 
     def vrs(self, names: Iterable[str]) -> ct.Array:
         try:
@@ -267,10 +297,41 @@ class LoadedFMU:
         """``(reals, ints)``: the parameters by type; KeyError for an unknown name."""
         reals, ints = {}, {}
         for name, value in parameters.items():
-            if name not in self.variables:
+            var = self.variables.get(name)
+            if var is None and name in self.elements:
+                var = self.variables[self.elements[name][0]]
+            if var is None:
                 raise KeyError(f"{self.name} has no parameter {name!r}")
-            (ints if self.variables[name].type == "Integer" else reals)[name] = value
+            (ints if var.type in ("Integer", "Int32") else reals)[name] = value
         return reals, ints
+
+    def _with_arrays(self, values: Mapping[str, float]) -> tuple[list[int], list[float]]:
+        """FMI 3.0: the value references and values to set for ``values`` (by name), an
+        array element's array whole, its other elements at their start values."""
+        vrs, out, arrays = [], [], {}
+        for name, value in values.items():
+            if name in self.variables:
+                vrs.append(self.variables[name].valueReference)
+                out.append(value)
+                continue
+            base, index = self.elements[name]
+            if base not in arrays:
+                arrays[base] = [float(x) for x in str(self.variables[base].start).split()]
+            arrays[base][index] = value
+        for base, elements in arrays.items():
+            vrs.append(self.variables[base].valueReference)
+            out += elements
+        return vrs, out
+
+    def get_reals(self, names: Iterable[str]) -> list[float]:
+        """The current values of the Real (FMI 3.0: Float64) variables ``names``."""
+        vrs = list(self.vrs(names))
+        return self.slave.getFloat64(vrs) if self.fmi3 else self.slave.getReal(vrs)
+
+    def scalar_parameters(self, parameters: Mapping[str, float]) -> bool:
+        """True when no name of ``parameters`` is an element of an FMI 3.0 array (the
+        native batch sets scalars only)."""
+        return not any(name in self.elements for name in parameters)
 
     def batch_parameters(self, runs: Sequence[Mapping[str, float]]) -> tuple[_CosimParams, list]:
         """The parameters of many runs as the native batch takes them (and the arrays that
@@ -296,6 +357,16 @@ class LoadedFMU:
         self._used = True
         self.messages.clear()
         self.warnings = 0
+        if self.fmi3:
+            reals, ints = self.split_parameters(parameters)
+            if reals:
+                vrs, values = self._with_arrays(reals)
+                self.slave.setFloat64(vrs, [float(v) for v in values])
+            if ints:
+                vrs, values = self._with_arrays(ints)
+                self.slave.setInt32(vrs, [int(v) for v in values])
+            self.slave.enterInitializationMode(startTime=0.0)
+            return
         self.slave.setupExperiment(startTime=0.0)
         reals, ints = self.split_parameters(parameters)
         if reals:
@@ -318,20 +389,50 @@ class LoadedFMU:
         return True
 
     def native(self) -> _CosimFmu:
-        """The instance's fmi2 function pointers and handle, for the native loop."""
+        """The instance's function pointers and handle, for the native loop (FMI 3.0: the
+        fmi3 functions of the same roles, see ``master_src/cosim_loop.c``)."""
         dll = self.slave.dll
 
         def fn(name: str) -> int:
             return ct.cast(getattr(dll, name), ct.c_void_p).value
 
+        if self.fmi3:
+            return _CosimFmu(fn("fmi3GetFloat64"), fn("fmi3SetFloat64"), fn("fmi3DoStep"),
+                             self.slave.component, fn("fmi3Reset"),
+                             fn("fmi3EnterInitializationMode"), fn("fmi3SetInt32"), None,
+                             fn("fmi3ExitInitializationMode"), 3)
         return _CosimFmu(fn("fmi2GetReal"), fn("fmi2SetReal"), fn("fmi2DoStep"),
                          self.slave.component, fn("fmi2Reset"), fn("fmi2SetupExperiment"),
                          fn("fmi2SetInteger"), fn("fmi2EnterInitializationMode"),
-                         fn("fmi2ExitInitializationMode"))
+                         fn("fmi2ExitInitializationMode"), 2)
+
+    def raw_calls(self) -> tuple:
+        """``(get, set, step)``: the instance's get/set of Reals and its step, called as
+        fmi2GetReal(c, vr, n, values), fmi2SetReal(...), fmi2DoStep(c, t, h, noSet) (FMI
+        3.0: fmi3GetFloat64, fmi3SetFloat64 and fmi3DoStep behind the same signatures)."""
+        s = self.slave
+        if not self.fmi3:
+            return s.fmi2GetReal, s.fmi2SetReal, s.fmi2DoStep
+        flags = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+        refs = [ct.byref(f) for f in flags]
+
+        def get(c, vr, n, values):
+            return s.fmi3GetFloat64(c, vr, n, values, n)
+
+        def set_(c, vr, n, values):
+            return s.fmi3SetFloat64(c, vr, n, values, n)
+
+        def step(c, t, h, no_set):
+            return s.fmi3DoStep(c, t, h, no_set, *refs)
+
+        return get, set_, step
 
     def close(self) -> None:
         """Free the instance (the shared library stays loaded for other instances)."""
-        self.slave.fmi2FreeInstance(self.slave.component)
+        if self.fmi3:
+            self.slave.fmi3FreeInstance(self.slave.component)
+        else:
+            self.slave.fmi2FreeInstance(self.slave.component)
 
 
 def _steps(t_end: float, h: float, output_interval: float | None) -> tuple[int, int]:
@@ -491,7 +592,8 @@ class Master:
         if not jobs:
             return []
         if not self.fast or max(len(self.wiring.measured),
-                                len(self.wiring.commands)) > _NATIVE_MAX_EXCHANGED:
+                                len(self.wiring.commands)) > _NATIVE_MAX_EXCHANGED or not all(
+                p.scalar_parameters(pp) and c.scalar_parameters(cp) for pp, cp in jobs):
             return [self._run_or_error(t_end, h, pp, cp, record, output_interval)
                     for pp, cp in jobs]
         pp, keep_p = p.batch_parameters([j[0] for j in jobs])
@@ -574,8 +676,8 @@ class Master:
         times = np.empty(n_rec)
         rows = np.empty((n_rec, len(spec)))
         pc, cc = p.slave.component, c.slave.component
-        pget, pset, pstep = p.slave.fmi2GetReal, p.slave.fmi2SetReal, p.slave.fmi2DoStep
-        cget, cset, cstep = c.slave.fmi2GetReal, c.slave.fmi2SetReal, c.slave.fmi2DoStep
+        pget, pset, pstep = p.raw_calls()
+        cget, cset, cstep = c.raw_calls()
         who, t, r = p, 0.0, 0
         command_name = "currents" if commands == CURRENTS else "commands"
 

@@ -9,7 +9,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 # FIVEBAR_FMU_DIR points the tests (and the master) at other builds of the same FMUs, e.g.
 # the sanitizer build of `make sanitize` (build/sanitize/fmus).
-FMU_DIR = Path(os.environ.get("FIVEBAR_FMU_DIR") or ROOT / "fmus")
+# FIVEBAR_FMI=3 (make reproduce FMI=3) runs everything on the FMI 3.0 builds of the same
+# models, fmus/fmi3 (the master picks the FMI version from each FMU).
+FMI_VERSION = os.environ.get("FIVEBAR_FMI", "2")
+if FMI_VERSION not in ("2", "3"):
+    raise ValueError(f"FIVEBAR_FMI = {FMI_VERSION!r}: the FMI version is 2 or 3")
+FMU_DIR = Path(os.environ.get("FIVEBAR_FMU_DIR")
+               or (ROOT / "fmus" / "fmi3" if FMI_VERSION == "3" else ROOT / "fmus"))
+FMU3_DIR = ROOT / "fmus" / "fmi3"
 BUILD_DIR = ROOT / "build"
 RESULTS_DIR = ROOT / "results"
 

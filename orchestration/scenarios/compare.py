@@ -90,7 +90,7 @@ def start_on_plant(master: Master, ctrl: dict, plant: dict) -> dict:
 
     start = start_state(master, ctrl)
     c = master.controller
-    q_ref = c.slave.getReal(list(c.vrs(("theta11_ref", "theta21_ref"))))
+    q_ref = c.get_reals(("theta11_ref", "theta21_ref"))
     mech = Mechanism(Params(**{k: plant[k] for k in ("m1", "m2", "l0", "l1", "l2", "lg1",
                                                         "lg2", "Jz1", "Jz2")}))
     x, y = mech.fk_actuated(*q_ref)[:2]
