@@ -1,0 +1,447 @@
+"""The FMI 3.0 FMUs (issue 15): fmus/fmi3/<Model>.fmu, built from the same model.c files as
+the FMI 2.0 ones on the FMI 3.0 layer (common_src/fmu3.c over fmu_core.c).
+
+What is checked: the package (five platform tuples, sources/ with buildDescription.xml,
+documentation, icon; ``fmpy validate`` clean; the same variables as the FMI 2.0 FMU, the
+K(s) coefficients and way points as arrays with <Dimension>); each FMU alone under
+``fmpy simulate`` (the same bits as the FMI 2.0 FMU) and in a strict host (2 s, every call
+fmi3OK); the closed loops of the five-bar and the RRR arm through the master, bit-identical
+to FMI 2.0 at 1 ms (native and Python loops, single runs and batches, an array parameter
+set by element); the state machine's illegal calls and the unsupported features (fmi3Error
+with a message); arrays set and read as arrays, a wrong count refused with nothing changed;
+FMU-state serialize round trips (also from the FMI 2.0 FMU's bytes); the bad-input matrix
+of docs/bad_inputs.md on the FMI 3.0 FMUs.
+"""
+
+from __future__ import annotations
+
+import ctypes as ct
+import math
+import os
+import zipfile
+from pathlib import Path
+
+import bad_inputs
+import fmi2ctypes
+import numpy as np
+import pytest
+from fmi3ctypes import ERROR, OK, WARNING, Instance, doubles, library, uints
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from orchestration.cosim.master import Master
+from orchestration.cosim.paths import FMU_DIR, require
+
+MODELS = {"plant": "FiveBarPlant", "controller": "FiveBarController",
+          "rrr_plant": "RRRSerialPlant", "rrr_controller": "RRRSerialController"}
+TUPLES = {"x86_64-linux": "so", "aarch64-linux": "so", "x86_64-windows": "dll",
+          "x86_64-darwin": "dylib", "aarch64-darwin": "dylib"}
+FMU3_DIR = Path(os.environ.get("FIVEBAR_FMU3_DIR") or FMU_DIR / "fmi3")
+H = 1e-3
+
+
+def fmu3(model: str) -> Path:
+    return require(FMU3_DIR / f"{model}.fmu")
+
+
+def fmu2(model: str) -> Path:
+    return require(FMU_DIR / f"{model}.fmu")
+
+
+# ------------------------------------------------------------------------- package
+
+
+@pytest.mark.parametrize("model", MODELS.values())
+def test_package(model):
+    path = fmu3(model)
+    names = set(zipfile.ZipFile(path).namelist())
+    for tup, ext in TUPLES.items():
+        assert f"binaries/{tup}/{model}.{ext}" in names, tup
+    assert {"modelDescription.xml", "documentation/index.html", "terminalsAndIcons/icon.png",
+            "sources/buildDescription.xml", "sources/model.c", "sources/fmu3.c",
+            "sources/fmu_core.c"} <= names
+    build = zipfile.ZipFile(path).read("sources/buildDescription.xml").decode()
+    sources = sorted(n[len("sources/"):] for n in names
+                     if n.startswith("sources/") and n.endswith(".c"))
+    listed = sorted(part.split('"')[1] for part in build.split("<SourceFile ")[1:])
+    assert listed == sources
+    assert "fmu.c" not in sources and "fmu_me.c" not in sources  # the FMI 2.0 API is not in it
+    assert validate_fmu(str(path)) == []
+
+
+@pytest.mark.parametrize("model", MODELS.values())
+def test_same_variables_as_fmi2(model):
+    """Every FMI 2.0 variable is an FMI 3.0 scalar of the same name, value reference,
+    causality and start, or an element of an array whose value reference is its element
+    0's; the instantiation token is the FMI 2.0 GUID (one variable table)."""
+    md2, md3 = read_model_description(fmu2(model)), read_model_description(fmu3(model))
+    assert md3.fmiVersion == "3.0" and md3.guid == md2.guid
+    v3 = {v.name: v for v in md3.modelVariables}
+    arrays = {v.name: v for v in md3.modelVariables if v.dimensions}
+    assert v3["time"].causality == "independent"
+    for v in md2.modelVariables:
+        if v.name in v3:
+            w = v3[v.name]
+            assert (w.valueReference, w.causality, w.type) == (
+                v.valueReference, v.causality, {"Real": "Float64", "Integer": "Int32"}[v.type])
+            if v.start is not None:
+                assert float(w.start) == float(v.start)
+            continue
+        base, index = v.name.rsplit("[", 1)
+        a = arrays[base]
+        assert a.valueReference + int(index[:-1]) == v.valueReference
+        assert float(str(a.start).split()[int(index[:-1])]) == float(v.start)
+    if model.endswith("Controller"):
+        assert int(arrays["K.b"].dimensions[0].start) == 9
+        assert int(arrays["K.a"].dimensions[0].start) == 9
+
+
+# ------------------------------------------------------------------ each FMU alone
+
+
+@pytest.mark.parametrize("model", MODELS.values())
+def test_fmpy_simulate_alone_equals_fmi2(model):
+    """fmpy's own FMI 3.0 host: the FMU alone 0.5 s at 1 ms, every output the same bits as
+    the FMI 2.0 FMU's under fmpy's FMI 2.0 host."""
+    kw = dict(stop_time=0.5, step_size=H, output_interval=H, logger=lambda *a: None)
+    r2 = simulate_fmu(str(fmu2(model)), fmi_type="CoSimulation", **kw)
+    r3 = simulate_fmu(str(fmu3(model)), **kw)
+    assert len(r3) == len(r2) == 501
+    for name in r2.dtype.names:
+        assert np.array_equal(r2[name], r3[name]), name
+    assert np.all(np.isfinite(r3["time"]))
+
+
+class NotOK(Exception):
+    """A strict host stops at the first status other than fmi3OK."""
+
+
+@pytest.mark.parametrize("model", MODELS.values())
+def test_strict_host_two_seconds(model):
+    """Instantiate, initialize with the defaults, 2000 steps of 1 ms reading every output
+    (Float64 and Int32) at every communication point: every call returns fmi3OK (warnings
+    are logged, not returned), the outputs stay finite, lastSuccessfulTime is the time."""
+    lib = library(str(fmu3(model)))
+    inst = Instance(lib, "strict")
+    assert inst.c
+    outs = [v for v in lib.md.modelVariables if v.causality == "output"]
+    reals = [v.valueReference for v in outs if v.type == "Float64"]
+    integers = [v.valueReference for v in outs if v.type == "Int32"]
+    rv, iv = doubles([0.0] * len(reals)), fmi2ctypes.ints([0] * max(1, len(integers)))
+
+    def call(name, status):
+        if status != OK:
+            raise NotOK(f"{name} returned {status}: {inst.errors()}")
+
+    try:
+        call("fmi3EnterInitializationMode", inst.enter())
+        call("fmi3ExitInitializationMode", lib.fmi3ExitInitializationMode(inst.c))
+        for k in range(2000):
+            call("fmi3GetFloat64", lib.fmi3GetFloat64(inst.c, uints(reals), len(reals), rv,
+                                                      len(reals)))
+            if integers:
+                call("fmi3GetInt32", lib.fmi3GetInt32(inst.c, uints(integers), len(integers),
+                                                      iv, len(integers)))
+            assert all(math.isfinite(x) for x in rv[:len(reals)])
+            call("fmi3DoStep", inst.do_step(k * H, H))
+            e, term, early, last = inst.flags
+            assert not (e.value or term.value or early.value)
+            assert last.value == (k * H) + H
+        call("fmi3Terminate", lib.fmi3Terminate(inst.c))
+    finally:
+        inst.free()
+
+
+# ------------------------------------------------------------- closed loops, 3 vs 2
+
+
+def _assert_same(a, b):
+    assert a.signals.keys() == b.signals.keys()
+    assert np.array_equal(a.time, b.time)
+    for name in a.signals:
+        assert np.array_equal(a[name], b[name]), name
+
+
+@pytest.mark.parametrize("plant,controller,params", [
+    ("FiveBarPlant", "FiveBarController", {"outer_loop": 2, "K.b[8]": 41.0}),
+    ("RRRSerialPlant", "RRRSerialController", {}),
+], ids=["fivebar", "rrr"])
+def test_closed_loop_bit_identical_to_fmi2(plant, controller, params):
+    """The master's closed loop at 1 ms, 1 s: the FMI 3.0 FMUs record exactly the FMI 2.0
+    FMUs' samples, in the native loop and in the Python loop, with a K(s) coefficient (an
+    element of the FMI 3.0 array K.b) set by its FMI 2.0 name."""
+    runs = {}
+    for version, get in (("2", fmu2), ("3", fmu3)):
+        for fast in (True, False):
+            m = Master(get(plant), get(controller), fast=fast)
+            try:
+                assert m.plant.fmi3 == (version == "3")
+                runs[version, fast] = m.run(1.0, H, controller_params=params)
+            finally:
+                m.close()
+    base = runs["2", True]
+    assert base.completed and len(base.time) == 1001
+    for r in runs.values():
+        _assert_same(base, r)
+
+
+def test_batch_bit_identical_to_fmi2():
+    """run_batch on the FMI 3.0 FMUs (the native batch for scalar parameters, run by run for
+    array elements) equals the FMI 2.0 batch."""
+    jobs = [({}, {"outer_loop": 2}), ({}, {"outer_loop": 4}), ({}, {"K.b[8]": 41.0,
+                                                                   "outer_loop": 2})]
+    out = {}
+    for version, get in (("2", fmu2), ("3", fmu3)):
+        m = Master(get("FiveBarPlant"), get("FiveBarController"))
+        try:
+            out[version] = m.run_batch(0.5, jobs, H)
+        finally:
+            m.close()
+    for a, b in zip(out["2"], out["3"], strict=True):
+        _assert_same(a, b)
+    # the runs differ from each other (the comparison is not of identical runs)
+    assert not np.array_equal(out["3"][0]["controller.i1"], out["3"][1]["controller.i1"])
+
+
+# ------------------------------------------------------------------ state machine
+
+
+@pytest.fixture(params=MODELS.values())
+def lib3(request):
+    return library(str(fmu3(request.param)))
+
+
+def _error_with(inst: Instance, status: int, *words: str) -> None:
+    assert status == ERROR, inst.messages
+    assert any(all(w in m for w in words) for m in inst.errors()), (words, inst.errors())
+    inst.messages.clear()
+
+
+def test_illegal_calls(lib3):
+    lib = lib3
+    inst = Instance(lib, "sm")
+    try:
+        assert inst.c
+        _error_with(inst, inst.do_step(0.0, H), "fmi3DoStep may not be called in state "
+                    "Instantiated")
+        _error_with(inst, lib.fmi3ExitInitializationMode(inst.c), "Instantiated")
+        assert inst.enter() == OK
+        _error_with(inst, inst.enter(), "fmi3EnterInitializationMode", "Initialization Mode")
+        assert lib.fmi3ExitInitializationMode(inst.c) in (OK, WARNING)
+        fixed = next(v for v in lib.md.modelVariables if v.causality == "parameter"
+                     and v.type == "Float64" and not v.dimensions)
+        _error_with(inst, inst.set_values({fixed.name: float(fixed.start)}), fixed.name,
+                    "cannot be set in state Step Mode")
+        out = next(v for v in lib.md.modelVariables if v.causality == "output"
+                   and v.type == "Float64")
+        _error_with(inst, inst.set_values({out.name: 0.0}), out.name, "is an output")
+        time_vr = lib.variables["time"].valueReference
+        x = doubles([0.0])
+        _error_with(inst, lib.fmi3GetFloat64(inst.c, uints([time_vr]), 1, x, 1),
+                    "independent variable")
+        _error_with(inst, lib.fmi3GetFloat64(inst.c, uints([time_vr + 1]), 1, x, 1),
+                    "unknown value reference")
+        _error_with(inst, lib.fmi3GetFloat32(inst.c, uints([0]), 1, None, 1),
+                    "fmi3GetFloat32", "no variables of this type")
+        _error_with(inst, lib.fmi3SetBoolean(inst.c, uints([0]), 1, None, 1),
+                    "fmi3SetBoolean")
+        _error_with(inst, lib.fmi3GetClock(inst.c, uints([0]), 1, None), "fmi3GetClock")
+        _error_with(inst, lib.fmi3EnterEventMode(inst.c), "hasEventMode = false")
+        _error_with(inst, lib.fmi3EnterStepMode(inst.c), "fmi3EnterStepMode")
+        _error_with(inst, lib.fmi3EnterConfigurationMode(inst.c), "structural parameters")
+        b = ct.c_bool()
+        d = ct.c_double()
+        _error_with(inst, lib.fmi3UpdateDiscreteStates(inst.c, *[ct.byref(b)] * 5,
+                                                       ct.byref(d)), "Event Mode")
+        _error_with(inst, lib.fmi3GetIntervalDecimal(inst.c, uints([0]), 1, None, None),
+                    "no clocks")
+        _error_with(inst, lib.fmi3SetTime(inst.c, 0.0), "Model Exchange")
+        _error_with(inst, lib.fmi3DoStep(inst.c, 0.0, H, True, None, None, None, None),
+                    "NULL output argument")
+        _error_with(inst, inst.do_step(0.5, H), "does not match the FMU's time")
+        assert inst.do_step(0.0, H) in (OK, WARNING)
+        assert lib.fmi3Terminate(inst.c) == OK
+        _error_with(inst, inst.do_step(H, H), "may not be called in state Terminated")
+        assert lib.fmi3Reset(inst.c) == OK
+        assert inst.initialize() in (OK, WARNING) and inst.do_step(0.0, H) in (OK, WARNING)
+        assert not inst.errors()
+    finally:
+        inst.free()
+
+
+def test_instantiation_refused(lib3):
+    lib = lib3
+    bad = Instance(lib, "t", token=b"{00000000-0000-0000-0000-000000000000}")
+    assert not bad.c and any("instantiationToken" in m for m in bad.errors())
+    event = Instance(lib, "e", event_mode=True)
+    assert not event.c and any("hasEventMode" in m for m in event.errors())
+    msgs = []
+    cb = ct.CFUNCTYPE(None, ct.c_void_p, ct.c_int, ct.c_char_p, ct.c_char_p)(
+        lambda e, s, c, m: msgs.append(m.decode()))
+    assert not lib.fmi3InstantiateModelExchange(b"me", lib.md.guid.encode(), b"", False,
+                                                False, None, cb)
+    assert any("co-simulation only" in m for m in msgs)
+    assert lib.fmi3GetVersion() == b"3.0"
+
+
+# ------------------------------------------------------------------------ arrays
+
+
+def test_arrays_set_and_read_as_arrays():
+    """K.b and K.a of the controller are set whole (nValues = 18 for two value references);
+    a wrong nValues or an element's own value reference is refused, nothing changed."""
+    lib = library(str(fmu3("FiveBarController")))
+    inst = Instance(lib, "arrays")
+    try:
+        kb = [0.0] * 7 + [1.5, 40.0]
+        ka = [0.0] * 7 + [1.0, 0.025]
+        assert inst.set_float64({"K.b": kb, "K.a": ka}) == OK
+        assert inst.enter() == OK  # (read in Initialization Mode, set in either)
+        st, values = inst.get_float64(["K.b", "K.a", "lambda"])
+        assert st == OK and values[:18] == kb + ka and len(values) == 19
+        vr = uints([lib.vr("K.b")])
+        _error_with(inst, lib.fmi3SetFloat64(inst.c, vr, 1, doubles([9.0] * 8), 8),
+                    "nValues = 8", "9 values")
+        _error_with(inst, lib.fmi3SetFloat64(inst.c, uints([lib.vr("K.b") + 3]), 1,
+                                             doubles([9.0]), 1), "unknown value reference")
+        bad = list(kb)
+        bad[4] = math.nan
+        _error_with(inst, inst.set_float64({"K.b": bad}), "K.b[4]", "not a finite number")
+        assert inst.get_float64(["K.b"])[1] == kb  # every refused call changed nothing
+        assert inst.lib.fmi3ExitInitializationMode(inst.c) in (OK, WARNING)
+        assert inst.do_step(0.0, H) in (OK, WARNING)
+    finally:
+        inst.free()
+
+
+# ------------------------------------------------------------------- FMU states
+
+
+@pytest.mark.parametrize("model", ["FiveBarPlant", "RRRSerialPlant", "FiveBarController"])
+def test_serialize_round_trip(model):
+    """A state serialized at t = 0.2 s and deserialized into a fresh instance continues
+    with the same bits as the original; a corrupted copy is refused; the FMI 2.0 FMU's
+    serialized state (the same layout and GUID) continues the same way in the FMI 3.0
+    FMU."""
+    lib = library(str(fmu3(model)))
+    a, b = Instance(lib, "a"), Instance(lib, "b")
+    outs = [v.name for v in lib.md.modelVariables
+            if v.causality == "output" and v.type == "Float64"]
+    try:
+        assert a.initialize() in (OK, WARNING)
+        for k in range(200):
+            assert a.do_step(k * H, H) in (OK, WARNING)
+        blob = a.snapshot()
+        assert blob
+
+        def continue_(inst):
+            out = []
+            for k in range(200, 300):
+                assert inst.do_step(k * H, H) in (OK, WARNING), inst.errors()
+                out.append(inst.get_float64(outs)[1])
+            return out
+
+        ref = continue_(a)
+        s = ct.c_void_p()
+        assert lib.fmi3DeserializeFMUState(b.c, blob, len(blob), ct.byref(s)) == OK
+        assert lib.fmi3SetFMUState(b.c, s) == OK
+        assert continue_(b) == ref
+        corrupt = bytearray(blob)
+        corrupt[len(blob) // 2] ^= 0x40
+        t = ct.c_void_p()
+        _error_with(b, lib.fmi3DeserializeFMUState(b.c, bytes(corrupt), len(blob),
+                                                   ct.byref(t)), "check sum")
+        assert lib.fmi3FreeFMUState(b.c, ct.byref(s)) == OK and s.value is None
+        _error_with(b, lib.fmi3SetFMUState(b.c, ct.c_void_p(12345)), "not a live FMU state")
+        # from the FMI 2.0 FMU
+        lib2 = fmi2ctypes.library(str(fmu2(model)))
+        i2 = fmi2ctypes.Instance(lib2, "v2")
+        assert i2.initialize() in (OK, WARNING)
+        for k in range(200):
+            assert i2.do_step(k * H, H) in (OK, WARNING)
+        blob2 = i2.snapshot()
+        i2.free()
+        c = Instance(lib, "c")
+        u = ct.c_void_p()
+        assert lib.fmi3DeserializeFMUState(c.c, blob2, len(blob2), ct.byref(u)) == OK
+        assert lib.fmi3SetFMUState(c.c, u) == OK
+        assert continue_(c) == ref
+        c.free()
+    finally:
+        a.free()
+        b.free()
+
+
+# --------------------------------------------------------------- bad inputs, FMI 3.0
+
+CS_CASES = [c for c in bad_inputs.cases(bad_inputs.fmu_paths())
+            if c.fmu in MODELS and not c.attack
+            and not any(h == "proposal+4ulp" for _, h in c.steps)]
+
+
+def run_case3(case: bad_inputs.Case) -> tuple[str, Instance]:
+    """The protocol of docs/bad_inputs.md on the FMI 3.0 FMU: parameters in Instantiated,
+    fmi3EnterInitializationMode (FMI 2.0's set-up and entering in one call: the moment
+    "setup" is "enter" here), inputs in Initialization Mode, exit, the steps."""
+    lib = library(str(fmu3(MODELS[case.fmu])))
+    inst = Instance(lib, f"bad-{case.fmu}")
+    assert inst.c
+    variables = {**lib.variables, **{e: lib.variables[b] for e, (b, _) in lib.elements.items()}}
+    params = {k: x for k, x in case.values.items() if variables[k].causality == "parameter"}
+    inputs = {k: x for k, x in case.values.items() if k not in params}
+    t = case.setup.get("start", 0.0)
+    if params and inst.set_values(params, case.via_real) == ERROR:
+        return "set", inst
+    if inst.enter(t, case.setup.get("tolerance")) != OK:
+        return "enter", inst
+    if inputs and inst.set_values(inputs, case.via_real) == ERROR:
+        return "set", inst
+    if lib.fmi3ExitInitializationMode(inst.c) == ERROR:
+        return "exit", inst
+    for dt, h in case.steps or [(0.0, 1e-3)]:
+        if inst.do_step(t + dt, h) == ERROR:
+            return "doStep", inst
+        t += h
+    outs = [v.name for v in lib.md.modelVariables
+            if v.causality == "output" and v.type == "Float64"]
+    st, values = inst.get_float64(outs)
+    assert st in (OK, WARNING) and all(math.isfinite(x) for x in values), (case, values)
+    return "accepted", inst
+
+
+# The FMI 2.0 functions the matrix's words name, and their FMI 3.0 counterparts.
+FMI3_NAMES = {"fmi2SetupExperiment": "fmi3EnterInitializationMode",
+              "fmi2SetReal": "fmi3SetFloat64", "fmi2SetInteger": "fmi3SetInt32"}
+
+
+def words3(words: list[str]) -> list[str]:
+    out = []
+    for w in words:
+        for old, new in FMI3_NAMES.items():
+            w = w.replace(old, new)
+        out.append(w.replace("fmi2", "fmi3"))
+    return out
+
+
+@pytest.mark.parametrize("case", CS_CASES, ids=[
+    f"{c.fmu}:{','.join(c.values)}={','.join(bad_inputs.g(x) for x in c.values.values())}"
+    if c.values else f"{c.fmu}:{c.label}" for c in CS_CASES])
+def test_bad_input_fmi3(case):
+    """Each co-simulation row of the FMI 2.0 matrix: the error at the same moment with the
+    same words (the messages name the fmi3 function); the instance, reset, still works."""
+    moment, inst = run_case3(case)
+    try:
+        expected = "enter" if case.moment in ("setup", "enter") else case.moment
+        assert moment == expected, (case, inst.errors())
+        if expected == "accepted":
+            assert not inst.errors()
+        else:
+            words = words3(case.words)
+            assert any(all(w in m for w in words) for m in inst.errors()), \
+                (words, inst.errors())
+            assert not any("fmi2" in m for m in inst.errors()), inst.errors()
+        assert inst.lib.fmi3Reset(inst.c) == OK
+        assert inst.initialize() in (OK, WARNING), inst.errors()
+        assert inst.do_step(0.0, 1e-3) in (OK, WARNING), inst.errors()
+    finally:
+        inst.free()
