@@ -444,7 +444,7 @@ SAN_TESTS  := tests/test_plant_fmu.py tests/test_controller_fmu.py tests/test_fu
 	tests/test_bad_inputs.py tests/test_concurrency.py tests/test_determinism.py \
 	tests/test_memory.py tests/test_rrr_plant.py tests/test_rrr_controller.py \
 	tests/test_adversary.py tests/test_model_exchange.py tests/test_fuzz_me.py \
-	tests/test_control_laws.py tests/test_trajectories.py
+	tests/test_control_laws.py tests/test_trajectories.py tests/test_fmi3.py
 
 define san_rules
 $(SAN_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB): $$($(1)_SRC) $(HEADERS)
@@ -465,11 +465,36 @@ $(eval $(call san_rules,FiveBarController))
 $(eval $(call san_rules,RRRSerialPlant))
 $(eval $(call san_rules,RRRSerialController))
 
+# The FMI 3.0 FMUs in the sanitizer build (build/sanitize/fmus/fmi3, found by
+# tests/test_fmi3.py as FIVEBAR_FMU_DIR/fmi3): the x86_64-linux binary instrumented, the
+# other platforms' binaries and the rest of the package as shipped.
+define san3_rules
+$(SAN_BUILD)/fmi3/$(1)/binaries/x86_64-linux/$(1).so: $$($(1)_SRC3) $(HEADERS3)
+	mkdir -p $$(dir $$@)
+	$(CC) $(SAN_CFLAGS) -fPIC -fvisibility=hidden -shared $$($(1)_SRC3) $(LDLIBS) -o $$@
+
+$(SAN_BUILD)/fmus/fmi3/$(1).fmu: $(SAN_BUILD)/fmi3/$(1)/binaries/x86_64-linux/$(1).so \
+		$(FMU3_DIR)/$(1).fmu
+	mkdir -p $$(dir $$@) $(SAN_BUILD)/fmi3/$(1)/pkg
+	rm -rf $(SAN_BUILD)/fmi3/$(1)/pkg/*
+	cd $(SAN_BUILD)/fmi3/$(1)/pkg && $(abspath $(PY)) -m zipfile -e $(abspath $(FMU3_DIR)/$(1).fmu) .
+	cp $$< $(SAN_BUILD)/fmi3/$(1)/pkg/binaries/x86_64-linux/
+	$(PY) tools/pack_fmu.py $$@ $(SAN_BUILD)/fmi3/$(1)/pkg modelDescription.xml \
+		terminalsAndIcons binaries sources documentation
+endef
+
+$(eval $(call san3_rules,FiveBarPlant))
+$(eval $(call san3_rules,FiveBarController))
+$(eval $(call san3_rules,RRRSerialPlant))
+$(eval $(call san3_rules,RRRSerialController))
+
 $(SAN_BUILD)/fmu_check: tests/native/fmu_check.c bench/fmu_dlopen.h bench/host_util.h $(BUILD)/fmi-headers/.stamp
 	mkdir -p $(dir $@)
 	$(CC) $(SAN_CFLAGS) -Ibench tests/native/fmu_check.c -ldl $(LDLIBS) -o $@
 
-sanitize-fmus: $(addprefix $(SAN_BUILD)/,$(FMUS)) $(SAN_BUILD)/fmu_check
+sanitize-fmus: $(addprefix $(SAN_BUILD)/,$(FMUS)) $(SAN_BUILD)/fmu_check \
+	$(addprefix $(SAN_BUILD)/fmus/fmi3/,$(addsuffix .fmu,FiveBarPlant FiveBarController \
+	RRRSerialPlant RRRSerialController))
 
 # ThreadSanitizer (issue 21): the four FMU binaries and the native check harness built with
 # -fsanitize=thread into build/tsan/; tools/tsan_check.py runs the harness with 4 closed

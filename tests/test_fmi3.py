@@ -28,6 +28,8 @@ import pytest
 from fmi3ctypes import ERROR, OK, WARNING, Instance, doubles, library, uints
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from orchestration.cosim.master import Master
 from orchestration.cosim.paths import FMU_DIR, require
@@ -445,3 +447,96 @@ def test_bad_input_fmi3(case):
         assert inst.do_step(0.0, 1e-3) in (OK, WARNING), inst.errors()
     finally:
         inst.free()
+
+
+# ------------------------------------------------- fuzzed call sequences, FMI 3.0
+
+FUZZ_EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "200"))
+# the FMI 3.0 co-simulation states of the reference model and where each call is legal
+GET_STATES = {"init", "step", "terminated", "error"}
+
+
+def _settable(v, state: str) -> bool:
+    if v.causality == "input":
+        return state in ("instantiated", "init", "step")
+    return v.causality == "parameter" and state in ("instantiated", "init")
+
+
+def _fuzz_call(inst: Instance, state: str, t: float, data) -> tuple[str, float, int, bool]:
+    """One random call; returns (new state, new time, status, legal) by the reference
+    model of the state machine (a legal call's model-dependent refusal is not drawn: the
+    values set are the variables' start values or NaN)."""
+    lib = inst.lib
+    kind = data.draw(st.sampled_from(["enter", "exit", "step", "set", "get", "terminate",
+                                      "reset", "event", "state"]))
+    if kind == "enter":
+        tol = data.draw(st.sampled_from([None, 1e-6, 0.0, 2.0, math.nan]))
+        start = data.draw(st.sampled_from([0.0, 1.5, math.inf]))
+        ok = state == "instantiated" and (tol is None or 0 < tol < 1) and math.isfinite(start)
+        return ("init", start, inst.enter(start, tol), True) if ok else \
+            (state, t, inst.enter(start, tol), False)
+    if kind == "exit":
+        s = lib.fmi3ExitInitializationMode(inst.c)
+        return ("step", t, s, True) if state == "init" else (state, t, s, False)
+    if kind == "step":
+        at = data.draw(st.sampled_from([t, t + 0.5, math.nan]))
+        h = data.draw(st.sampled_from([1e-3, 0.0, -1e-3, math.inf]))
+        s = inst.do_step(at, h)
+        ok = state == "step" and at == t and 0 < h < math.inf
+        return ("step", t + h, s, True) if ok else (state, t, s, False)
+    if kind in ("set", "get"):
+        v = data.draw(st.sampled_from([x for x in lib.md.modelVariables
+                                       if x.causality != "independent"]))
+        n = lib.length(v.name) + data.draw(st.sampled_from([0, 0, 0, -1, 1]))
+        vr = uints([v.valueReference + data.draw(st.sampled_from([0, 0, 0, 10**6]))])
+        values = doubles([float(x) for x in str(v.start).split()] if v.start is not None
+                         else [0.0] * max(1, n))
+        shape_ok = n == lib.length(v.name) and vr[0] == v.valueReference
+        if kind == "get":
+            s = lib.fmi3GetFloat64(inst.c, vr, 1, doubles([0.0] * max(1, n)), max(0, n))
+            ok = state in GET_STATES and shape_ok and v.type == "Float64"
+            return state, t, s, ok and (state != "error" or v.causality == "parameter")
+        if data.draw(st.booleans()):
+            values[0] = math.nan
+        ok = (shape_ok and v.type == "Float64" and _settable(v, state)
+              and math.isfinite(values[0]) and len(values) >= n)
+        return state, t, lib.fmi3SetFloat64(inst.c, vr, 1, values, max(0, n)), ok
+    if kind == "terminate":
+        s = lib.fmi3Terminate(inst.c)
+        return ("terminated", t, s, True) if state == "step" else (state, t, s, False)
+    if kind == "reset":
+        return "instantiated", 0.0, lib.fmi3Reset(inst.c), True
+    if kind == "event":
+        return state, t, lib.fmi3EnterEventMode(inst.c), False
+    st_, s = inst.get_state()  # get, set back and free: the state is unchanged
+    ok = st_ == OK and lib.fmi3SetFMUState(inst.c, s) == OK
+    return state, t, OK if ok and lib.fmi3FreeFMUState(inst.c, ct.byref(s)) == OK else ERROR, True
+
+
+@pytest.mark.parametrize("model", MODELS.values())
+def test_fuzzed_call_sequences(model):
+    """Random sequences of fmi3 calls against the reference model: an illegal call returns
+    fmi3Error with a message and leaves the instance's whole state (its serialized FMU
+    state) unchanged; a legal one returns fmi3OK or fmi3Warning (FUZZ_EXAMPLES sequences of
+    up to 30 calls; 200 in CI)."""
+    lib = library(str(fmu3(model)))
+
+    @settings(max_examples=FUZZ_EXAMPLES, deadline=None, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(data=st.data())
+    def run(data):
+        inst = Instance(lib, "fuzz")
+        state, t = "instantiated", 0.0
+        try:
+            for _ in range(data.draw(st.integers(1, 30))):
+                before, n_err = inst.snapshot(), len(inst.errors())
+                state, t, status, legal = _fuzz_call(inst, state, t, data)
+                if legal:
+                    assert status in (OK, WARNING), (state, inst.errors())
+                else:
+                    assert status == ERROR and len(inst.errors()) > n_err
+                    assert inst.snapshot() == before
+        finally:
+            inst.free()
+
+    run()
