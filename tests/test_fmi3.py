@@ -32,13 +32,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from orchestration.cosim.master import Master
-from orchestration.cosim.paths import FMU_DIR, require
+from orchestration.cosim.paths import FMU3_DIR, FMU_DIR, require
 
 MODELS = {"plant": "FiveBarPlant", "controller": "FiveBarController",
           "rrr_plant": "RRRSerialPlant", "rrr_controller": "RRRSerialController"}
 TUPLES = {"x86_64-linux": "so", "aarch64-linux": "so", "x86_64-windows": "dll",
           "x86_64-darwin": "dylib", "aarch64-darwin": "dylib"}
-FMU3_DIR = Path(os.environ.get("FIVEBAR_FMU3_DIR") or FMU_DIR / "fmi3")
 H = 1e-3
 
 

@@ -16,7 +16,9 @@ if FMI_VERSION not in ("2", "3"):
     raise ValueError(f"FIVEBAR_FMI = {FMI_VERSION!r}: the FMI version is 2 or 3")
 FMU_DIR = Path(os.environ.get("FIVEBAR_FMU_DIR")
                or (ROOT / "fmus" / "fmi3" if FMI_VERSION == "3" else ROOT / "fmus"))
-FMU3_DIR = ROOT / "fmus" / "fmi3"
+# the FMI 3.0 FMUs beside FMU_DIR's (FIVEBAR_FMU3_DIR: elsewhere)
+FMU3_DIR = Path(os.environ.get("FIVEBAR_FMU3_DIR")
+                or (FMU_DIR if FMI_VERSION == "3" else FMU_DIR / "fmi3"))
 BUILD_DIR = ROOT / "build"
 RESULTS_DIR = ROOT / "results"
 

@@ -153,6 +153,28 @@ def paired(variant, pairs: int = 5) -> tuple[float, float]:
     return float(np.median(costs)), float(np.median(ratios))
 
 
+def fmi3_against_fmi2(pairs: int = 9) -> dict[str, float]:
+    """The master's native inner loop on the FMI 3.0 FMUs (fmus/fmi3) against the same loop
+    on the FMI 2.0 ones, run alternately (``pairs`` back-to-back pairs, the median of the
+    paired ratios) for the five-bar and the RRR arm."""
+    from orchestration.cosim.paths import FMU3_DIR
+
+    rows = {}
+    for system, plant, ctrl in (("five-bar", PLANT_FMU, CONTROLLER_FMU),
+                                ("RRR arm", RRR_PLANT_FMU, RRR_CONTROLLER_FMU)):
+        m2 = Master(plant, ctrl, fast=True)
+        m3 = Master(FMU3_DIR / plant.name, FMU3_DIR / ctrl.name, fast=True)
+        costs = [(master_per_step(m2, None), master_per_step(m3, None)) for _ in range(pairs)]
+        m2.close()
+        m3.close()
+        rows[f"{system}: master, native inner loop, FMI 2.0 FMUs [us/step]"] = \
+            float(np.median([a for a, _ in costs]))
+        rows[f"{system}: master, native inner loop, FMI 3.0 FMUs [us/step]"] = \
+            float(np.median([b for _, b in costs]))
+        rows[f"{system}: FMI 3.0 / FMI 2.0 (paired)"] = float(np.median([b / a for a, b in costs]))
+    return rows
+
+
 def plain_fmpy_per_step(master: Master) -> float:
     """The same closed loop with fmpy's convenience helpers (lists in, lists out)."""
     p, c = master.plant, master.controller
@@ -320,10 +342,15 @@ def main(argv: list[str] | None = None) -> None:
                         help="skip the local-pool / Dask timings")
     parser.add_argument("--engine-only", action="store_true",
                         help="only the local-pool / Dask timings")
+    parser.add_argument("--fmi3-only", action="store_true",
+                        help="only the FMI 3.0 against FMI 2.0 rows")
     parser.add_argument("--out", type=Path, default=RESULTS_DIR / "bench")
     args = parser.parse_args(argv)
     if args.engine_only:
         _write_rows(engine_rows(), args.out)
+        return
+    if args.fmi3_only:
+        _write_rows(fmi3_against_fmi2(), args.out, "bench_fmi3")
         return
     fast, slow = Master(fast=True), Master(fast=False)
     master = slow
@@ -381,19 +408,21 @@ def main(argv: list[str] | None = None) -> None:
         jobs = len(_default_sweep_jobs())
         rows[f"default sweep ({jobs} runs), 1 worker [s]"] = sweep_wall(1)
         rows[f"default sweep ({jobs} runs), 2 workers [s]"] = sweep_wall(2)
+    rows |= fmi3_against_fmi2()
     if not args.no_engine:
         rows |= engine_rows()
     _write_rows(rows, args.out)
 
 
-def _write_rows(rows: dict[str, float], out: Path) -> None:
+def _write_rows(rows: dict[str, float], out: Path, name: str | None = None) -> None:
     width = max(len(k) for k in rows)
     lines = ["| measure | value |", "|---|---|"]
     for k, v in rows.items():
         print(f"  {k:<{width}}  {v:10.3f}")
         lines.append(f"| {k} | {v:.3f} |")
     out.mkdir(parents=True, exist_ok=True)
-    name = "bench" if any("native" in k for k in rows) else "bench_engine"
+    if name is None:
+        name = "bench" if any("native" in k for k in rows) else "bench_engine"
     (out / f"{name}.md").write_text("\n".join(lines) + "\n")
     (out / f"{name}.json").write_text(json.dumps(rows, indent=2) + "\n")
     print(f"wrote {out}/{name}.md, {name}.json")
