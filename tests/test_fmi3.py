@@ -539,3 +539,25 @@ def test_fuzzed_call_sequences(model):
             inst.free()
 
     run()
+
+
+def test_readme_fmi3_example():
+    """The README's FMI 3.0 example prints the controller's reference and current at 1 s:
+    the same numbers as the FMI 2.0 controller given the same K.b element by element."""
+    import re
+    import subprocess
+    import sys
+
+    from orchestration.cosim.paths import ROOT
+
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("\n## FMI 3.0\n"):]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    code = code.replace('"fmus/fmi3/', f'"{FMU3_DIR}/')
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=300, check=True).stdout.split()
+    kb = [0.0] * 7 + [1.5, 40.0]
+    r2 = simulate_fmu(str(fmu2("FiveBarController")), stop_time=1.0, output_interval=1e-3,
+                      start_values={"outer_loop": 2, **{f"K.b[{i}]": x
+                                                        for i, x in enumerate(kb)}})
+    assert [float(x) for x in out[-2:]] == [r2["theta11_ref"][-1], r2["i1"][-1]]
