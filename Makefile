@@ -417,7 +417,7 @@ lint: venv
 	$(PY) -m ruff check orchestration tests tools
 
 clean:
-	rm -rf $(BUILD) fmus/*.fmu fmus/*.ssp results
+	rm -rf $(BUILD) fmus/*.fmu fmus/fmi3 fmus/*.ssp results
 
 distclean: clean
 	rm -rf $(VENV)
