@@ -104,7 +104,7 @@ def test_same_variables_as_fmi2(model):
 def test_fmpy_simulate_alone_equals_fmi2(model):
     """fmpy's own FMI 3.0 host: the FMU alone 0.5 s at 1 ms, every output the same bits as
     the FMI 2.0 FMU's under fmpy's FMI 2.0 host."""
-    kw = dict(stop_time=0.5, step_size=H, output_interval=H, logger=lambda *a: None)
+    kw = dict(stop_time=0.5, step_size=H, output_interval=H)
     r2 = simulate_fmu(str(fmu2(model)), fmi_type="CoSimulation", **kw)
     r3 = simulate_fmu(str(fmu3(model)), **kw)
     assert len(r3) == len(r2) == 501
