@@ -37,6 +37,11 @@ _libc.calloc.argtypes = [ct.c_size_t, ct.c_size_t]
 _libc.free.argtypes = [ct.c_void_p]
 
 
+# SI units of the model parameters (SPEC sections 1 and 4), shared by plant and controller.
+MODEL_UNITS = {"m1": "kg", "m2": "kg", "l0": "m", "l1": "m", "l2": "m", "lg1": "m", "lg2": "m",
+               "Jz1": "kg.m2", "Jz2": "kg.m2", "Kt": "N.m/A", "g": "m/s2", "i_max": "A"}
+
+
 @cache
 def unpacked(fmu_path: str):
     """Extract an FMU once per test session; returns (directory, model description)."""
@@ -291,3 +296,60 @@ def closed_loop(plant: FmuUnderTest, ctrl: FmuUnderTest, t_end: float, h: float,
     result = {name: out[:, i] for i, name in enumerate(record)}
     result["time"] = times
     return result
+
+
+# A hang guard of the tests that wait for another process (a sweep, a Dask scheduler): it
+# measures no speed, it only turns a process that will never get there into a failure well
+# before pytest-timeout's 900 s; far above any wait seen on a loaded 2-core machine.
+HANG_SECONDS = 600.0
+
+
+def wait_until(done, what: str, alive=None, poll: float = 0.05) -> None:
+    """Poll ``done()`` until true; fail if ``alive()`` says False (the waited-for process
+    ended) or after HANG_SECONDS (a hang, named by ``what``)."""
+    import time
+
+    t0 = time.monotonic()
+    while not done():
+        if alive is not None:
+            alive()
+        if time.monotonic() - t0 > HANG_SECONDS:
+            pytest.fail(f"{what} (a hang: nothing after {HANG_SECONDS:g} s)")
+        time.sleep(poll)
+
+
+def run_forked(fn, *args) -> None:
+    """Run ``fn(*args)`` in a forked child, so that a crash of the FMU (a signal: SIGFPE,
+    SIGSEGV, an abort of a sanitizer) fails this test instead of ending the whole pytest
+    process.  A failed assertion in the child fails the test with its text."""
+    import os
+    import signal
+    import traceback
+
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: report and leave without running pytest's exit handlers
+        os.close(read)
+        code = 0
+        try:
+            fn(*args)
+        except BaseException:  # noqa: BLE001 - everything goes to the parent
+            os.write(write, traceback.format_exc().encode()[-8000:])
+            code = 1
+        os.close(write)
+        os._exit(code)
+    os.close(write)
+    try:
+        with os.fdopen(read, "rb") as f:
+            text = f.read().decode(errors="replace")
+        _, status = os.waitpid(pid, 0)
+    finally:
+        try:
+            os.kill(pid, signal.SIGKILL)  # only if still running (an interrupted wait)
+        except ProcessLookupError:
+            pass
+    if os.WIFSIGNALED(status):
+        sig = signal.Signals(os.WTERMSIG(status)).name
+        pytest.fail(f"the FMU crashed the process with {sig}{': ' + text if text else ''}")
+    if os.WEXITSTATUS(status) != 0:
+        pytest.fail(text or f"the child exited with {os.WEXITSTATUS(status)}")

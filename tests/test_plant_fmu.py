@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 from harness import (
+    MODEL_UNITS,
     FMICallException,
     FmuUnderTest,
     check_illegal_calls,
@@ -53,9 +54,10 @@ def test_interface_is_the_spec(plant_fmu):
     expected.update({"x": ("output", "m"), "y": ("output", "m"), "vx": ("output", "m/s"),
                      "vy": ("output", "m/s"), "tau1": ("output", "N.m"),
                      "tau2": ("output", "N.m"), "phi_norm": ("output", "m")})
-    for n in ("m1", "m2", "l0", "l1", "l2", "lg1", "lg2", "Jz1", "Jz2", "Kt", "g", "x_start",
-              "y_start", "vx_start", "vy_start", "lambda_c", "i_max"):
-        expected[n] = ("parameter", v[n].unit)
+    expected.update({n: ("parameter", u) for n, u in MODEL_UNITS.items()})
+    expected.update({"x_start": ("parameter", "m"), "y_start": ("parameter", "m"),
+                     "vx_start": ("parameter", "m/s"), "vy_start": ("parameter", "m/s"),
+                     "lambda_c": ("parameter", "1/s")})
     for name, (causality, unit) in expected.items():
         assert name in v, name
         assert v[name].causality == causality, name
@@ -123,6 +125,20 @@ def test_free_swing_conserves_energy_through_type2_singularities(plant_fmu):
     assert "t = 0.08" in warnings[0] and "cond(A Qp)" in warnings[0]
 
 
+def test_integrator_statistics_of_a_fixed_free_swing(plant_fmu):
+    """Free swing from rest, 10 ms communication steps over 0.3 s (through the first Type-2
+    approach): the error control's choices are pinned, n_steps = 371, n_rejected = 6
+    (measured), to 1 % (a rounding difference of another compiler may move one decision;
+    a safety factor of 0.8 instead of 0.9, or another error norm, moves them by 10-30 %).
+    Each attempted step is 6 evaluations (first same as last) plus the first one."""
+    p = make(plant_fmu, vx_start=0.0)
+    _, rows = p.run(0.3, 0.01, ["n_rhs", "n_steps", "n_rejected"])
+    n_rhs, n_steps, n_rejected = rows[-1]
+    assert abs(n_steps - 371) <= 0.01 * 371, n_steps
+    assert abs(n_rejected - 6) <= 1, n_rejected
+    assert n_rhs == 6 * (n_steps + n_rejected) + 1, (n_rhs, n_steps, n_rejected)
+
+
 def test_communication_step_sizes_land_exactly_and_agree(plant_fmu):
     """1e-5 s to 1 s steps end exactly on the communication point and give the same motion."""
     finals = {}
@@ -157,21 +173,35 @@ def test_motor_law_and_current_limit(plant_fmu):
     assert np.array_equal(a, b)
 
 
-def test_fmu_matches_the_c_model_under_constant_current(plant_fmu):
-    """FMU motion under constant currents equals an independent integration of eq. 2.42."""
+# Parameter sets of the FMU-vs-library comparison: the defaults, and sample 11 of Table 4
+# with a non-default motor constant and gravity (a swap of Jz1/Jz2 or of m1/m2, or a
+# parameter that does not reach the dynamics, moves the motion by far more than the bound).
+REACH = {"nominal": {}, "sample11": dict(SAMPLE11, Kt=0.06, g=9.7)}
+# Largest position difference to DOP853 at rtol 1e-12 over 0.2 s, measured: 2.25e-11
+# (nominal) and 4.0e-11 (sample 11); the bound is 3x the larger (a swap of Jz1 and Jz2 in
+# the sample-11 set moves the motion by 0.083).
+FMU_VS_LIBRARY = 1.2e-10
+
+
+@pytest.mark.parametrize("which", list(REACH))
+def test_fmu_matches_the_c_model_under_constant_current(plant_fmu, which):
+    """FMU motion under constant currents equals an independent integration of eq. 2.42
+    with the library's model at the same parameters."""
+    values = REACH[which]
     i1, i2 = 0.8, -0.5
-    p = make(plant_fmu)
+    p = make(plant_fmu, **values)
     p.set(i1=i1, i2=i2)
     t, rows = p.run(0.2, 1e-3, STATE)
-    mech = Mechanism(Params())
+    kt = values.get("Kt", KT)
+    mech = Mechanism(Params(**{k: v for k, v in values.items() if k != "Kt"}))
 
     def rhs(_t, y):
-        return np.concatenate([y[6:], mech.forward_dynamics(y[:6], y[6:], KT * i1, KT * i2)])
+        return np.concatenate([y[6:], mech.forward_dynamics(y[:6], y[6:], kt * i1, kt * i2)])
 
     ref = solve_ivp(rhs, (0, t[-1]), rows[0], method="DOP853", rtol=1e-12, atol=1e-14,
                     t_eval=t)
     err = np.max(np.abs(ref.y.T[:, :6] - rows[:, :6]))
-    assert err < 1e-7, f"max position difference {err:.3g}"
+    assert err < FMU_VS_LIBRARY, f"max position difference {err:.3g}"
 
 
 def test_fmu_state_round_trips_are_bit_identical(plant_fmu):

@@ -101,3 +101,26 @@ def test_performance_weight_is_eq_3_14():
     assert abs(wP(1e7j)) == pytest.approx(1 / 3, rel=1e-5)  # 1/M at high frequency
     with pytest.raises(ValueError):
         robust.performance_weight(0.0, 3.0, 25.13)
+
+
+def test_rp_is_the_pointwise_sum_not_np_plus_rs():
+    """RP = max_w (|wP S| + |w_delta T|) (eq. 3.41), pointwise: with weights whose peaks are
+    far apart (wP a narrow band at 1000 rad/s where S ~ 1, w_delta one at 0.5 rad/s where
+    T ~ 1, each of peak 0.5), RP is about the larger peak, not NP + RS ~ 1.  Against a
+    dense grid (9e5 points over 1e-3..1e6 rad/s): measured 2e-8 relative, bound 1e-6
+    (the grid's own resolution of a peak of this sharpness)."""
+    def band(w0, zeta):
+        return ct.tf([2 * zeta * w0, 0], [1, 2 * zeta * w0, w0**2])  # peak 1 at w0
+
+    K = ct.tf([1.7, 40.8], [1, 0.025])
+    wP, wd = 0.5 * band(1000.0, 0.05), 0.5 * band(0.5, 0.05)
+    r = robust.robustness(robust.THESIS_G, K, wP, wd)
+    Sf, Tf = robust.loop_functions(robust.THESIS_G, K)
+    w = np.logspace(-3, 6, 900001)
+    ws, wt = np.abs(wP(1j * w) * Sf(1j * w)), np.abs(wd(1j * w) * Tf(1j * w))
+    for name, dense in (("NP", ws.max()), ("RS", wt.max()), ("RP", (ws + wt).max())):
+        assert dense <= r[name] * (1 + 1e-12), name  # the refined peak is not below the grid's
+        assert r[name] - dense <= 1e-6 * dense, (name, r[name], dense)
+    assert r["RP"] < 0.6 * (r["NP"] + r["RS"]), r
+    assert r["NP_w"] == pytest.approx(1000.0, rel=1e-3) and r["RS_w"] == pytest.approx(0.5,
+                                                                                         rel=1e-3)

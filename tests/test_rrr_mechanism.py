@@ -390,11 +390,13 @@ def test_erratum_6_D223_equals_D233(params):
 
 
 def test_printed_forms_differ_by_these_amounts():
-    """The magnitudes |printed - derived| at Q_GENERIC for Table 2 (reported, and pinned
-    to their analytic values so the measurement itself is checked)."""
+    """The magnitudes |printed - library| at Q_GENERIC for Table 2, pinned to their analytic
+    values: the C library's G, M and Christoffel symbols differ from the printed forms by
+    exactly the errata (the derivation's agreement with the library is tested above)."""
     p, q = P0, Q_GENERIC
     q2, q3, q23 = q[1], q[2], q[1] + q[2]
-    Gd, Md, Dd = derived_G(q, p), derived_M(q, p).real, derived_christoffel(q, p)
+    arm = RRRArm(p)
+    Gd, Md, Dd = arm.gravity(q), arm.mass_matrix(q), arm.christoffel(q)
     diffs = {
         "D2": abs(printed_D2(q, p) - Gd[1]), "D3": abs(printed_D3(q, p) - Gd[2]),
         "D11": abs(printed_D11(q, p) - Md[0, 0]), "D112": abs(printed_D112(q, p) - Dd[0, 0, 1]),
