@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 from harness import (
+    MODEL_UNITS,
     FMICallException,
     FmuUnderTest,
     closed_loop,
@@ -27,7 +28,7 @@ from scipy.signal import lsim
 
 from orchestration.cosim.master import Master
 from orchestration.design.robust import k_parameters
-from orchestration.models.fivebar import Mechanism
+from orchestration.models.fivebar import Mechanism, Params
 
 LAM = 40.0
 KT = 0.05632
@@ -65,9 +66,13 @@ def test_interface_is_the_spec(controller_fmu):
                        ("x_ref", "m"), ("y_ref", "m"), ("uR1", "rad"), ("uR2", "rad"),
                        ("e1", "rad"), ("e2", "rad")):
         assert (v[name].causality, v[name].unit) == ("output", unit), name
-    for name in ("m1", "m2", "l0", "l1", "l2", "lg1", "lg2", "Jz1", "Jz2", "Kt", "g", "lambda",
-                 "model_source", "outer_loop", "f_ref", "r_ref", "xc_ref", "yc_ref", "i_max"):
-        assert v[name].causality == "parameter", name
+    for name, unit in (("theta11", "rad"), ("theta21", "rad"), ("omega11", "rad/s"),
+                       ("omega21", "rad/s")):
+        assert v[name].unit == unit, name
+    units = dict(MODEL_UNITS, **{"lambda": "1/s", "f_ref": "Hz", "r_ref": "m", "xc_ref": "m",
+                                 "yc_ref": "m", "model_source": None, "outer_loop": None})
+    for name, unit in units.items():
+        assert (v[name].causality, v[name].unit) == ("parameter", unit), name
     assert all(v[n].description for n in v)
     starts = {n: float(v[n].start) for n in v if v[n].causality == "parameter"}
     assert starts["lambda"] == 40.0 and starts["f_ref"] == 2.0 and starts["Kt"] == KT
@@ -143,6 +148,46 @@ def test_model_sources_agree_when_the_plant_tracks_perfectly(controller_fmu):
         b.step(0.0123)
 
 
+# The controller's own nominal model, different from the plant's defaults in every entry
+# (Table 4's sample 11, another motor constant and gravity), lambda non-default.
+OWN_MODEL = dict(m1=0.068200, m2=0.12155, l0=0.052500, l1=0.12600, l2=0.16800, lg1=0.066000,
+                 lg2=0.074800, Jz1=0.00030261, Jz2=0.00049918, g=9.7)
+OWN_KT, OWN_LAM = 0.06, 37.0
+
+
+@pytest.mark.parametrize("model_source", [1, 2])
+def test_fl_law_uses_the_controllers_own_model(controller_fmu, model_source):
+    """i = (Ha v + ha) / Kt, v = -2 lambda dqa - lambda^2 (qa - qref), with Ha, ha of the
+    controller's own parameters (m1..Jz2, g, Kt, lambda, and the lengths in its inverse
+    kinematics), at the measured state (1) or at the reference (2); 1e-12 relative."""
+    f = 1.3
+    own = Mechanism(Params(**OWN_MODEL))
+    c = make(controller_fmu, model_source=model_source, outer_loop=0, f_ref=f, Kt=OWN_KT,
+             **{"lambda": OWN_LAM}, **OWN_MODEL)
+    rng = np.random.default_rng(7 + model_source)
+    for _ in range(6):
+        w = 2 * math.pi * f
+        t = c.time
+        q_ref = own.ik(-0.05 * math.sin(w * t), 0.158 - 0.05 * math.cos(w * t))
+        dq_ref = own.ik_velocity(q_ref, -0.05 * w * math.cos(w * t), 0.05 * w * math.sin(w * t))
+        qref = c.get("theta11_ref", "theta21_ref")
+        assert np.max(np.abs(qref - q_ref[[2, 4]])) < 1e-13
+        qa = qref + rng.uniform(-0.02, 0.02, 2)
+        dqa = dq_ref[[2, 4]] + rng.uniform(-0.2, 0.2, 2)
+        c.set(theta11=qa[0], theta21=qa[1], omega11=dqa[0], omega21=dqa[1])
+        if model_source == 1:
+            q = own.fk_actuated(*qa)
+            Ha, ha = own.inverse_dynamics(q, own.C(q) @ dqa)
+        else:
+            Ha, ha = own.inverse_dynamics(q_ref, dq_ref)
+        v = -2 * OWN_LAM * dqa - OWN_LAM**2 * (qa - qref)
+        expected = (Ha @ v + ha) / OWN_KT
+        got = c.get("i1", "i2")
+        assert np.max(np.abs(got - expected)) <= 1e-12 * np.max(np.abs(expected)), \
+            (got, expected)
+        c.step(23 / (1024 * f))  # on the nodes of model_source 2's table (ff_nodes 1024)
+
+
 def _k_response(controller_fmu, h: float, e: np.ndarray) -> np.ndarray:
     """uR1 of the FMU's K for the error sequence e, from zero state (by superposition:
     the run with e minus the run with e = 0 removes the bumpless initial state, which
@@ -161,8 +206,9 @@ def _k_response(controller_fmu, h: float, e: np.ndarray) -> np.ndarray:
 
 
 def test_discrete_k_is_tustin_and_matches_the_continuous_k(controller_fmu):
-    """The realization is exactly Tustin's c2d (1e-9 relative); Tustin's frequency response
-    is within (w h)^2 / 12 of K(jw) over 0.2-16 Hz; the step response follows the
+    """The realization is exactly Tustin's c2d (1e-9 relative); the FMU's frequency response
+    (fitted from its sine responses) is Tustin's and within (w h)^2 / 12 of K(jw) at 0.2, 2
+    and 16 Hz; the step response follows the
     continuous one within h/2 times its slope (a half-sample lead of the trapezoidal rule)."""
     h = 1e-3
     t = np.arange(600) * h
@@ -173,10 +219,21 @@ def test_discrete_k_is_tustin_and_matches_the_continuous_k(controller_fmu):
     expected = control.forced_response(control.c2d(K_DEFAULT, h, "tustin"), t, e).outputs
     assert np.max(np.abs(got - expected)) < 1e-9 * np.max(np.abs(expected))
 
-    w = 2 * math.pi * np.linspace(0.2, 16, 50)
+    # The FMU's own frequency response: its output for a sine of e from zero state is the
+    # steady sine plus the free mode z^k of its discrete pole (exact for a first-order K),
+    # fitted by least squares at each frequency.
     kd = control.c2d(K_DEFAULT, h, "tustin")
-    rel = np.abs(kd(np.exp(1j * w * h)) - K_DEFAULT(1j * w)) / np.abs(K_DEFAULT(1j * w))
-    assert np.all(rel <= (w * h) ** 2 / 12 * 1.01 + 1e-12), rel.max()
+    pole = complex(kd.poles()[0]).real
+    k = np.arange(400)
+    for f in (0.2, 2.0, 16.0):
+        w = 2 * math.pi * f
+        sine = np.sin(w * k * h)
+        basis = np.c_[np.sin(w * k * h), np.cos(w * k * h), pole ** k]
+        coef, *_ = np.linalg.lstsq(basis, _k_response(controller_fmu, h, sine), rcond=None)
+        measured = complex(coef[0], coef[1])  # y = Re(G) sin + Im(G) cos
+        assert abs(measured - kd(np.exp(1j * w * h))) < 1e-9 * abs(measured), f
+        exact = K_DEFAULT(1j * w)
+        assert abs(measured - exact) / abs(exact) <= (w * h) ** 2 / 12 * 1.01 + 1e-12, f
 
     # A unit step of e at t = h.
     step = _k_response(controller_fmu, h, (t >= h).astype(float))[1:]
@@ -217,11 +274,12 @@ def _run_nominal(plant_fmu, controller_fmu, f, h, t_end, **ctrl):
 
 def test_feedback_linearization_gives_the_linear_response(plant_fmu, controller_fmu):
     """Nominal plant, model_source 1, outer_loop 0: qa follows lambda^2/(s+lambda)^2 to
-    1e-3 rad at a 0.1 ms step (achieved 1.3e-4)."""
+    2.5e-4 rad at a 0.1 ms step (achieved 1.27e-4: factor 2; the controller's m2 off by
+    1 % or its Jz1 off by 5 % exceed it)."""
     r = _run_nominal(plant_fmu, controller_fmu, 1.0, 1e-4, 1.0, model_source=1, outer_loop=0)
     pred = _linear_fl_prediction(r, 1.0, 1e-4, with_k=False)
     err = np.max(np.abs(pred - np.c_[r["theta11"], r["theta21"]]))
-    assert err < 1e-3, err
+    assert err < 2.5e-4, err
 
 
 def test_zero_order_hold_lag_at_1ms_is_the_sampled_data_prediction(plant_fmu, controller_fmu):
