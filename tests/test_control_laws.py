@@ -119,7 +119,7 @@ def test_pd_with_gravity_compensation_holds_the_point(master):
     gravity = mech.inverse_dynamics(q, np.zeros(6))[1]
     e = np.array([r0["controller.e1"][-1], r0["controller.e2"][-1]])
     kp = 4.64  # the default pd_kp [N.m/rad]
-    assert np.allclose(kp * e, gravity, rtol=1e-4), (kp * e, gravity)  # tau = ha at rest
+    assert np.allclose(kp * e, gravity, rtol=1e-4, atol=0.0), (kp * e, gravity)  # tau = ha at rest
 
 
 @pytest.mark.parametrize("law, name, value", [(2, "ctc_kp", 0.0), (3, "smc_phi", 0.0),

@@ -109,7 +109,7 @@ def test_default_start_is_on_the_reference(rrr_plant_fmu):
     p = make(rrr_plant_fmu)
     q0, dq0, _ = q_ref(0.0)
     assert np.array_equal(p.get(*Q), q0)
-    assert np.allclose(p.get(*QD), dq0, rtol=1e-15)
+    assert np.allclose(p.get(*QD), dq0, rtol=1e-15, atol=0.0)
 
 
 def test_outputs_agree_with_the_library(rrr_plant_fmu):
@@ -132,9 +132,15 @@ def test_outputs_agree_with_the_library(rrr_plant_fmu):
 
 
 # ----------------------------------------------------------------- numerics
+# Energy drift bounds per communication step (relative to E(0), relative to the kinetic
+# energy's swing): 3-5x the measured drift (1 ms: 1.1e-13, 1.7e-13; 50 ms: 3.5e-10,
+# 5.6e-10), see the test's docstring.
+ENERGY_DRIFT = {1e-3: (5e-13, 5e-13), 0.05: (1.5e-9, 2.5e-9)}
+
+
 @pytest.mark.parametrize("h", [1e-3, 0.05])
 def test_free_arm_conserves_energy(rrr_plant_fmu, h):
-    """Zero torque, gravity, all joints moving: E constant to 1e-8 relative over 2 s.
+    """Zero torque, gravity, all joints moving: E constant over 2 s (ENERGY_DRIFT).
 
     With 1 ms communication steps each step is one DOPRI5 step (the communication step is
     the limit; measured drift 1.1e-13 of E(0)); with 50 ms the error control chooses the
@@ -151,8 +157,9 @@ def test_free_arm_conserves_energy(rrr_plant_fmu, h):
     drift = np.max(np.abs(energy - energy[0]))
     swing = np.ptp(ek)
     assert swing > 100.0 and np.ptp(rows[:, 5]) > 1.0  # a real motion, not a rest
-    assert drift / abs(energy[0]) < 1e-8, f"relative drift {drift / abs(energy[0]):.3g}"
-    assert drift / swing < 1e-8, f"drift {drift / swing:.3g} of the kinetic swing"
+    of_energy, of_swing = ENERGY_DRIFT[h]
+    assert drift / abs(energy[0]) < of_energy, f"relative drift {drift / abs(energy[0]):.3g}"
+    assert drift / swing < of_swing, f"drift {drift / swing:.3g} of the kinetic swing"
     n_rhs, n_steps, n_rejected = rows[-1, 3], rows[-1, 4], rows[-1, 6]
     assert n_rhs == 6 * (n_steps + n_rejected) + 1
     assert n_steps >= 2.0 / h
@@ -191,7 +198,9 @@ def test_fmu_matches_an_independent_integration_under_piecewise_constant_torque(
         y0 = ref.y[:, -1]
         rows_all.append(rows - ref.y.T)
     err = np.max(np.abs(np.concatenate(rows_all)[:, :3]))
-    assert err < 1e-7, f"max angle difference {err:.3g} rad"
+    # measured 2.2e-10 rad; bound 3x (the 10 ms communication steps bound the integrator's
+    # steps here: a looser rtol is caught by the 50 ms energy test)
+    assert err < 7e-10, f"max angle difference {err:.3g} rad"
 
 
 def _replay(fmu, h: float, t_end: float, sample: float) -> float:

@@ -68,7 +68,7 @@ def test_quintic_moves_stop_at_every_waypoint(controller_fmu):
     assert np.all(got[:, 2:] == 0.0)
     mid = _outputs(controller_fmu, p, [0.2])[0]
     assert np.allclose(mid[:2], (rows[0, 1:] + rows[1, 1:]) / 2, atol=1e-15)
-    assert np.allclose(mid[2:], 15 / 8 * (rows[1, 1:] - rows[0, 1:]) / 0.4, rtol=1e-12)
+    assert np.allclose(mid[2:], 15 / 8 * (rows[1, 1:] - rows[0, 1:]) / 0.4, rtol=1e-12, atol=0.0)
 
 
 def test_spline_table_passes_the_rows_with_continuous_velocity_and_acceleration(
