@@ -8,7 +8,7 @@ leaving the workspace or through a singularity), the rules below say
 
 * the moment of the fmi2Error: ``set`` (the fmi2SetReal/fmi2SetInteger that passes the
   value), ``exit`` (fmi2ExitInitializationMode), ``doStep`` (the first 1 ms step), or
-  ``accepted`` (no error; outputs finite);
+  ``accepted`` (no error; outputs finite and within OUTPUT_BOUNDS);
 * the words the logged message must contain: the variable, the value as C's %g prints it
   and the allowed range.
 
@@ -53,6 +53,24 @@ RRR_NOMINAL = dict(m1=20.0, m2=20.0, m3=5.0, l1=1.0, l2=1.0, l3=1.0, lg1=0.75, l
 FIVEBAR_K = ([0.0] * 7 + [1.7, 40.8], [0.0] * 7 + [1.0, 0.025])
 RRR_K = ([0.0] * 6 + [47.40, 47.40 * (134.75 + 12.17), 47.40 * 134.75 * 12.17],
          [0.0] * 6 + [1.0, 513.37 + 0.19, 513.37 * 0.19])
+
+
+#: Outputs of an "accepted" row must lie within these magnitudes, by FMU and unit: far
+#: beyond anything the robots do (the five-bar spans 0.33 m, its drives give 8 A; the RRR arm
+#: spans 3 m, its torques are 100-1000 N.m, 9e5 N.m at a measured 1 rad off the reference),
+#: far below what a value that was let through unchecked gives (the controller at a
+#: measured theta11 = 1e300 once commanded -1.05e302 A).  Rows measured: at most 233 A
+#: (the reference circle centred at y = -0.158 m), 3.5 rad, 10.5 rad/s, 1.94 m, 747 J.
+OUTPUT_BOUNDS = {
+    "fivebar": {"rad": 4 * math.pi, "rad/s": 1e3, "m": 1.0, "m/s": 100.0, "A": 1e3,
+                "N.m": 100.0},
+    "rrr": {"rad": 4 * math.pi, "rad/s": 1e3, "m": 10.0, "m/s": 1e3, "N.m": 1e7, "J": 1e6},
+}
+
+
+def output_bound(fmu: str, unit: str) -> float:
+    """The largest plausible magnitude of an output of ``fmu`` (a role) in ``unit``."""
+    return OUTPUT_BOUNDS["rrr" if fmu.startswith("rrr") else "fivebar"][unit]
 
 
 @dataclass
@@ -484,7 +502,10 @@ def markdown(all_cases: list[Case]) -> str:
         "that must return `fmi2Error` "
         "(`set`, `exit`, `doStep`, `derivatives`, `step`), or `accepted` (every call "
         "succeeds and the outputs are "
-        "finite). The logged message must contain every phrase of the last column. After "
+        "finite and within plausible magnitudes: five-bar "
+        + ", ".join(f"{g(b)} {u}" for u, b in OUTPUT_BOUNDS["fivebar"].items())
+        + "; RRR arm " + ", ".join(f"{g(b)} {u}" for u, b in OUTPUT_BOUNDS["rrr"].items())
+        + "). The logged message must contain every phrase of the last column. After "
         "each case the process is alive, and the same instance, reset, initializes with "
         "the defaults and steps.",
         "",

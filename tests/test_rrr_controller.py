@@ -508,15 +508,17 @@ def test_static_k_is_accepted_and_says_the_start_is_not_bumpless(rrr_controller_
     np.testing.assert_allclose(get3(c, "uR"), OFFSET + 2.0 * (OFFSET - q), rtol=0, atol=1e-15)
 
 
-def test_non_finite_torque_is_an_error_naming_joint_and_time(rrr_controller_fmu):
+def test_non_physical_measured_rate_is_refused_naming_it_and_the_time(rrr_controller_fmu):
+    """A measured rate beyond 1e3 rad/s (here 1e200, whose V2 = -D112 qd1^2 would overflow
+    the torque) is refused by fmi2SetReal with its range and the time; the call changes
+    nothing, the instance steps on.  (A non-finite torque from the start values is still
+    named by joint: the bad-input matrix, qd*_start.)"""
     c = make(rrr_controller_fmu)
     c.step(1e-3)
+    tau = get3(c, "tau")
     with pytest.raises(FMICallException) as e:
-        c.set(qd1=1e200)  # V2 = -D112 qd1^2 overflows
+        c.set(qd1=1e200)
     assert e.value.status == fmi2Error
-    assert "torque of joint 2 is not finite at t = 0.001" in c.errors()[-1], c.errors()
-    with pytest.raises(FMICallException):
-        c.step(1e-3)  # the instance stays in the error state until reset
-    c.slave.reset()
-    c.initialize()
+    assert "qd1 = 1e+200 at t = 0.001 is out of its range [-1000, 1000]" in c.errors()[-1]
+    assert np.array_equal(get3(c, "tau"), tau)
     assert c.step(1e-3) == fmi2OK

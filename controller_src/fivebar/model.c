@@ -64,7 +64,14 @@ enum {
     FMU_PAR(VR_##name, #name, start, min, max, unit, desc)
 #define KB(i, start) OL_KB(VR_Kb##i, i, start)
 #define KA(i, start) OL_KA(VR_Ka##i, i, start)
-#define IN(name, start, unit, desc) FMU_IN(VR_##name, #name, start, unit, desc)
+/* A measured input with its physical range, refused outside it by fmi2SetReal (a
+ * non-physical measurement would command a non-physical current or torque): joint
+ * angles within two turns either way, rates within 1e3 rad/s (about 10^4 rpm). */
+#define MEAS_ANGLE (4.0 * PI)
+#define MEAS_RATE 1e3
+#define IN(name, start, range, unit, desc) \
+    [VR_##name] = {#name, FMU_REAL, FMU_INPUT, FMU_CONTINUOUS, start, -(range), range, \
+                   unit, desc, NULL}
 #define OUT(name, unit, deps, desc) FMU_OUT(VR_##name, #name, unit, deps, desc)
 
 #define ALL_INPUTS "theta11 theta21 omega11 omega21"
@@ -100,10 +107,10 @@ static const fmu_variable kVars[N_VARS] = {
                 "model_source 2: table nodes per period of the reference"),
     /* Start values: the plant's default start state (SPEC section 2, item 7), so that
      * the outputs are valid in Initialization Mode before a master connects. */
-    IN(theta11, 0.5375391526183004, "rad", "measured right actuated joint angle"),
-    IN(theta21, 0.5375391526183004, "rad", "measured left actuated joint angle"),
-    IN(omega11, 3.385597615561486, "rad/s", "measured rate of theta11"),
-    IN(omega21, -3.385597615561486, "rad/s", "measured rate of theta21"),
+    IN(theta11, 0.5375391526183004, MEAS_ANGLE, "rad", "measured right actuated joint angle"),
+    IN(theta21, 0.5375391526183004, MEAS_ANGLE, "rad", "measured left actuated joint angle"),
+    IN(omega11, 3.385597615561486, MEAS_RATE, "rad/s", "measured rate of theta11"),
+    IN(omega21, -3.385597615561486, MEAS_RATE, "rad/s", "measured rate of theta21"),
     OUT(i1, "A", ALL_INPUTS, "current command of the right motor"),
     OUT(i2, "A", ALL_INPUTS, "current command of the left motor"),
     OUT(theta11_ref, "rad", "", "reference of theta11"),
@@ -667,6 +674,18 @@ static fmi2Status controller_start(fmu_instance *inst)
     controller *c = fmu_data(inst);
     char msg[256];
     memset(c, 0, sizeof *c);
+    /* The model's own guard of the integers it divides by or indexes with (ff_nodes,
+     * trajectory, wp_n, law, ...): each Integer parameter within its declared range,
+     * whatever reached the values (a table of 0 nodes would divide by zero). */
+    for (int i = 0; i < N_VARS; ++i) {
+        const fmu_variable *var = &kVars[i];
+        if (var->name && var->type == FMU_INTEGER && var->causality == FMU_PARAMETER &&
+            !(v[i] >= var->min && v[i] <= var->max)) {
+            fmu_log(inst, fmi2Error, "logStatusError", "parameter %s = %g is outside its "
+                    "range [%g, %g]", var->name, v[i], var->min, var->max);
+            return fmi2Error;
+        }
+    }
     c->p.m1 = v[VR_m1];
     c->p.m2 = v[VR_m2];
     c->p.l0 = v[VR_l0];

@@ -44,7 +44,14 @@ enum {
     FMU_PAR(VR_##name, #name, start, min, max, unit, desc)
 #define KB(i, start) OL_KB(VR_Kb##i, i, start)
 #define KA(i, start) OL_KA(VR_Ka##i, i, start)
-#define IN(name, start, unit, desc) FMU_IN(VR_##name, #name, start, unit, desc)
+/* A measured input with its physical range, refused outside it by fmi2SetReal (a
+ * non-physical measurement would command a non-physical current or torque): joint
+ * angles within two turns either way, rates within 1e3 rad/s (about 10^4 rpm). */
+#define MEAS_ANGLE (4.0 * PI)
+#define MEAS_RATE 1e3
+#define IN(name, start, range, unit, desc) \
+    [VR_##name] = {#name, FMU_REAL, FMU_INPUT, FMU_CONTINUOUS, start, -(range), range, \
+                   unit, desc, NULL}
 #define OUT(name, unit, deps, desc) FMU_OUT(VR_##name, #name, unit, deps, desc)
 
 #define ALL_INPUTS "q1 q2 q3 qd1 qd2 qd3"
@@ -76,12 +83,12 @@ static const fmu_variable kVars[N_VARS] = {
     PAR(f_ref, 1.0, 0.0, 1e3, "Hz", "reference: frequency of the sines"),
     /* Start values: the reference at t = 0 with the default parameters (the plant's
      * default start state), so that the outputs are valid in Initialization Mode. */
-    IN(q1, 0.0, "rad", "measured q1 (column)"),
-    IN(q2, 0.3, "rad", "measured q2 (shoulder)"),
-    IN(q3, -0.5, "rad", "measured q3 (elbow)"),
-    IN(qd1, PI, "rad/s", "measured rate of q1"),
-    IN(qd2, PI, "rad/s", "measured rate of q2"),
-    IN(qd3, PI, "rad/s", "measured rate of q3"),
+    IN(q1, 0.0, MEAS_ANGLE, "rad", "measured q1 (column)"),
+    IN(q2, 0.3, MEAS_ANGLE, "rad", "measured q2 (shoulder)"),
+    IN(q3, -0.5, MEAS_ANGLE, "rad", "measured q3 (elbow)"),
+    IN(qd1, PI, MEAS_RATE, "rad/s", "measured rate of q1"),
+    IN(qd2, PI, MEAS_RATE, "rad/s", "measured rate of q2"),
+    IN(qd3, PI, MEAS_RATE, "rad/s", "measured rate of q3"),
     OUT(tau1, "N.m", ALL_INPUTS, "torque command of joint 1"),
     OUT(tau2, "N.m", ALL_INPUTS, "torque command of joint 2"),
     OUT(tau3, "N.m", ALL_INPUTS, "torque command of joint 3"),
