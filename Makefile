@@ -32,7 +32,7 @@ RRRSerialController_COMMON := fmu.c fmu_me.c rrr.c linalg.c outer_loop.c
 COMMON_HDR := $(wildcard common_src/*.h)
 VENV_STAMP := $(VENV)/.installed
 
-.PHONY: all fmus freeswing timedomain sweep design montecarlo rrr model-exchange compare reproduce update-reference test lint bench clean distclean venv
+.PHONY: all fmus mutation mutation-build freeswing timedomain sweep design montecarlo rrr model-exchange compare reproduce update-reference test lint bench clean distclean venv
 
 all: reproduce
 
@@ -406,7 +406,7 @@ valgrind: fmus $(BUILD)/fmu_check
 FUZZ_EXAMPLES ?= 20000
 FUZZ_STATE_CASES ?= 25000
 fuzz: fmus sanitize-fmus
-	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider \
+	FUZZ_DB_WRITE=1 FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider \
 		tests/test_fuzz.py tests/test_fuzz_me.py -s -k "not structure_aware"
 	$(SAN_ENV) FUZZ_STATE_CASES=$(FUZZ_STATE_CASES) $(PY) -m pytest -q -p no:cacheprovider \
 		tests/test_fuzz.py -s -k structure_aware
@@ -422,3 +422,33 @@ soak: fmus
 	$(PY) tools/soak.py --seconds $(SOAK_SECONDS) --out results/soak
 
 .PHONY: sanitize sanitize-fmus tsan tsan-fmus valgrind fuzz bad-inputs soak
+
+# --- mutation check (issue 18, 5b; not in CI) ---------------------------------------
+# tools/mutation.py applies one-line bugs to the C and Python sources one at a time,
+# rebuilds what a C mutant touches (the four FMUs with the local cc into build/mutation/fmus,
+# the libraries in build/), runs the tests that should catch it (each run with a timeout)
+# and reports killed / survived and the score; the sources are restored after each mutant.
+# make mutation MUTANTS=ode_safety,rp_sum  runs a subset.
+MUT_BUILD := $(BUILD)/mutation
+define mut_rules
+$(MUT_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB): $$($(1)_SRC) $(HEADERS)
+	mkdir -p $$(dir $$@)
+	$(CC) $(ALL_CFLAGS) -fPIC -fvisibility=hidden -shared $$($(1)_SRC) $(LDLIBS) -o $$@
+
+$(MUT_BUILD)/fmus/$(1).fmu: $(MUT_BUILD)/$(1)/binaries/$(FMI_PLATFORM)/$(1).$(SHLIB) $$($(1)_PACKAGED)
+	mkdir -p $$(dir $$@)
+	rm -rf $(MUT_BUILD)/$(1)/sources $(MUT_BUILD)/$(1)/documentation $$@
+	cp -r $$($(1)_DIR)/modelDescription.xml $$($(1)_DIR)/model.png $$($(1)_DIR)/sources \
+		$$($(1)_DIR)/documentation $(MUT_BUILD)/$(1)/
+	cd $(MUT_BUILD)/$(1) && $(abspath $(PY)) -m zipfile -c $$(abspath $$@) modelDescription.xml \
+		model.png binaries sources documentation
+endef
+$(eval $(call mut_rules,FiveBarPlant))
+$(eval $(call mut_rules,FiveBarController))
+$(eval $(call mut_rules,RRRSerialPlant))
+$(eval $(call mut_rules,RRRSerialController))
+
+mutation-build: $(addprefix $(MUT_BUILD)/,$(FMUS)) $(MECH_LIB) $(RRR_LIB) $(COSIM_LIB)
+
+mutation: fmus
+	$(PY) tools/mutation.py $(if $(MUTANTS),--only $(MUTANTS))

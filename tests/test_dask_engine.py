@@ -12,10 +12,10 @@ import sqlite3
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import pytest
+from harness import wait_until
 
 from orchestration.analysis.samples import table4, write_csv
 from orchestration.cosim.paths import ROOT
@@ -153,9 +153,7 @@ def test_a_killed_worker_loses_nothing(local_cluster, tmp_path):
     at_kill = []
 
     def kill_one():
-        t0 = time.time()
-        while _count(store) < 1 and time.time() - t0 < 120:
-            time.sleep(0.01)
+        wait_until(lambda: _count(store) >= 1, "no run stored before the kill", poll=0.01)
         at_kill.append(_count(store))
         os.kill(sorted(pids)[0], signal.SIGKILL)
 
@@ -181,16 +179,17 @@ class LoopbackCluster:
         self.procs: list[subprocess.Popen] = []
         self.scheduler = self._start([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0",
                                       "--no-dashboard", "--scheduler-file", self.file], "s")
-        t0 = time.time()
-        while True:  # the file appears before its content
+        def started() -> bool:  # the file appears before its content
             try:
                 self.address = json.loads(self.file.read_text())["address"]
-                break
+                return True
             except (FileNotFoundError, ValueError, KeyError):
-                pass
+                return False
+
+        def alive() -> None:
             assert self.scheduler.poll() is None, (self.root / "s.log").read_text()
-            assert time.time() - t0 < 60, "the scheduler did not start"
-            time.sleep(0.1)
+
+        wait_until(started, "the scheduler did not start", alive, poll=0.1)
         assert self.address.startswith("tcp://127.0.0.1:")
         for i in range(2):
             self._start([DASK, "worker", "--scheduler-file", self.file, "--nthreads", "1",
@@ -262,11 +261,11 @@ def test_a_lost_scheduler_stops_the_sweep_and_the_command_resumes(loopback, tmp_
     first = loopback("first")
     proc = sweep_cmd(first.address)
     try:
-        t0 = time.time()
-        while _count(out / "runs.sqlite") < 2:
+        def alive() -> None:
             assert proc.poll() is None, proc.communicate()
-            assert time.time() - t0 < 180, "the sweep made no progress"
-            time.sleep(0.02)
+
+        wait_until(lambda: _count(out / "runs.sqlite") >= 2, "the sweep made no progress",
+                   alive, poll=0.02)
         first.kill_scheduler()
         _, err = proc.communicate(timeout=120)
     finally:

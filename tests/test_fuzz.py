@@ -9,17 +9,25 @@ fmi2Reset at every stage and fmi2FreeInstance at any point.  A reference model o
 co-simulation state machine (below) says for each call whether it is legal.
 
 Invariants, checked after every call:
-* no crash and no hang (the calls run in this process; a watchdog kills a hung run);
+* no crash and no hang (the calls run in this process; a watchdog kills a hung run,
+  no call is timed);
 * an illegal call returns fmi2Error, a message naming the cause reaches the logger, and the
   instance's whole state (its serialized FMU state) is unchanged;
-* a legal call returns fmi2OK or fmi2Warning, or, where the model decides (initialization,
-  a step, outputs computed on demand), fmi2Error with a logged message, after which the
-  instance is in the Error state;
+* a legal call returns fmi2OK or fmi2Warning.  Only where the model decides (initialization,
+  a step, outputs computed on demand) and only after the sequence has set a value that is
+  legal for the interface but not a plausible one (anything but a start value, or 5 %
+  off it; a start time other than 0 or 0.25 s), fmi2Error with a logged message is also
+  accepted, after which the instance is in the Error state;
+* restoring a saved FMU state (fmi2SetFMUstate) gives back the outputs it was saved with;
 * fmi2FreeInstance gives back every byte the instance was given through the callbacks;
 * after fmi2Reset, a random legal sequence gives bit-identical outputs and FMU state to the
   same sequence on a fresh instance.
 
 FUZZ_EXAMPLES sets the number of sequences per FMU (200 in CI; ``make fuzz`` runs 20000).
+The draws are reproducible: FUZZ_SEED (default below) seeds Hypothesis, so a CI failure is
+replayed by the same command; the example database tests/fuzz-db/ (committed) is replayed
+first in every run, read-only unless FUZZ_DB_WRITE=1 (``make fuzz`` sets it, so that a
+failure it finds is kept there and replayed by every later run).
 """
 
 from __future__ import annotations
@@ -29,8 +37,8 @@ import faulthandler
 import math
 import os
 import struct
-import time
 from collections import Counter
+from pathlib import Path
 
 import pytest
 from fmi2ctypes import (
@@ -45,25 +53,29 @@ from fmi2ctypes import (
     library,
     uints,
 )
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
+from hypothesis.database import DirectoryBasedExampleDatabase, ReadOnlyDatabase
 
 from orchestration.analysis.samples import table4
 from orchestration.scenarios import rrr
 
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "200"))
 MAX_CALLS = 40
-CALL_SECONDS = 20.0  # no single call may take longer (a hang)
 
 ALIVE = {"instantiated", "init", "stepComplete", "terminated", "error"}
 READABLE = {"init", "stepComplete", "terminated", "error"}
 STATUS_KINDS = (0, 1, 2, 3, 7)  # fmi2DoStepStatus .. fmi2Terminated, and an invalid one
 LAST_SUCCESSFUL_TIME, TERMINATED = 2, 3
 
-SETTINGS = settings(max_examples=EXAMPLES, deadline=None, database=None,
+FUZZ_SEED = int(os.environ.get("FUZZ_SEED", "20261215"))
+FUZZ_DB = DirectoryBasedExampleDatabase(str(Path(__file__).parent / "fuzz-db"))
+SETTINGS = settings(max_examples=EXAMPLES, deadline=None,
+                    database=FUZZ_DB if os.environ.get("FUZZ_DB_WRITE") else
+                    ReadOnlyDatabase(FUZZ_DB),
                     suppress_health_check=list(HealthCheck), print_blob=True)
 
-COUNTS: dict[str, list[int]] = {}  # FMU -> [sequences, calls]
+COUNTS: dict[str, Counter] = {}  # FMU -> sequences, calls, restores, states reached
 CALLS: Counter = Counter()  # (FMU, function, expectation, state) -> calls
 
 
@@ -72,10 +84,11 @@ class Model:
 
     def __init__(self):
         self.state, self.time, self.stop = "instantiated", 0.0, None
+        self.wild = False  # a legal but implausible value was set: the model may refuse
 
     def copy(self) -> Model:
         m = Model()
-        m.state, m.time, m.stop = self.state, self.time, self.stop
+        m.state, m.time, m.stop, m.wild = self.state, self.time, self.stop, self.wild
         return m
 
 
@@ -99,6 +112,8 @@ class Fuzzer:
         self.blobs: list[tuple[bytes, Model]] = []
         self.foreign_state = foreign_state  # a valid state of the other FMU
         self.calls = 0
+        self.restores = 0
+        self.reached: set[str] = set()
         self.freed = False
         self.log: list[str] = []  # the calls made, for the failure report
         self.params = [v for v in lib.md.modelVariables if v.causality == "parameter"]
@@ -123,6 +138,15 @@ class Fuzzer:
         if kind == "right" and wanted_type:
             pool = [v for v in pool if v.type == wanted_type] or pool
         return self.choice(pool).valueReference
+
+    def plausible(self, vr: int, x: float) -> bool:
+        """A start value or 5 % off it (the values a model must accept and run with)."""
+        v = self.lib.by_vr.get(vr)
+        start = float(v.start) if v is not None and v.start is not None else 0.0
+        options = (start, start * 1.05, start * 0.95)
+        if v is not None and v.type == "Integer":
+            options = tuple(float(int(o)) for o in options)
+        return x in options
 
     def value_for(self, vr: int) -> float:
         v = self.lib.by_vr.get(vr)
@@ -174,14 +198,13 @@ class Fuzzer:
         instance is in Error), 'illegal' (Error, logged, nothing changed) or 'error'
         (an unsupported function: Error, logged)."""
         self.calls += 1
+        if expect == "maybe" and not self.m.wild:
+            expect = "ok"  # plausible values only: the model has no reason to refuse
         CALLS[self.lib.identifier, name, expect, self.m.state] += 1
         self.log.append(f"{name}{args!r} expect {expect} in {self.m.state}")
         before = self.inst.snapshot() if expect == "illegal" else None
         n_msgs = len(self.inst.messages)
-        t0 = time.perf_counter()
-        status = fn(self.inst.c, *args)
-        elapsed = time.perf_counter() - t0
-        assert elapsed < CALL_SECONDS, f"{name} took {elapsed:.1f} s"
+        status = fn(self.inst.c, *args)  # a hang: the watchdog below ends the run
         new = self.inst.messages[n_msgs:]
         context = "\n".join(self.log[-12:]) + f"\nstatus {status}, messages {new}"
         if expect in ("illegal", "error"):
@@ -219,6 +242,7 @@ class Fuzzer:
                         int(defined), stop)
         if legal and st_ <= WARNING:
             self.m.time, self.m.stop = start, (stop if defined else None)
+            self.m.wild |= start not in (0.0, 0.25)
 
     def op_enter(self):
         legal = self.m.state == "instantiated"
@@ -292,6 +316,9 @@ class Fuzzer:
         if legal and self.m.state == "stepComplete" and nvr:
             expect = "maybe"  # outputs with direct feedthrough are computed at once
         fn = self.lib.fmi2SetReal if type_ == "Real" else self.lib.fmi2SetInteger
+        wild = legal and not all(self.plausible(vr, x) for vr, x in zip(seen_vrs, seen_values,
+                                                                         strict=True))
+        self.m.wild |= wild  # before the call: a set at stepComplete computes outputs
         self.call(f"fmi2Set{type_}", expect, fn, vr_arr, nvr, val_arr)
 
     def op_set_one(self):
@@ -302,6 +329,7 @@ class Fuzzer:
             x = int(max(-2**31, min(2**31 - 1, x))) if math.isfinite(x) else 0
         legal = self.set_legal([v.valueReference], [x], v.type)
         expect = ("maybe" if self.m.state == "stepComplete" else "ok") if legal else "illegal"
+        self.m.wild |= legal and not self.plausible(v.valueReference, x)
         if v.type == "Real":
             self.call("fmi2SetReal", expect, self.lib.fmi2SetReal, uints([v.valueReference]), 1,
                       doubles([x]))
@@ -379,6 +407,7 @@ class Fuzzer:
             p, model = self.choice(self.states)
             if self.call("fmi2SetFMUstate", "ok", self.lib.fmi2SetFMUstate, p) == OK:
                 self.m = model.copy()
+                self.restores += 1
             return
         arg = {"null": None, "foreign": self.foreign_state}.get(which)
         if which == "garbage":
@@ -507,6 +536,27 @@ class Fuzzer:
         else:
             self.op_reset()
 
+    def op_round_trip(self):
+        """Save the state, step on, restore it: the outputs are those at the save (the
+        common use of FMU states: a master that retries a step)."""
+        if self.m.state != "stepComplete" or self.m.wild:
+            return self.op_progress()
+        outputs = [v.valueReference for v in self.lib.md.modelVariables
+                   if v.causality == "output" and v.type == "Real"]
+        before = self.inst.get_real(outputs)
+        p = ct.c_void_p()
+        if self.call("fmi2GetFMUstate", "ok", self.lib.fmi2GetFMUstate, ct.byref(p)) != OK:
+            return
+        self.states.append([p, self.m.copy()])
+        saved = self.m.copy()
+        for _ in range(self.draw(st.integers(1, 3), "steps before the restore")):
+            self.op_step()
+        if self.call("fmi2SetFMUstate", "ok", self.lib.fmi2SetFMUstate, p) == OK:
+            self.m = saved.copy()
+            self.restores += 1
+            after = self.inst.get_real(outputs)
+            assert after == before, f"outputs after restoring a state differ:\n{self.log[-12:]}"
+
     # -------------------------------------------------------------------- the run
     def run(self):
         ops = ([self.op_progress] * 8 + [self.op_setup, self.op_enter, self.op_exit,
@@ -516,7 +566,8 @@ class Fuzzer:
                lambda: self.op_set("Integer"), lambda: self.op_get("Integer"),
                self.op_bool_string, self.op_logging, self.op_get_state, self.op_get_state,
                self.op_set_state, self.op_set_state, self.op_free_state, self.op_serialize,
-               self.op_deserialize, self.op_status, self.op_unsupported, "free"])
+               self.op_deserialize, self.op_status, self.op_unsupported,
+               self.op_round_trip, self.op_round_trip, self.op_round_trip, "free"])
         n = self.draw(st.integers(1, MAX_CALLS), "calls")
         for _ in range(n):
             op = self.choice(ops)
@@ -524,6 +575,7 @@ class Fuzzer:
                 self.free()
                 return
             op()
+            self.reached.add(self.m.state)
 
     def free(self):
         """fmi2FreeInstance at any point: every block given to the instance comes back,
@@ -642,9 +694,9 @@ def fuzz_one(libs, foreign_states, which: str, data) -> None:
     fz = Fuzzer(lib, libs[other], data, foreign_states[other])
     try:
         fz.run()
-        counts = COUNTS.setdefault(which, [0, 0])
-        counts[0] += 1
-        counts[1] += fz.calls
+        counts = COUNTS.setdefault(which, Counter())
+        counts.update(sequences=1, calls=fz.calls, restores=fz.restores,
+                      **{f"reached {s}": 1 for s in fz.reached})
         if fz.freed:
             return
         # After fmi2Reset, a legal sequence is bit for bit that of a fresh instance.
@@ -663,16 +715,29 @@ def fuzz_one(libs, foreign_states, which: str, data) -> None:
 
 
 @pytest.mark.parametrize("which", list(OTHER))
+@seed(FUZZ_SEED)
 @SETTINGS
 @given(data=st.data())
 def test_fuzzed_call_sequences(libs, foreign_states, which, data):
     fuzz_one(libs, foreign_states, which, data)
 
 
-def test_report_counts():
-    """Prints the numbers of sequences and calls fuzzed in this run (run with -s)."""
-    for which, (sequences, calls) in COUNTS.items():
-        print(f"\nfuzzed {which}: {sequences} sequences, {calls} calls")
+def test_fuzzing_reached_every_state_and_restored_states(libs, foreign_states):
+    """The fuzzed sequences of this run (or, run alone, of a fresh one with the same seed)
+    reached the FMI states Initialization Mode, Step Complete and Terminated, and restored
+    saved FMU states in a good share of sequences (measured with the default seed and 200
+    sequences: 28-73 restores per 100 sequences, 6 in 221 before the round-trip operation;
+    the bound, 7.5 per 100, is about a quarter of the lowest).  FUZZ_STATS=1 prints the
+    calls per function and state."""
+    for which in OTHER:
+        if which not in COUNTS:
+            test_fuzzed_call_sequences(libs=libs, foreign_states=foreign_states, which=which)
+        c = COUNTS[which]
+        print(f"\nfuzzed {which}: {c['sequences']} sequences, {c['calls']} calls, "
+              f"{c['restores']} restores")
+        assert c["restores"] >= 0.075 * c["sequences"], c
+        for state in ("init", "stepComplete", "terminated"):
+            assert c[f"reached {state}"] > 0, (which, state, c)
     if os.environ.get("FUZZ_STATS"):
         for key, n in sorted(CALLS.items()):
             print(" ".join(map(str, key)), n)

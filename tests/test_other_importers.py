@@ -40,7 +40,10 @@ from orchestration.cosim.master import Master
 # of the test dependency in pyproject.toml); there it must import, not skip.
 if sys.version_info < (3, 11) or platform.machine() not in ("x86_64", "AMD64") \
         or sys.platform == "darwin":
-    pytest.skip("no libcosimpy wheel for this Python or platform", allow_module_level=True)
+    # shown in every run's summary (pyproject: addopts -rs), never silent
+    pytest.skip(f"libcosim tests not run: libcosimpy has wheels for CPython >= 3.11 on "
+                f"x86_64 Linux/Windows only, this is Python {platform.python_version()} on "
+                f"{sys.platform}/{platform.machine()}", allow_module_level=True)
 
 from libcosimpy.CosimExecution import CosimExecution  # noqa: E402
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: E402

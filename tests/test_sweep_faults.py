@@ -9,10 +9,10 @@ import signal
 import sqlite3
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from harness import wait_until
 
 from orchestration.analysis.samples import table4, write_csv
 from orchestration.cosim.paths import ROOT
@@ -76,12 +76,11 @@ def _stored(out: Path) -> int:
         return 0
 
 
-def _wait_for_runs(out: Path, n: int, proc: subprocess.Popen, timeout: float = 120) -> None:
-    t0 = time.time()
-    while _stored(out) < n:
+def _wait_for_runs(out: Path, n: int, proc: subprocess.Popen) -> None:
+    def alive() -> None:
         assert proc.poll() is None, proc.communicate()
-        assert time.time() - t0 < timeout, "the sweep made no progress"
-        time.sleep(0.05)
+
+    wait_until(lambda: _stored(out) >= n, "the sweep made no progress", alive)
 
 
 def _samples_csv(tmp_path: Path) -> Path:

@@ -184,6 +184,34 @@ static fmi2FMUstate round_trip(fmu_api *A, fmi2Component c, fmi2FMUstate s)
     return out;
 }
 
+/* The whole state of an instance as bytes (its serialized FMU state), malloc'd; NULL on
+ * failure.  *n is its size. */
+static fmi2Byte *snapshot(fmu_api *A, fmi2Component c, size_t *n)
+{
+    fmi2FMUstate s = NULL;
+    fmi2Byte *buf = NULL;
+    *n = 0;
+    if (A->get_state(c, &s) != fmi2OK)
+        return NULL;
+    if (A->serial_size(c, s, n) == fmi2OK && (buf = malloc(*n)) != NULL &&
+        A->serialize(c, s, buf, *n) != fmi2OK) {
+        free(buf);
+        buf = NULL;
+    }
+    A->free_state(c, &s);
+    return buf;
+}
+
+/* Same bytes before and after (the illegal calls of step 3). */
+static int same_snapshot(fmu_api *A, fmi2Component c, const fmi2Byte *before, size_t n)
+{
+    size_t m = 0;
+    fmi2Byte *after = snapshot(A, c, &m);
+    const int same = before && after && m == n && memcmp(before, after, n) == 0;
+    free(after);
+    return same;
+}
+
 /* Step 5: one closed loop with its own instances, in its own thread. */
 typedef struct {
     loop L;
@@ -270,6 +298,10 @@ int main(int argc, char **argv)
     for (int i = 0; i < HOST_MAX_VRS; ++i)
         nan_value[i] = NAN;
     double dummy = 0.0;
+    size_t np_bytes = 0, nc_bytes = 0;
+    fmi2Byte *plant_before = snapshot(&P, L.p, &np_bytes);
+    fmi2Byte *ctrl_before = snapshot(&C, L.c, &nc_bytes);
+    CHECK(plant_before && ctrl_before, "serializing the states before the illegal calls failed");
     long errors_before = n_errors_logged;
     CHECK(P.do_step(L.p, n * h, -1.0, fmi2True) == fmi2Error, "negative step accepted");
     CHECK(C.do_step(L.c, 0.5 * n * h, h, fmi2True) == fmi2Error, "wrong time accepted");
@@ -279,6 +311,12 @@ int main(int argc, char **argv)
     CHECK(C.enter_init(L.c) == fmi2Error, "fmi2EnterInitializationMode accepted");
     CHECK(n_errors_logged - errors_before == 5, "%ld error messages for 5 illegal calls",
           n_errors_logged - errors_before);
+    CHECK(same_snapshot(&P, L.p, plant_before, np_bytes),
+          "an illegal call changed the plant instance (its serialized state)");
+    CHECK(same_snapshot(&C, L.c, ctrl_before, nc_bytes),
+          "an illegal call changed the controller instance (its serialized state)");
+    free(plant_before);
+    free(ctrl_before);
     /* 4. Reset: the same first 0.1 s as a fresh instance. */
     CHECK(P.reset(L.p) == fmi2OK && C.reset(L.c) == fmi2OK, "fmi2Reset failed");
     CHECK(initialize(&L) == 0, "initialization after fmi2Reset failed");
