@@ -1,9 +1,11 @@
 """Reference outputs of the FMUs for CI regression (``tests/reference/``).
 
 The cases: a free swing of the plant; the closed loop in each outer-loop mode at 1 Hz and
-4 Hz for the nominal parameters and Table 4's sample 11; a few sweep points; the RRR arm's
-closed loop, FL + K and FL alone, nominal and on one uncertain sample.  Each is kept
-as a small CSV (fmpy's format) at a 10 ms output grid, with a tolerance per signal.
+4 Hz for the nominal parameters and Table 4's sample 11 (angles, rates, currents, uR and e of
+both joints), one of 2 s at 2 Hz, one with a non-default controller model; a few sweep
+points; the RRR arm's closed loop, FL + K and FL alone, nominal and on one uncertain
+sample.  Each is kept as a small CSV (fmpy's format) at a 10 ms output grid, with a
+tolerance per signal.
 
 A fresh build is compared with :func:`compare`, which names the first sample outside
 tolerance per signal (signal, time, expected, got, tolerance).  ``make update-reference``
@@ -79,16 +81,27 @@ def _freeswing(master: Master) -> np.ndarray:
 
 
 CLOSED_LOOP_SIGNALS = {"plant.theta11": TOL_ANGLE, "plant.theta21": TOL_ANGLE,
-                       "plant.omega11": TOL_RATE, "controller.i1": TOL_CURRENT,
-                       "controller.i2": TOL_CURRENT, "controller.uR1": TOL_ANGLE}
+                       "plant.omega11": TOL_RATE, "plant.omega21": TOL_RATE,
+                       "controller.i1": TOL_CURRENT, "controller.i2": TOL_CURRENT,
+                       "controller.uR1": TOL_ANGLE, "controller.uR2": TOL_ANGLE,
+                       "controller.e1": TOL_ANGLE, "controller.e2": TOL_ANGLE}
 
 
-def _closed_loop(sample: int, f: float, loop: int) -> Callable[[Master], np.ndarray]:
+def _closed_loop(sample: int, f: float, loop: int, t_end: float = 0.5,
+                 controller_model: dict | None = None) -> Callable[[Master], np.ndarray]:
+    """The closed loop on Table 4's sample; the controller's own nominal model is its
+    default unless ``controller_model`` gives other values (m1..Jz2, Kt, g)."""
     def make(master: Master) -> np.ndarray:
-        r = master.run(0.5, STEP, table4()[sample], {"f_ref": f, "outer_loop": loop},
-                       tuple(CLOSED_LOOP_SIGNALS), output_interval=GRID)
+        ctrl = {"f_ref": f, "outer_loop": loop} | (controller_model or {})
+        r = master.run(t_end, STEP, table4()[sample], ctrl, tuple(CLOSED_LOOP_SIGNALS),
+                       output_interval=GRID)
         return _structured(r.time, {n.replace(".", "_"): r[n] for n in CLOSED_LOOP_SIGNALS})
     return make
+
+
+# A controller model that is not the default: Table 4's sample 11 (all parameters +), and
+# another motor constant, in the controller, driving the nominal plant.
+OWN_CONTROLLER_MODEL = dict(table4()[11], Kt=0.058)
 
 
 RRR_SIGNALS = {"plant.q1": TOL_RRR_ANGLE, "plant.q2": TOL_RRR_ANGLE,
@@ -131,6 +144,12 @@ def cases() -> list[Case]:
                                 _closed_loop(sample, f, loop),
                                 {n.replace(".", "_"): t for n, t in
                                  CLOSED_LOOP_SIGNALS.items()}))
+    tolerances = {n.replace(".", "_"): t for n, t in CLOSED_LOOP_SIGNALS.items()}
+    # 2 s at the thesis's operating frequency (4 periods: K's slow state matters here)
+    out.append(Case("closed_loop_sample11_2Hz_loop2_2s", _closed_loop(11, 2.0, 2, t_end=2.0),
+                    tolerances))
+    out.append(Case("closed_loop_sample0_1Hz_loop2_own_model",
+                    _closed_loop(0, 1.0, 2, controller_model=OWN_CONTROLLER_MODEL), tolerances))
     out.append(Case("sweep_points_sample11", _sweep_points,
                     {"re": TOL_RESPONSE, "im": TOL_RESPONSE, "thd_db": TOL_THD}))
     for sample in (0, 1):
