@@ -169,6 +169,24 @@ def test_thd_short_record_warns():
     assert details["thd_dB"] > -20.0  # leakage of the merged lobes, far above a clean sine's
 
 
+def test_short_record_leakage_is_that_of_the_kaiser_38_window():
+    """A clean sine over 5 periods measures only the window's leakage into the harmonic
+    bins: -22.79 dBc with SPEC's Kaiser beta = 38 (pinned to 0.05 dB; beta = 30 would
+    read -27.45 dBc, beta = 38 at 8 periods -63.7 dBc)."""
+    assert thd_details(_tone(5, {}), FS)["thd_dB"] == pytest.approx(-22.789, abs=0.05)
+    assert thd_details(_tone(8, {}), FS)["thd_dB"] == pytest.approx(-63.738, abs=0.05)
+
+
+def test_fundamental_phasor_removes_the_mean_before_the_dft():
+    """10.5 periods (not an integer: the mean would leak into the bin) of a unit sine on an
+    offset of 100: the phasor is still -1j to 5e-3 (measured 1.8e-3, the sine's own leakage;
+    the offset alone would add about 100 * 2 / (pi * 10.5) = 6)."""
+    h, f = 1e-3, 2.0
+    n = np.arange(int(10.5 / f / h))
+    a = fundamental_phasor(100.0 + np.sin(2 * np.pi * f * h * n), f, h)
+    assert abs(a - (-1j)) < 5e-3, a
+
+
 def test_thd_non_integer_periods():
     assert thd(_tone(10.37, {2: 0.1}), FS) == pytest.approx(-20.0, abs=0.1)
 

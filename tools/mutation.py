@@ -110,9 +110,9 @@ MUTANTS = [
     Mutant("k_bumpless_off", "common_src/outer_loop.c",
            "            if (!ol->started)\n                k_bumpless(",
            "            if (0)\n                k_bumpless(", (CTRL,)),
-    Mutant("ff_acceleration_dropped", "common_src/outer_loop.c",
-           "            v[j] = ddqref[j] + 2.0 * l * (dqref[j] - dq[j]) + l * l * (uR[j] - q[j]);",
-           "            v[j] = 2.0 * l * (dqref[j] - dq[j]) + l * l * (uR[j] - q[j]);",
+    Mutant("ff_acceleration_halved", "common_src/outer_loop.c",
+           "            v[j] = ddqref[j] + 2.0 * l * (dqref[j] - dq[j])",
+           "            v[j] = 0.5 * ddqref[j] + 2.0 * l * (dqref[j] - dq[j])",
            (CTRL, RRR_CTRL)),
     Mutant("type2_warning_off", "plant_src/fivebar/model.c",
            "    if (!pl->near_type2 && m < TYPE2_NEAR) {", "    if (!pl->near_type2 && m < 0.0) {",
@@ -141,8 +141,8 @@ def build() -> tuple[bool, str]:
 
 def run_tests(tests: tuple[str, ...]) -> tuple[str, float, str]:
     """("passed" | "failed" | "timeout", seconds, the last lines of the output)."""
-    env = dict(os.environ, FIVEBAR_FMU_DIR=str(MUT_FMUS), FUZZ_EXAMPLES="60")
-    cmd = [PY, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
+    env = dict(os.environ, FIVEBAR_FMU_DIR=str(MUT_FMUS))
+    cmd = [PY, "-m", "pytest", "-x", "-q", "-rf", "-p", "no:cacheprovider",
            f"--timeout={TEST_TIMEOUT}", *tests]
     t0 = time.monotonic()
     try:
@@ -152,7 +152,8 @@ def run_tests(tests: tuple[str, ...]) -> tuple[str, float, str]:
         out = (exc.stdout or b"")
         out = out.decode() if isinstance(out, bytes) else out
         return "timeout", time.monotonic() - t0, out[-600:]
-    tail = "\n".join((r.stdout + r.stderr).strip().splitlines()[-3:])
+    lines = (r.stdout + r.stderr).strip().splitlines()
+    tail = "\n".join([x for x in lines if x.startswith("FAILED")][:1] + lines[-2:])
     return ("passed" if r.returncode == 0 else "failed"), time.monotonic() - t0, tail
 
 
