@@ -74,15 +74,18 @@ def test_initialization_failure_names_the_fmu_time_and_cause(master):
 
 def test_mid_run_error_keeps_the_samples_recorded_so_far(master):
     """Unity feedback with the model at the measured state drives the linkage into a
-    singularity (README): the plant's integration fails after about 30 ms."""
+    singularity (README): at t = 0.027 s the plant's rate omega11 = -1366 rad/s (its
+    integration fails a few ms later), which the controller refuses as a measurement
+    outside its physical range (1e3 rad/s), naming it and the time."""
     with pytest.raises(SimulationError) as e:
         master.run(0.2, 1e-3, {}, {"f_ref": 1.0, "outer_loop": 1, "model_source": 1}, RECORD)
     err = e.value
-    assert err.fmu == "plant" and 0.01 < err.time < 0.1
-    assert "integration" in str(err)
+    assert err.fmu == "controller" and 0.01 < err.time < 0.1
+    assert "omega11 = " in str(err) and "is out of its range [-1000, 1000]" in str(err)
     p = err.partial
-    assert len(p.time) == int(round(err.time / 1e-3)) + 1
-    assert p.time[-1] == pytest.approx(err.time, abs=1e-12)
+    # the samples before the refused measurement (the one at err.time is not recorded)
+    assert len(p.time) == int(round(err.time / 1e-3))
+    assert p.time[-1] == pytest.approx(err.time - 1e-3, abs=1e-12)
     assert np.all(np.isfinite(p["plant.theta11"]))
 
 
@@ -131,7 +134,7 @@ def test_short_time_domain_run_matches_the_stored_reference(tmp_path, master):
 
 def test_failed_run_is_written_with_its_partial_results(tmp_path, master):
     rows = timedomain.run(tmp_path, 0, (1.0,), (1,), 1, 0.2, 1e-3, master=master)
-    assert not rows[0].completed and "integration" in rows[0].error
+    assert not rows[0].completed and "out of its range" in rows[0].error
     data = np.loadtxt(tmp_path / "f1Hz_loop1.csv", delimiter=",", skiprows=1)
     assert 10 < len(data) < 100
     assert "stopped at" in (tmp_path / "table7.md").read_text()
