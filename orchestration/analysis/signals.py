@@ -201,6 +201,25 @@ def _lobe(p: np.ndarray, peak: int) -> tuple[int, int]:
     return lo, hi
 
 
+def periodogram(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided periodogram of ``x`` (mean removed) with the Kaiser window of MATLAB's thd.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Frequencies [Hz] and power spectral density [units of x**2 per Hz].
+    """
+    arr = np.asarray(x, dtype=float)
+    n = arr.size
+    window = np.kaiser(n, KAISER_BETA)
+    spectrum = np.fft.rfft(window * (arr - arr.mean()))
+    psd = np.abs(spectrum) ** 2 / (fs * np.sum(window**2))
+    psd[1:] *= 2.0
+    if n % 2 == 0:
+        psd[-1] /= 2.0  # the Nyquist bin has no mirror image
+    return np.fft.rfftfreq(n, d=1.0 / fs), psd
+
+
 def thd_details(x: np.ndarray, fs: float, n_harmonics: int = 6) -> dict:
     """Total harmonic distortion of ``x`` and the quantities it is made of.
 
@@ -273,13 +292,7 @@ def thd_details(x: np.ndarray, fs: float, n_harmonics: int = 6) -> dict:
         raise ValueError("x is constant: THD is undefined without a fundamental")
 
     n = arr.size
-    window = np.kaiser(n, KAISER_BETA)
-    spectrum = np.fft.rfft(window * (arr - arr.mean()))
-    psd = np.abs(spectrum) ** 2 / (fs * np.sum(window**2))
-    psd[1:] *= 2.0
-    if n % 2 == 0:
-        psd[-1] /= 2.0  # the Nyquist bin has no mirror image
-    freqs = np.fft.rfftfreq(n, d=1.0 / fs)
+    freqs, psd = periodogram(arr, fs)
     df = fs / n
 
     # DC lobe: from bin 0 while the spectrum keeps decreasing.

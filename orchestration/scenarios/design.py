@@ -80,10 +80,15 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
         ax[1].semilogx(freqs, np.degrees(np.unwrap(np.angle(r))), color="tab:red", lw=0.5)
     _bode(ax[0], ax[1], G, w, color="b", label=f"centric G = {G}")
     _bode(ax[0], ax[1], robust.THESIS_G, w, color="k", ls="--", label="thesis eq. 4.15")
-    ax[0].set(ylabel="magnitude [dB]", title="family (samples 1-12, both joints) and G(s)")
+    ax[0].set(ylabel="magnitude [dB]", title="FL with the precomputed model, no outer "
+              "loop: the family (samples 1-12, both joints) and G(s)")
     ax[1].set(xlabel="f [Hz]", ylabel="phase [deg]")
-    ax[0].legend(fontsize=8)
+    ax[0].legend(fontsize=8, loc="lower left")
     ax[0].set_xlim(0.1, 30)
+    mag = 20 * np.log10(np.abs(np.asarray(resp)))  # the data's range, not the models' tails
+    ax[0].set_ylim(np.nanmin(mag) - 3, max(np.nanmax(mag), 0) + 3)
+    ph = np.degrees(np.unwrap(np.angle(np.asarray(resp)), axis=-1))
+    ax[1].set_ylim(np.nanmin(ph) - 15, np.nanmax(ph) + 15)
     fig.tight_layout()
     fig.savefig(out / "fig22_family.png", dpi=110)
     plt.close(fig)
@@ -102,8 +107,10 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     ax.loglog(w / (2 * np.pi), np.abs(wdelta(1j * w)), "b", label=f"w_delta = {wdelta}")
     ax.loglog(w / (2 * np.pi), np.abs(robust.THESIS_W_DELTA(1j * w)), "k--",
               label="thesis eq. 4.16")
-    ax.set(xlabel="f [Hz]", ylabel="magnitude", title="worst-case multiplicative uncertainty")
-    ax.legend(fontsize=8)
+    ax.set(xlabel="f [Hz]", ylabel="relative magnitude [-]",
+           title="worst-case multiplicative uncertainty of the family (samples 1-12) about "
+           "our G")
+    ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     fig.savefig(out / "fig23_uncertainty.png", dpi=110)
     plt.close(fig)
@@ -111,7 +118,8 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for sys, label in ((wP, "wP"), (wu, "wu"), (wdelta.to_tf(), "w_delta")):
         _bode(ax, None, ct.tf(sys), w, label=label)
-    ax.set(xlabel="f [Hz]", ylabel="magnitude [dB]", title="weights of the S/KS/T problem")
+    ax.set(xlabel="f [Hz]", ylabel="magnitude [dB]",
+           title="our weights of the S/KS/T problem (wP of eq. 4.17, our w_delta)")
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "fig24_weights.png", dpi=110)
@@ -120,21 +128,27 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for name, K in controllers.items():
         _bode(ax[0], ax[1], ct.tf(K), w, label=name, ls="--" if name == "thesis" else "-")
-    ax[0].set(ylabel="magnitude [dB]", title="H-infinity controller and its reductions")
+    ax[0].set(ylabel="magnitude [dB]", title="our H-infinity controller (our G, weights) and "
+              "its reductions; 'thesis': eq. 4.22")
     ax[1].set(xlabel="f [Hz]", ylabel="phase [deg]")
     ax[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "fig25_controllers.png", dpi=110)
     plt.close(fig)
     # Fig. 26: S and T of the FMU's controller, with the weights' bounds.
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    _bode(ax, None, S, w, label="S")
-    _bode(ax, None, T, w, label="T")
-    _bode(ax, None, 1 / ct.tf(wP), w, ls=":", label="1/|wP|")
-    _bode(ax, None, 1 / wdelta.to_tf(), w, ls=":", label="1/|w_delta|")
+    fig, ax = plt.subplots(figsize=(10.5, 4.5))
+    _bode(ax, None, S, w, color="tab:blue", label=f"S, our G and {fmu_name}")
+    _bode(ax, None, T, w, color="tab:orange", label=f"T, our G and {fmu_name}")
+    S_t, T_t = robust.loop_functions(robust.THESIS_G, robust.THESIS_K)
+    _bode(ax, None, S_t, w, color="tab:blue", ls="--", lw=0.8, label="S of eq. 4.23 (thesis)")
+    _bode(ax, None, T_t, w, color="tab:orange", ls="--", lw=0.8,
+          label="T of eq. 4.24 (thesis)")
+    _bode(ax, None, 1 / ct.tf(wP), w, color="k", ls=":", label="limit of S: 1/|wP|")
+    _bode(ax, None, 1 / wdelta.to_tf(), w, color="tab:red", ls=":",
+          label="limit of T: 1/|w_delta|")
     ax.set(xlabel="f [Hz]", ylabel="magnitude [dB]", ylim=(-80, 20),
-           title=f"closed loop with the {fmu_name} controller and G(s)")
-    ax.legend()
+           title=f"S and T: our G with our {fmu_name} (solid), the thesis's (dashed)")
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "fig26_loop.png", dpi=110)
     plt.close(fig)

@@ -16,12 +16,17 @@ import math
 import platform
 import shutil
 import time
+from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
 from orchestration.analysis.samples import table4
-from orchestration.cosim.paths import RESULTS_DIR
+from orchestration.analysis.signals import thd
+from orchestration.analysis.verdicts import Assessment, Label, assess, combine
+from orchestration.cosim.master import Master
+from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU, RESULTS_DIR
 from orchestration.cosim.provenance import provenance
 from orchestration.design import robust
 from orchestration.scenarios import compare, design, rrr, sweep, timedomain
@@ -46,9 +51,13 @@ class Report:
     def p(self, text: str) -> None:
         self.blocks.append(("p", text))
 
-    def verdict(self, ok: bool | None, text: str, label: str | None = None) -> None:
-        label = label or {True: "Reproduces", False: "Differs", None: "Compare"}[ok]
-        self.blocks.append(("verdict", (label, text)))
+    def verdict(self, label: Label | bool, text: str, provisional: bool = False) -> None:
+        """A verdict line; ``label`` a :class:`Label`, or a bool for a criterion met or not
+        (True: reproduces); ``provisional``: computed on a QUICK run's subset."""
+        if isinstance(label, bool):
+            label = Label.REPRODUCES if label else Label.DIFFERS
+        name = label.value + (" (provisional)" if provisional else "")
+        self.blocks.append(("verdict", (name, text, label)))
 
     def table(self, header: list[str], rows: list[list]) -> None:
         self.blocks.append(("table", (header, [[str(c) for c in r] for r in rows])))
@@ -59,7 +68,14 @@ class Report:
             return
         name = f"{path.parent.name}_{path.name}"
         shutil.copy(path, self.out / "figures" / name)
-        self.blocks.append(("img", (f"figures/{name}", caption)))
+        self.image(f"figures/{name}", caption)
+
+    def image(self, target: str, caption: str) -> None:
+        """A figure already in the report's folder (``target`` relative to it)."""
+        if (self.out / target).exists():
+            self.blocks.append(("img", (target, caption)))
+        else:
+            self.p(f"(figure missing: {target})")
 
     def markdown(self) -> str:
         out = []
@@ -87,7 +103,7 @@ class Report:
             elif kind == "p":
                 body.append(f"<p>{html.escape(c)}</p>")
             elif kind == "verdict":
-                cls = "ok" if c[0] == "Reproduces" else "diff"
+                cls = "ok" if c[2] is Label.REPRODUCES else "diff"
                 body.append(f'<p class="{cls}"><b>{c[0]}.</b> {html.escape(c[1])}</p>')
             elif kind == "table":
                 header, rows = c
@@ -115,21 +131,326 @@ def _points(config_dir: Path) -> list[sweep.Point]:
     return sweep.read_points(config_dir / "responses.csv")
 
 
-def _deviation_db(points, model) -> float:
-    return max(abs(p.mag_db - 20 * math.log10(abs(model(2j * math.pi * p.f))))
-               for p in points if not p.error)
+@dataclass
+class Context:
+    """What every item of the report reads: the report, the results, the design summary."""
+
+    rep: Report
+    results: Path
+    quick: bool
+    stages: dict = field(default_factory=dict)
+
+    @property
+    def sw(self) -> Path:
+        return self.results / "sweep"
+
+    @cached_property
+    def dsum(self) -> dict:
+        return json.loads((self.results / "design" / "summary.json").read_text())["results"]
 
 
-def _thd_stats(points, thesis: dict) -> dict:
-    d = [abs(p.thd_db - thesis[(p.sample, p.f)]) for p in points
-         if p.joint == 1 and (p.sample, p.f) in thesis and not p.error]
-    ours = [p.thd_db for p in points if p.joint == 1 and p.sample >= 1 and 1 <= p.f <= 16
-            and not p.error]
-    th = list(thesis.values())
-    return {"cells": len(d), "median": float(np.median(d)) if d else math.nan,
-            "within_0p3": float(np.mean(np.array(d) < 0.3)) if d else math.nan,
-            "ours_range": (min(ours), max(ours)) if ours else (math.nan, math.nan),
-            "thesis_range": (min(th), max(th))}
+def _say(ctx: Context, a: Assessment | Label, text: str, unit: str = "",
+         subset: bool = False) -> None:
+    """A verdict line: the label from the numbers, the text, then the criterion;
+    ``subset``: the numbers come from the sweeps, which a QUICK run makes on a subset (the
+    verdict is then provisional)."""
+    provisional = subset and ctx.quick
+    if isinstance(a, Assessment):
+        ctx.rep.verdict(a.label, f"{text} ({a.line(unit)}).", provisional)
+    else:
+        ctx.rep.verdict(a, text, provisional)
+
+
+def _read_series(path: Path) -> dict[str, np.ndarray]:
+    """A run's CSV (``Result.write_csv``) as columns by name."""
+    names = path.read_text().split("\n", 1)[0].split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {n: data[:, i] for i, n in enumerate(names)}
+
+
+def _mag_db(sys, f_hz) -> np.ndarray:
+    return 20 * np.log10(np.abs(np.array([sys(2j * math.pi * f) for f in f_hz])))
+
+
+# --- Tables 1-4 and Figure 15: the data every run uses --------------------------------
+
+#: Table 3 and section 4.2.1 (Kt, g) of the thesis.
+THESIS_TABLE3 = {"m1": 0.0620, "m2": 0.1105, "l0": 0.0500, "l1": 0.1200, "l2": 0.1600,
+                 "lg1": 0.0600, "lg2": 0.0680, "Jz1": 0.00027510, "Jz2": 0.00045380,
+                 "Kt": 0.05632, "g": 9.81}
+#: Table 2 of the thesis (and g = 9.8 of section 4.1).
+THESIS_TABLE2 = {"m1": 20, "m2": 20, "m3": 5, "l1": 1, "l2": 1, "l3": 1, "lg1": 0.75,
+                 "lg2": 0.75, "lg3": 0.5, "Jx1": 1.6667, "Jy1": 1.6667, "Jz1": 0,
+                 "Jx2": 0, "Jy2": 1.6667, "Jz2": 1.6667, "Jx3": 0, "Jy3": 0.4167,
+                 "Jz3": 0.4167, "g": 9.8}
+#: printed digits: a value reproduces when it rounds to the thesis's (relative 5e-5 of the
+#: 4-5 significant digits printed; zero entries absolutely)
+TABLE_TOL = 5e-5
+
+
+def _fmu_defaults(fmu: Path, names) -> dict[str, float]:
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu))
+    start = {v.name: float(v.start) for v in md.modelVariables
+             if v.causality == "parameter" and v.start is not None}
+    return {n: start.get(n, math.nan) for n in names}
+
+
+def _parameter_table(ctx: Context, fmus: dict[str, Path], thesis: dict, what: str) -> None:
+    cols = {label: _fmu_defaults(f, thesis) for label, f in fmus.items()}
+    ctx.rep.table(["parameter"] + [f"{k} default" for k in cols] + ["thesis"],
+                  [[n] + [f"{c[n]:.6g}" for c in cols.values()] + [f"{v:g}"]
+                   for n, v in thesis.items()])
+    ours = [c[n] for c in cols.values() for n in thesis]
+    ref = [v for _ in cols for v in thesis.values()]
+    scale = [abs(r) if r else 1.0 for r in ref]  # relative, or absolute for zero entries
+    a = assess(np.array(ours) / scale, np.array(ref) / scale, TABLE_TOL, "abs",
+               what="|ours - thesis| / |thesis| per entry")
+    _say(ctx, a, f"{what}: the FMUs' parameter defaults against the thesis")
+
+
+def _item_tables_1_3(ctx: Context) -> None:
+    from orchestration.cosim.paths import RRR_PLANT_FMU
+    from orchestration.models import rrr as rrr_model
+
+    rep = ctx.rep
+    rep.h(2, "Tables 1-3: the mechanisms' parameters")
+    rep.p("Table 3 (and section 4.2.1's Kt and g) against the defaults of both five-bar FMUs:")
+    _parameter_table(ctx, {"plant": PLANT_FMU, "controller": CONTROLLER_FMU},
+                     THESIS_TABLE3, "Table 3")
+    rep.p("Table 2 (and section 4.1's g = 9.8) against the RRR plant FMU's defaults:")
+    _parameter_table(ctx, {"RRR plant": RRR_PLANT_FMU}, THESIS_TABLE2, "Table 2")
+    # Table 1: the tip by the DH chain of Table 1 against the C model's forward kinematics
+    rep.table(["i", "a_i", "alpha_i", "d_i", "theta_i"],
+              [["1", "0", "pi/2", "l1", "q1"], ["2", "l2", "0", "0", "q2"],
+               ["3", "l3", "0", "0", "q3"]])
+    mech = rrr_model.Mechanism()
+    p = rrr_model.nominal_params_from_c()
+    qs = np.random.default_rng(1).uniform(-math.pi, math.pi, (50, 3))
+    ours = np.array([mech.tip(q) for q in qs])
+    ref = np.array([_dh_tip(q, p.l1, p.l2, p.l3) for q in qs])
+    a = assess(np.abs(ours - ref).max(axis=1), 0.0, 1e-12, "abs",
+               what="|tip of the C model - tip of Table 1's DH chain| [m] at 50 random q")
+    _say(ctx, a, "Table 1: the RRR model's forward kinematics is the DH chain of Table 1",
+         "m")
+
+
+def _dh_tip(q, l1: float, l2: float, l3: float) -> np.ndarray:
+    """The tip of the DH chain of Table 1 (standard DH, T = Rz Tz Tx Rx)."""
+    def link(theta, d, a, alpha):
+        ct_, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
+        return np.array([[ct_, -st * ca, st * sa, a * ct_], [st, ct_ * ca, -ct_ * sa, a * st],
+                         [0, sa, ca, d], [0, 0, 0, 1]])
+
+    T = link(q[0], l1, 0, math.pi / 2) @ link(q[1], 0, l2, 0) @ link(q[2], 0, l3, 0)
+    return T[:3, 3]
+
+
+def _item_table4(ctx: Context) -> None:
+    rep = ctx.rep
+    rep.h(2, "Table 4: the uncertain samples")
+    samples = table4()
+    keys = list(samples[0])
+    rep.table(["sample"] + keys, [[i] + [f"{s[k]:.6g}" for k in keys]
+                                  for i, s in enumerate(samples)])
+    # the text of section 4.2.2: +/-10 % on masses and inertias, +/-5 % on the bar lengths
+    tol = {k: 0.10 if k[0] in "mJ" else 0.05 for k in keys}
+    nominal = samples[0]
+    ours = [samples[i][k] / nominal[k] - 1 for i in (11, 12) for k in keys]
+    stated = [s * tol[k] for s in (1, -1) for k in keys]
+    a = assess(ours, stated, 1e-3, "abs", what="samples 11 and 12 at the text's bounds "
+               "(+/-10 % inertial, +/-5 % lengths incl. lg), relative deviation")
+    off = _offenders(ours, stated, keys)
+    _say(ctx, a, "Table 4 ships as data (orchestration/data/table4.csv) and drives every "
+         f"run; its bound samples against section 4.2.2's tolerances ({off})")
+    strata = [len({min(int((samples[i][k] / nominal[k] - 1 + tol[k]) / (2 * tol[k]) * 10), 9)
+                   for i in range(1, 11)}) for k in keys]
+    a = assess(strata, 10, 0, "abs", what="distinct tenths of [-tol, +tol] that samples "
+               "1-10 occupy, per parameter (a Latin hypercube: all 10)")
+    _say(ctx, a, "Table 4: samples 1-10 as a Latin hypercube over the stated tolerances")
+
+
+def _offenders(ours, stated, keys) -> str:
+    off = sorted({keys[i % len(keys)] for i, (o, s) in enumerate(zip(ours, stated,
+                                                                     strict=True))
+                  if abs(o - s) > 1e-3})
+    return "off: " + ", ".join(off) + " (they vary by +/-10 %)" if off else "all at them"
+
+
+def _item_figure15(ctx: Context) -> None:
+    rep = ctx.rep
+    rep.h(2, "Figure 15 and eq. 4.12-4.13: the reference and the start")
+    runs = sorted((ctx.results / "timedomain").glob("f*Hz_loop2.csv"))
+    if not runs:
+        rep.p("(no time-domain run to read the controller's reference from)")
+        return
+    err = []
+    for path in runs:
+        d = _read_series(path)
+        f = float(path.name[1:path.name.index("Hz")])
+        t = d["time"]
+        err.append(max(np.abs(d["controller.x_ref"] + 0.05 * np.sin(2 * np.pi * f * t)).max(),
+                       np.abs(d["controller.y_ref"] - 0.158
+                              + 0.05 * np.cos(2 * np.pi * f * t)).max()))
+    timedomain.plot_reference(_read_series(runs[0]), rep.out / "figures" / "fig15.png")
+    rep.image("figures/fig15.png", "Figure 15: the end-effector reference of eq. 4.12 "
+              f"({runs[0].name[1:runs[0].name.index('Hz')]} Hz) as the controller FMU "
+              "outputs it, and the start point of eq. 4.13")
+    a = assess(err, 0.0, 1e-9, "abs", what="max |controller's x_ref, y_ref - eq. 4.12| [m] "
+               f"per run ({len(runs)} runs)")
+    _say(ctx, a, "Figure 15: the controller FMU's reference is eq. 4.12", "m")
+
+
+# --- Figures 16-21: the feedback-linearized joint --------------------------------------
+
+FIG17_TOL_DB = 0.5  # "close to the nominal model": within 0.5 dB (the thesis prints none)
+
+
+def _deviation_db(points, model) -> list[float]:
+    return [abs(p.mag_db - 20 * math.log10(abs(model(2j * math.pi * p.f))))
+            for p in points if not p.error]
+
+
+def _item_figures17_19(ctx: Context) -> None:
+    rep, sw = ctx.rep, ctx.sw
+    rep.h(2, "Figures 17-19: the feedback-linearized joint")
+    for cfg, fig in (("fl_measured_nominal", "Figure 17"),
+                     ("fl_feedforward_nominal", "Figure 18"), ("fl_feedforward", "Figure 19")):
+        rep.figure(sw / cfg / "bode.png", f"{fig}: {sweep.CONFIGS[cfg]['title']}")
+    dev17 = _deviation_db(_points(sw / "fl_measured_nominal"),
+                          lambda s: 1600 / (s + 40) ** 2)
+    a = assess(dev17, 0.0, FIG17_TOL_DB, "abs",
+               what="|our nominal joint - G0 = 1600/(s+40)^2| [dB] over the swept band")
+    _say(ctx, a, "Figure 17: with the model at the measured state the nominal joint follows "
+         "G0; the difference grows with frequency from the 1 ms zero-order hold (SPEC "
+         "section 2 item 1: eq. 4.11's 1600/(s^2+40s+1600) is a typo for 80 s)", "dB", subset=True)
+    pts18 = [p for p in _points(sw / "fl_feedforward_nominal") if p.joint == 1]
+    g = sweep.nominal_response("fl_feedforward_nominal", np.array([p.f for p in pts18]))
+    d18 = {p.f: abs(p.mag_db - 20 * math.log10(abs(x))) for p, x in zip(pts18, g, strict=True)}
+    low = [d for f, d in d18.items() if f <= 1]
+    high = [d for f, d in d18.items() if f >= 15]
+    a_low = assess(low, 0.0, FIG17_TOL_DB, "abs", what="at or below 1 Hz, |ours - G0| [dB]")
+    a_high = assess(high, FIG17_TOL_DB, 0.0, "above", what="at 15-16 Hz, |ours - G0| [dB] "
+                    "(diverging: above the low-frequency tolerance)")
+    _say(ctx, combine(a_low, a_high), "Figure 18: with the model precomputed along the "
+         "reference the response is close to G0 at low frequency and departs from it as the "
+         f"frequency rises ({a_low.line('dB')}; {a_high.line('dB')}).", subset=True)
+    env = sweep.envelope(_points(sw / "fl_feedforward"))
+    width = [e[1] - e[0] for e in env.values()]
+    rep.verdict(Label.COMPARE, "Figure 19: the family's envelope (samples 1-12) is shaded, "
+                f"{min(width):.2f} to {max(width):.2f} dB wide; the thesis gives no numbers "
+                "to compare.")
+
+
+def _item_figure20(ctx: Context) -> None:
+    """Figure 20 is MathWorks's example of thd; ours: a signal of known harmonics."""
+    rep = ctx.rep
+    rep.h(2, "Figure 20: the THD definition on a signal of known harmonics")
+    fs, f1 = 1000.0, 2.0
+    t = np.arange(int(20 * fs / f1)) / fs
+    amps = {1: 1.0, 2: 0.1, 3: 0.05, 5: 0.02}
+    x = sum(a * np.sin(2 * np.pi * k * f1 * t + 0.3 * k) for k, a in amps.items())
+    exact = 10 * math.log10(sum(a**2 for k, a in amps.items() if k > 1))
+    ours = thd(x, fs)
+    rep.p("The thesis shows MathWorks's example of thd (Figure 20). Ours: a 2 Hz sine of "
+          "amplitude 1 with harmonics 0.1, 0.05 and 0.02 at 2, 3 and 5 times, 20 periods at "
+          f"1 kHz: our thd gives {ours:.4f} dBc, the exact value is {exact:.4f} dBc.")
+    a = assess(ours, exact, 0.01, "abs", what="|our thd - 10 log10(sum A_k^2 / A_1^2)| [dB]")
+    _say(ctx, a, "Figure 20: our thd (SPEC section 5) measures known harmonics", "dB")
+
+
+# --- Figures 22-26, eq. 4.15-4.27: the design ------------------------------------------
+
+CENTRIC_TOL_DB = 0.5  # our centric G against eq. 4.15, over the family's band
+
+
+def _centric_plant(dsum: dict):
+    """Our centric G(s) from the design summary's gain and poles."""
+    poles = [complex(*p) if isinstance(p, list) else complex(p) for p in dsum["plant_poles"]]
+    return robust.ct.zpk([], poles, dsum["plant_gain"])
+
+
+def _item_centric(ctx: Context) -> None:
+    rep, dsum = ctx.rep, ctx.dsum
+    rep.h(2, "Figures 22-23, eq. 4.15-4.16: centric plant and uncertainty weight")
+    for name, cap in (("fig22_family.png", "Figure 22: the family and our centric G(s), "
+                       "eq. 4.15's G(s) beside it"),
+                      ("fig23_uncertainty.png", "Figure 23: our lm(w), our w_delta(s) and "
+                       "eq. 4.16's")):
+        rep.figure(ctx.results / "design" / name, cap)
+    rep.table(["", "ours", "thesis"],
+              [["G(s)", dsum["centric_plant"], "1518.2 / ((s+39.17)(s+39.16))"],
+               ["w_delta(s)", dsum["w_delta"], "0.75 (s+2) / (s+150)"],
+               ["max lm", f"{dsum['lm_max']:.3f}", "not given"]])
+    f = np.array(dsum["freqs_hz"])
+    G = _centric_plant(dsum)
+    a = assess(_mag_db(G, f), _mag_db(robust.THESIS_G, f), CENTRIC_TOL_DB, "abs",
+               what="|our centric |G| - eq. 4.15's| [dB] at the family's frequencies")
+    _say(ctx, a, f"Eq. 4.15: our centric plant ({dsum['centre_criterion']} fit to the family "
+         "of the FMU co-simulation) against the thesis's", "dB", subset=True)
+    lm = np.array(dsum["lm"])
+    wd = np.abs([robust.THESIS_W_DELTA(2j * math.pi * x) for x in f])
+    a = assess(lm / wd, 1.0, 0.0, "below",
+               what="our lm / abs(eq. 4.16's w_delta) at the family's frequencies")
+    _say(ctx, a, "Eq. 4.16: the thesis's w_delta as an upper bound of our lm (ours is fitted "
+         "to our lm with the smallest mean margin; the thesis does not state its criteria)",
+         subset=True)
+
+
+def _item_synthesis(ctx: Context) -> None:
+    rep, dsum = ctx.rep, ctx.dsum
+    rep.h(2, "Eq. 4.17-4.22: weights, H-infinity controller, gamma, reduction")
+    syn = robust.synthesize(robust.THESIS_G, robust.performance_weight(),
+                            robust.ct.tf(0.1, 1), robust.THESIS_W_DELTA,
+                            gamma=robust.THESIS_GAMMA)
+    rep.figure(ctx.results / "design" / "fig24_weights.png", "Figure 24: our weights")
+    rep.figure(ctx.results / "design" / "fig25_controllers.png",
+               "Figure 25: our controller and its reductions, eq. 4.21-4.22 beside them")
+    rows = [["wP", dsum["wP"] + f" (rounded: {dsum['wP_rounded']})",
+             "0.33 (s+75.4) / (s+0.02513)"],
+            ["gamma_opt / gamma", f"{dsum['gamma_opt']:.4f} / {dsum['gamma']:.4f}",
+             f"not given / {robust.THESIS_GAMMA}"]]
+    rows += [[f"K {n} (order {c['order']})", c["zpk"], ""] for n, c in
+             dsum["controllers"].items()]
+    rows.append([f"K from the thesis's G and weights at gamma {robust.THESIS_GAMMA}",
+                 robust.zpk_string(syn.K), robust.zpk_string(robust.THESIS_K_MIXSYN)])
+    rep.table(["", "ours", "thesis"], rows)
+    w = np.logspace(-3, 4, 200)
+    k_ours = np.array([syn.K(1j * x) for x in w])
+    k_th = np.array([robust.THESIS_K_MIXSYN(1j * x) for x in w])
+    a_k = assess(np.abs(k_ours / k_th - 1), 0.0, 0.01, "abs",
+                 what="|K(jw) / eq. 4.21's K(jw) - 1| at 200 points, 1e-3..1e4 rad/s")
+    a_g = assess(syn.gamma_opt, robust.THESIS_GAMMA, 0.0, "below",
+                 what="gamma_opt from the thesis's data <= the thesis's gamma")
+    _say(ctx, combine(a_k, a_g), f"Eq. 4.21: from the thesis's G and weights the synthesis "
+         f"gives gamma_opt = {syn.gamma_opt:.4f} and, at gamma = {robust.THESIS_GAMMA}, the "
+         f"controller of eq. 4.21 ({a_k.line()}; {a_g.line()}). SPEC section 2 items 2-4: "
+         "W1 = wP, W3 = w_delta, exact 1/3 form, MATLAB stops about 1 % above the optimum. "
+         "Eq. 4.22 was fitted by hand (item 8); ours are the fixed-structure minimizers of "
+         "the pointwise RP (first and second order), with the balanced reductions beside.")
+
+
+def _item_loop_norms(ctx: Context) -> None:
+    rep = ctx.rep
+    rep.h(2, "Eq. 4.23-4.27 and Figure 26: S, T and NP/RS/RP")
+    rep.figure(ctx.results / "design" / "fig26_loop.png",
+               "Figure 26: S and T of our G and shipped K, and of eq. 4.23-4.24 (thesis's G "
+               "and K) beside them")
+    S_t, T_t = robust.loop_functions(robust.THESIS_G, robust.THESIS_K)
+    repro = ctx.dsum["thesis_reproduction"]
+    rep.table(["", "from the thesis's G, w_delta, K, rounded wP", "thesis"],
+              [["S", robust.zpk_string(S_t), "(s+39.17)(s+39.16)(s+0.025) / ((s+21.38)"
+                "(s^2+56.98s+2899))"],
+               ["T", robust.zpk_string(T_t), "2580.9 (s+24) / ((s+21.38)(s^2+56.98s+2899))"],
+               ["NP", f"{repro['NP']:.4f}", "0.7704"], ["RS", f"{repro['RS']:.4f}", "0.2171"],
+               ["RP", f"{repro['RP']:.4f}", "0.9874"]])
+    keys = list(robust.THESIS_NORMS)
+    a = assess([repro[k] for k in keys], [robust.THESIS_NORMS[k] for k in keys], 1e-3, "abs",
+               what="|ours - thesis| of NP, RS, RP")
+    _say(ctx, a, "S, T and NP/RS/RP of eq. 4.23-4.27 from the thesis's own G, w_delta and K "
+         "with the rounded wP (SPEC section 2 item 3; the exact 1/3 form gives NP 0.7779)")
+    _certificate_section(rep, ctx.dsum)
 
 
 def _certificate_section(rep: Report, dsum: dict) -> None:
@@ -187,168 +508,167 @@ def _certificate_section(rep: Report, dsum: dict) -> None:
               f"({'exceeds' if wc['exceeds'] else 'within'} w_delta); the shipped K's RP "
               f"against it on those frequencies {wc['rp_shipped']:.4f}.")
     c = cert["controller"]
-    rep.verdict(cert["passed"], f"The shipped controller {c['name']} = {c['zpk']} "
-                f"{'passes' if cert['passed'] else 'does not pass'} both gates: RP "
-                f"{cert['gate_a']['value']:.4f} against the disc (target "
-                f"{cert['gate_a']['target']:.2f}; sum of norms {c['sum_of_norms']:.4f}), "
-                f"max abs(wP (1 - T_i)) {cert['gate_b']['value']:.4f} over the co-simulated "
-                "family (results/design/certificate.md).",
-                label="Certified" if cert["passed"] else "Not certified")
+    rep.p(f"**Design certificate.** The shipped controller {c['name']} = {c['zpk']} "
+          f"{'passes' if cert['passed'] else 'does not pass'} both gates: RP "
+          f"{cert['gate_a']['value']:.4f} against the disc (target "
+          f"{cert['gate_a']['target']:.2f}; sum of norms {c['sum_of_norms']:.4f}), "
+          f"max abs(wP (1 - T_i)) {cert['gate_b']['value']:.4f} over the co-simulated "
+          "family (results/design/certificate.md).")
 
 
-def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> None:
-    sw = results_dir / "sweep"
-    dsum = json.loads((results_dir / "design" / "summary.json").read_text())["results"]
-    rep = Report(out)
-    rep.h(1, "fivebar-fmi: the thesis's chapter 4, reproduced")
-    rep.p("Each section puts a table or figure of the thesis beside ours and closes with one "
-          "line: whether it reproduces and, where not, which definition differs (SPEC "
-          "section 2)." + (" QUICK run: coarse grid, samples 0, 1, 4, 11, 12 only."
-                           if quick else ""))
+# --- Figure 27, Tables 5-6, Figure 29 --------------------------------------------------
 
-    rep.h(2, "Table 4: the uncertain samples")
-    samples = table4()
-    keys = list(samples[0])
-    rep.table(["sample"] + keys, [[i] + [f"{s[k]:.6g}" for k in keys]
-                                  for i, s in enumerate(samples)])
-    rep.verdict(True, "Table 4 ships as data (orchestration/data/table4.csv) and drives "
-                "every run. Its samples 1-10 form a Latin hypercube in every parameter; note "
-                "that lg1 and lg2 vary by +/-10 %, not the 5 % the text gives for lengths.")
+ENVELOPE_TOL_DB = 0.1  # "inside the family": at most 0.1 dB outside the min/max envelope
 
-    rep.h(2, "Figures 17-19: the feedback-linearized joint")
-    for cfg, fig in (("fl_measured_nominal", "Figure 17"),
-                     ("fl_feedforward_nominal", "Figure 18"), ("fl_feedforward", "Figure 19")):
-        rep.figure(sw / cfg / "bode.png", f"{fig}: {sweep.CONFIGS[cfg]['title']}")
-    pts17 = _points(sw / "fl_measured_nominal")
-    dev17 = _deviation_db(pts17, lambda s: 1600 / (s + 40) ** 2)
-    pts18 = _points(sw / "fl_feedforward_nominal")
-    low = [p for p in pts18 if p.f <= 1 and p.joint == 1]
-    high = [p for p in pts18 if p.f >= 15 and p.joint == 1]
-    g = sweep.nominal_response("fl_feedforward_nominal", np.array([p.f for p in low + high]))
-    d18 = [abs(p.mag_db - 20 * math.log10(abs(x))) for p, x in zip(low + high, g, strict=True)]
-    rep.verdict(True, f"Figure 17: with the model at the measured state the nominal joint "
-                f"follows G0 = 1600/(s+40)^2 within {dev17:.3f} dB over the swept band, the "
-                "difference growing with frequency from the 1 ms zero-order hold (SPEC "
-                "section 2 item 1: eq. 4.11's 1600/(s^2+40s+1600) is a typo for 80 s).")
-    rep.verdict(True, "Figure 18: with the model precomputed along the reference the "
-                f"response departs from G0 as the frequency rises: {max(d18[:len(low)]):.2f} "
-                f"dB at or below 1 Hz, {max(d18[len(low):]):.2f} dB at 15-16 Hz, as the "
-                "thesis describes (its figure's values are not printed).")
-    rep.verdict(None, "Figure 19: the family's envelope (samples 1-12) is shaded; the thesis "
-                "gives no numbers to compare.")
 
-    rep.h(2, "Figures 22-23, eq. 4.15-4.16: centric plant and uncertainty weight")
-    for name, cap in (("fig22_family.png", "Figure 22: the family and the centric G(s)"),
-                      ("fig23_uncertainty.png", "Figure 23: lm(w) and w_delta(s)")):
-        rep.figure(results_dir / "design" / name, cap)
-    rep.table(["", "ours", "thesis"],
-              [["G(s)", dsum["centric_plant"], "1518.2 / ((s+39.17)(s+39.16))"],
-               ["w_delta(s)", dsum["w_delta"], "0.75 (s+2) / (s+150)"],
-               ["max lm", f"{dsum['lm_max']:.3f}", "(about 0.75 at high frequency)"]])
-    short = [(20 * math.log10(lm / abs(robust.THESIS_W_DELTA(2j * math.pi * f))), f)
-             for lm, f in zip(dsum["lm"], dsum["freqs_hz"], strict=True)]
-    worst_db, worst_f = max(short)
-    covered = ("covers our lm everywhere" if worst_db <= 0 else
-               f"falls up to {worst_db:.1f} dB short of our lm (at {worst_f:g} Hz)")
-    rep.verdict(False, f"Our centric plant ({dsum['centre_criterion']} fit to the family of "
-                "the FMU co-simulation) lies close to the thesis's but not on it; the "
-                f"thesis's w_delta {covered}, and ours is fitted to our lm with the smallest "
-                "mean margin. The thesis does not state its fitting criteria.")
+def _outside_envelope(points, T) -> tuple[np.ndarray, list[float]]:
+    """Per (joint, frequency): how far |T| lies outside the family's envelope [dB]."""
+    env = sweep.envelope(points)
+    keys = sorted(env)
+    t_db = _mag_db(T, [f for _, f in keys])
+    out = np.array([max(env[k][0] - t, t - env[k][1], 0.0)
+                    for k, t in zip(keys, t_db, strict=True)])
+    return out, [f for _, f in keys]
 
-    rep.h(2, "Eq. 4.17-4.22: weights, H-infinity controller, gamma, reduction")
-    thesis_syn = robust.synthesize(robust.THESIS_G, robust.performance_weight(),
-                                   robust.ct.tf(0.1, 1), robust.THESIS_W_DELTA,
-                                   gamma=robust.THESIS_GAMMA)
-    rep.figure(results_dir / "design" / "fig24_weights.png", "Figure 24: the weights")
-    rep.figure(results_dir / "design" / "fig25_controllers.png",
-               "Figure 25: the controller and its reductions")
-    rows = [["wP", dsum["wP"] + f" (rounded: {dsum['wP_rounded']})",
-             "0.33 (s+75.4) / (s+0.02513)"],
-            ["gamma_opt / gamma", f"{dsum['gamma_opt']:.4f} / {dsum['gamma']:.4f}",
-             "(0.6001) / 0.6058"]]
-    rows += [[f"K {n} (order {c['order']})", c["zpk"], ""] for n, c in
-             dsum["controllers"].items()]
-    rows.append(["K from the thesis's G and weights at gamma 0.6058",
-                 robust.zpk_string(thesis_syn.K), robust.zpk_string(robust.THESIS_K_MIXSYN)])
-    rep.table(["", "ours", "thesis"], rows)
-    rep.verdict(True, f"From the thesis's G and weights the synthesis gives gamma_opt = "
-                f"{thesis_syn.gamma_opt:.4f} and, at gamma = 0.6058, eq. 4.21 within 1 % "
-                "(SPEC section 2 items 2-4: W1 = wP, W3 = w_delta, exact 1/3 form, MATLAB "
-                "stops 1 % above the optimum). Eq. 4.22 was fitted by hand (item 8); ours are "
-                "the fixed-structure minimizers of the pointwise RP (first and second "
-                "order), with the balanced reductions beside them.")
 
-    rep.h(2, "Eq. 4.23-4.27 and Figure 26: S, T and NP/RS/RP")
-    rep.figure(results_dir / "design" / "fig26_loop.png", "Figure 26: S and T")
-    S_t, T_t = robust.loop_functions(robust.THESIS_G, robust.THESIS_K)
-    repro = dsum["thesis_reproduction"]
-    rep.table(["", "from the thesis's G, w_delta, K, rounded wP", "thesis"],
-              [["S", robust.zpk_string(S_t), "(s+39.17)(s+39.16)(s+0.025) / ((s+21.38)"
-                "(s^2+56.98s+2899))"],
-               ["T", robust.zpk_string(T_t), "2580.9 (s+24) / ((s+21.38)(s^2+56.98s+2899))"],
-               ["NP", f"{repro['NP']:.4f}", "0.7704"], ["RS", f"{repro['RS']:.4f}", "0.2171"],
-               ["RP", f"{repro['RP']:.4f}", "0.9874"]])
-    ok = all(abs(repro[k] - v) <= 1e-3 for k, v in robust.THESIS_NORMS.items())
-    rep.verdict(ok, "S, T and NP/RS/RP of eq. 4.23-4.27 from the thesis's own G, w_delta and K "
-                "with the rounded wP (SPEC section 2 item 3; the exact 1/3 form gives NP "
-                "0.7779).")
-    _certificate_section(rep, dsum)
-
+def _item_figure27(ctx: Context) -> None:
+    rep, dsum = ctx.rep, ctx.dsum
     rep.h(2, "Figure 27: the closed-loop family")
-    rep.figure(sw / "closed_loop" / "bode.png",
-               "Figure 27: robust loop with K = 1.7(s+24)/(s+0.025) over the samples")
-    if "verification" in dsum and "bode" in dsum["verification"]:
-        v = dsum["verification"]
-        rep.figure(Path(v["bode"]), "Figure 27 with our shipped K "
-                   f"({dsum['certificate']['controller']['name']}) loaded into the "
-                   "controller FMU")
-        rep.verdict(v["failed"] == 0, f"{v['runs']} co-simulated runs with our K, "
-                    f"{v['failed']} failed; the family stays within "
-                    f"{v['closed_loop_deviation_max']:.2f} (relative) of the nominal T.")
+    rep.figure(ctx.sw / "closed_loop" / "bode.png",
+               "Figure 27: robust loop with the thesis's K = 1.7(s+24)/(s+0.025) over the "
+               "samples")
+    _, T = robust.loop_functions(robust.THESIS_G, robust.THESIS_K)
+    out, _ = _outside_envelope(_points(ctx.sw / "closed_loop"), T)
+    a = assess(out, 0.0, ENVELOPE_TOL_DB, "abs", what="eq. 4.24's |T| outside the family's "
+               "envelope [dB], per joint and frequency")
+    _say(ctx, a, "Figure 27: the nominal T lies inside the closed-loop family (the thesis: "
+         "'remains inside the family')", "dB", subset=True)
+    v = dsum.get("verification")
+    if v and "bode" in v:
+        name = dsum["certificate"]["controller"]["name"]
+        rep.figure(Path(v["bode"]), f"Figure 27 with our shipped K ({name}) loaded into the "
+                   "controller FMU, over the samples")
+        resp = Path(v["bode"]).with_name("responses.csv")
+        if resp.exists():
+            Gc = _centric_plant(dsum)
+            K = robust.ct.tf(*[np.trim_zeros(np.array(dsum["fmu_controller"]["parameters"][k]),
+                                             "f") for k in ("K.b", "K.a")]) \
+                if "K.b" in dsum["fmu_controller"].get("parameters", {}) else None
+            if K is not None:
+                out, _ = _outside_envelope(sweep.read_points(resp),
+                                           robust.loop_functions(Gc, K)[1])
+                a = assess(out, 0.0, ENVELOPE_TOL_DB, "abs", what="our T (our G, our K) "
+                           "outside the family's envelope [dB]")
+                _say(ctx, a, f"Figure 27 with our K: {v['runs']} co-simulated runs, "
+                     f"{v['failed']} failed", "dB", subset=True)
+                return
+        rep.p(f"{v['runs']} co-simulated runs with our K, {v['failed']} failed; the family "
+              f"stays within {v['closed_loop_deviation_max']:.2f} (relative) of our T.")
 
-    rep.h(2, "Tables 5 and 6, Figure 29: total harmonic distortion")
+
+THD_TOL_DB = 0.5  # a cell of Tables 5-6 reproduces within 0.5 dB; the median cell must
+
+
+def _thd_cells(points, thesis: dict, joint: int) -> tuple[list[float], list[float]]:
+    by = {(p.sample, p.f): p.thd_db for p in points if p.joint == joint and not p.error}
+    keys = [k for k in thesis if k in by]
+    return [by[k] for k in keys], [thesis[k] for k in keys]
+
+
+def _item_thd_tables(ctx: Context) -> None:
+    rep = ctx.rep
+    rep.h(2, "Tables 5 and 6: total harmonic distortion")
+    rep.p("The thesis does not say which joint its tables are of; ours for theta11 and "
+          "theta21, each cell ours / thesis [dBc], THD as MATLAB's thd (SPEC section 5) over "
+          "at least 10 periods after at least 1 s of settling.")
     for cfg, tab in (("fl_feedforward", "Table 5"), ("closed_loop", "Table 6")):
-        pts = _points(sw / cfg)
-        stats = _thd_stats(pts, sweep.thesis_thd(cfg))
-        rep.p(f"{tab} (theta11, ours / thesis, dBc):")
-        text = (sw / cfg / "thd_theta11.md").read_text().strip().splitlines()
-        header = [c.strip() for c in text[0].strip("|").split("|")]
-        rows = [[c.strip() for c in line.strip("|").split("|")] for line in text[2:]]
-        rep.table(header, rows)
-        close = stats["median"] < 0.5
-        why = "" if close else (
-            " The closed loop's THD depends on where the record starts (ours after 1 s of "
-            "settling, at least 10 periods; the thesis states neither) and on the loop's own "
-            "nonlinearity near its resonance, which moves with the model's details.")
-        rep.verdict(close, f"{tab}: {stats['cells']} cells compared, median difference "
-                    f"{stats['median']:.2f} dB, {100 * stats['within_0p3']:.0f} % within "
-                    f"0.3 dB; our range {stats['ours_range'][0]:.2f} to "
-                    f"{stats['ours_range'][1]:.2f} dBc, the thesis's "
-                    f"{stats['thesis_range'][0]:.2f} to {stats['thesis_range'][1]:.2f}. "
-                    "THD as MATLAB's thd (SPEC section 5) over at least 10 periods." + why)
-    rep.figure(sw / "thd_comparison.png", "Figure 29: THD mean and std over the samples")
+        pts, thesis = _points(ctx.sw / cfg), sweep.thesis_thd(cfg)
+        for joint in (1, 2):
+            rep.p(f"{tab}, theta{joint}1:")
+            rep.table(*_md_rows(ctx.sw / cfg / f"thd_theta{joint}1.md"))
+            ours, ref = _thd_cells(pts, thesis, joint)
+            a = assess(ours, ref, THD_TOL_DB, "abs", need=0.5,
+                       what="|ours - thesis| [dB] per cell, the median cell within")
+            _say(ctx, a, f"{tab}, theta{joint}1: our range {min(ours, default=math.nan):.2f} "
+                 f"to {max(ours, default=math.nan):.2f} dBc, the thesis's "
+                 f"{min(thesis.values()):.2f} to {max(thesis.values()):.2f}", "dB", subset=True)
+    rep.p("The closed loop's THD depends on where the record starts (the thesis states "
+          "neither its settling time nor its record) and on the loop's own nonlinearity near "
+          "its resonance, which moves with the model's details.")
 
-    rep.h(2, "Table 7, Figures 30-32: time domain on sample 11")
-    td = list(csv.DictReader(open(results_dir / "timedomain" / "table7.csv")))
-    thesis7 = timedomain.thesis_table7()
-    rows, worst = [], 0.0
+
+def _thd_means(points, thesis: dict) -> tuple[list[float], list[float], list[float]]:
+    """Per frequency the thesis gives: (f, our mean over samples 1-12, the thesis's)."""
+    freqs = sorted({f for _, f in thesis})
+    ours = {f: [p.thd_db for p in points if p.f == f and p.joint == 1 and p.sample
+                and not p.error] for f in freqs}
+    keep = [f for f in freqs if ours[f]]
+    return (keep, [float(np.mean(ours[f])) for f in keep],
+            [float(np.mean([v for (s, g), v in thesis.items() if g == f])) for f in keep])
+
+
+def _item_figure29(ctx: Context) -> None:
+    rep = ctx.rep
+    rep.h(2, "Figure 29: THD mean and standard deviation over the samples")
+    rep.figure(ctx.sw / "thd_comparison.png", "Figure 29: THD of theta11, mean +/- std over "
+               "samples 1-12, ours (solid) and the thesis's Tables 5-6 (dashed)")
+    rows, parts = [], []
+    for cfg, what in (("fl_feedforward", "open loop (Table 5)"),
+                      ("closed_loop", "robust loop (Table 6)")):
+        f, ours, ref = _thd_means(_points(ctx.sw / cfg), sweep.thesis_thd(cfg))
+        rows += [[what, f"{x:g}", f"{o:.2f}", f"{r:.2f}"]
+                 for x, o, r in zip(f, ours, ref, strict=True)]
+        parts.append((what, assess(ours, ref, THD_TOL_DB, "abs",
+                                   what=f"{what}: |our mean - the thesis's mean| [dB]")))
+    rep.table(["loop", "f [Hz]", "our mean [dBc]", "thesis mean [dBc]"], rows)
+    for what, a in parts:
+        _say(ctx, a, f"Figure 29, {what}: the mean THD per frequency", "dB", subset=True)
+
+
+# --- Table 7, Figures 30-32 -------------------------------------------------------------
+
+TABLE7_TOL = 0.10  # a column reproduces when every entry is within 10 % of the thesis's
+STEADY_FROM_S = 1.0  # "steady state": the second half of the 2 s run
+TRANSIENT_TO_S = 0.5  # "transient": the first 0.5 s
+
+
+def _table7_rows(ctx: Context) -> list[dict]:
+    return list(csv.DictReader(open(ctx.results / "timedomain" / "table7.csv")))
+
+
+def _item_table7(ctx: Context) -> None:
+    rep = ctx.rep
+    rep.h(2, "Table 7: time domain on sample 11")
+    td, thesis7 = _table7_rows(ctx), timedomain.thesis_table7()
+    # the thesis's columns beside our rows of the same reading only: "without robust
+    # controller" beside unity feedback (mode 1), "with" beside robust K (mode 2)
+    column = {1: (0, 1), 2: (2, 3)}
+    rows = []
     for r in td:
         f, loop = float(r["f"]), int(r["outer_loop"])
-        ref = thesis7.get(f) if loop in timedomain.THESIS_LOOPS else None
-        th = (ref[2], ref[3]) if ref and loop == 2 else (ref[0], ref[1]) if ref else ("", "")
-        if ref and loop == 1:
-            worst = max(worst, abs(float(r["rmse_theta11"]) / th[0] - 1),
-                        abs(float(r["rmse_theta21"]) / th[1] - 1))
+        ref = thesis7.get(f)
+        th = [f"{ref[i]:.4f}" for i in column[loop]] if ref and loop in column else ["", ""]
         rows.append([f"{f:g}", timedomain.LOOPS[loop], f"{float(r['rmse_theta11']):.4f}",
-                     f"{float(r['rmse_theta21']):.4f}", th[0], th[1],
+                     f"{float(r['rmse_theta21']):.4f}", *th,
                      f"{float(r['i_peak']):.3g}", f"{100 * float(r['frac_above_limit']):.0f} %"])
-    rep.table(["f [Hz]", "outer loop", "RMSE theta11", "RMSE theta21", "thesis theta11",
-               "thesis theta21", "peak i [A]", "time above 8 A"], rows)
-    rep.verdict(worst < 0.1, "The thesis's 'without robust controller' is the unity-feedback "
-                f"reading of SPEC section 2 item 9: within {100 * worst:.0f} % of it. With K "
-                "our RMSE is lower at 1 and 2 Hz; the thesis does not state its run length "
-                "(ours: 2 s from the start pose of eq. 4.13).")
+    rep.table(["f [Hz]", "outer loop", "RMSE theta11 [rad]", "RMSE theta21 [rad]",
+               "thesis theta11 [rad]", "thesis theta21 [rad]", "peak i [A]",
+               "time above 8 A"], rows)
     by = {(float(r["f"]), int(r["outer_loop"])): r for r in td}
+    for loop, name, cols in ((1, "without robust controller, read as unity feedback "
+                              "(uR = e)", (0, 1)),
+                             (0, "without robust controller, read as FL only (uR = qref)",
+                              (0, 1)),
+                             (2, "with robust controller (uR = K e)", (2, 3))):
+        keys = [f for f in sorted(thesis7) if (f, loop) in by]
+        ours = [float(by[(f, loop)][c]) for f in keys for c in ("rmse_theta11",
+                                                                "rmse_theta21")]
+        ref = [thesis7[f][i] for f in keys for i in cols]
+        a = assess(ours, ref if keys else None, TABLE7_TOL, "rel",
+                   what="|our RMSE / thesis's - 1| per entry")
+        _say(ctx, a, f"Table 7, {name}, theta11 and theta21 at "
+             f"{', '.join(f'{f:g}' for f in keys)} Hz (SPEC section 2 item 9; the thesis "
+             "does not state its run length, ours 2 s from the start pose of eq. 4.13)")
     if (2.0, 2) in by and (2.0, 3) in by:
         k, kf = by[(2.0, 2)], by[(2.0, 3)]
         rep.p("Outer loop 3 (uR = qref + K e with the reference's velocity and acceleration "
@@ -357,62 +677,236 @@ def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> No
               f"{float(k['rmse_theta21']):.4f} rad (mode 2) to "
               f"{float(kf['rmse_theta11']):.4f} / {float(kf['rmse_theta21']):.4f} rad, the "
               f"peak current from {float(k['i_peak']):.3g} A to {float(kf['i_peak']):.3g} A.")
-    for f in (1, 2, 4):
-        rep.figure(results_dir / "timedomain" / f"f{f}Hz_loop2.png",
-                   f"Figure {29 + f if f < 4 else 32}: {f} Hz, robust K")
 
-    rep.h(2, "Section 4.1, Figures 11-12: the RRR spatial serial arm")
-    rr = results_dir / "rrr"
+
+def _currents(path: Path) -> tuple[float, float, float]:
+    """(peak |i| in the transient, peak |i| in steady state, steady-state RMS |i|) [A]."""
+    d = _read_series(path)
+    i = np.maximum(np.abs(d["controller.i1"]), np.abs(d["controller.i2"]))
+    t = d["time"]
+    steady = i[t >= STEADY_FROM_S]
+    return (float(i[t < TRANSIENT_TO_S].max()), float(steady.max()),
+            float(np.sqrt(np.mean(steady**2))))
+
+
+def _item_current_limit(ctx: Context) -> None:
+    rep = ctx.rep
+    rep.h(2, "Section 4.4: the control effort against the drives' 8 A")
+    td = ctx.results / "timedomain"
+    cur = {(f, loop): _currents(td / f"f{f:g}Hz_loop{loop}.csv") for f in (1.0, 2.0, 4.0)
+           for loop in (1, 2) if (td / f"f{f:g}Hz_loop{loop}.csv").exists()}
+    if not cur:
+        rep.p("(no time-domain runs)")
+        return
+    rep.table(["f [Hz]", "outer loop", "peak |i|, t < 0.5 s [A]", "peak |i|, t >= 1 s [A]",
+               "RMS |i|, t >= 1 s [A]"],
+              [[f"{f:g}", timedomain.LOOPS[loop]] + [f"{x:.3g}" for x in v]
+               for (f, loop), v in cur.items()])
+    lim = timedomain.CURRENT_LIMIT
+    low = [cur[(f, 2)][1] for f in (1.0, 2.0) if (f, 2) in cur]
+    claims = [
+        ("with K, 1 and 2 Hz: the steady-state effort remains below the 8 A threshold",
+         assess(low, lim, 0.0, "below", what="peak |i| for t >= 1 s [A]")),
+        ("with K, 4 Hz: the effort exceeds 8 A even in steady state",
+         assess([cur[(4.0, 2)][1]] if (4.0, 2) in cur else [], lim, 0.0, "above",
+                what="peak |i| for t >= 1 s [A]")),
+        ("the transient exceeds 8 A at every frequency, with and without K",
+         assess([v[0] for v in cur.values()], lim, 0.0, "above",
+                what="peak |i| for t < 0.5 s [A]")),
+        ("K reduces the steady-state effort against the loop without it",
+         assess([cur[(f, 2)][2] / cur[(f, 1)][2] for f in (1.0, 2.0, 4.0)
+                 if (f, 1) in cur and (f, 2) in cur], 1.0, 0.0, "below",
+                what="RMS |i| with K / without (unity feedback), t >= 1 s")),
+    ]
+    for text, a in claims:
+        _say(ctx, a, f"The thesis: {text}", "")
+
+
+def _item_figures30_32(ctx: Context) -> None:
+    rep = ctx.rep
+    rep.h(2, "Figures 30-32: time domain with and without the robust controller")
+    td = ctx.results / "timedomain"
+    for f, fig in ((1, 30), (2, 31), (4, 32)):
+        paths = [td / f"f{f}Hz_loop{loop}.csv" for loop in (1, 2)]
+        if not all(p.exists() for p in paths):
+            rep.p(f"(Figure {fig}: runs missing)")
+            continue
+        png = rep.out / "figures" / f"fig{fig}.png"
+        timedomain.plot_with_without(*[_read_series(p) for p in paths], f, png)
+        rep.image(f"figures/fig{fig}.png", f"Figure {fig}: sample 11, {f} Hz: the joints and "
+                  "the control effort without K (unity feedback, left) and with the thesis's "
+                  "K (right)")
+    rep.verdict(Label.COMPARE, "Figures 30-32: the thesis's curves are not printed; their "
+                "numbers are Table 7 and the effort statements above.")
+
+
+# --- Section 4.1: the RRR arm -----------------------------------------------------------
+
+RRR_NOMINAL_TOL = 1e-4  # rad: "equivalent results" of FL and FL+K on the nominal arm
+RRR_TAU_TOL = 0.02  # "no significant increase in the control signal": within 2 %
+RRR_FACTOR = 10.0  # "almost ten times better"
+RRR_FACTOR_TOL = 0.3  # "almost ten": 7 to 13
+
+
+def _item_rrr(ctx: Context) -> None:
+    rep, rr = ctx.rep, ctx.results / "rrr"
+    rep.h(2, "Section 4.1, Figures 10-12: the RRR spatial serial arm")
     summary = json.loads((rr / "summary.json").read_text())["results"]
-    rep.p("The thesis validated its design first on a 3-DOF RRR arm (Table 2, eq. 4.1-4.10, "
-          "the errata of SPEC section 6 corrected): feedback linearization with lambda = 100 "
-          "rad/s alone (FL) against FL with the loop-shaping K(s) of eq. 4.9 (FL+K), both with "
-          "the reference's velocity and acceleration fed forward, on the nominal arm and on "
-          "10 Latin-hypercube samples (+/-20 % inertial, +/-5 % lengths). The reference "
-          "q_ref = [0, 0.3, -0.5] + 0.5 sin(2 pi f t) rad is ours: the thesis does not give it.")
-    text = (rr / "table.md").read_text().split("\n\n")
-    for block in text:
+    rep.p("The thesis validated its design first on a 3-DOF RRR arm (Tables 1-2, eq. "
+          "4.1-4.10, the errata of SPEC section 6 corrected): feedback linearization with "
+          "lambda = 100 rad/s alone (FL) against FL with the loop-shaping K(s) of eq. 4.9 "
+          "(FL+K), both with the reference's velocity and acceleration fed forward, on the "
+          "nominal arm and on 10 Latin-hypercube samples (+/-20 % inertial, +/-5 % lengths). "
+          "The reference q_ref = [0, 0.3, -0.5] + 0.5 sin(2 pi f t) rad is ours: the thesis "
+          "does not give it.")
+    rrr.plot_loop_shaping(rep.out / "figures" / "fig10.png")
+    rep.image("figures/fig10.png", "Figure 10: the RRR loop of eq. 4.8-4.9: open loop "
+              "L = G0 K and the closed loop T (nominal G0 = 100^2/(s+100)^2)")
+    rep.verdict(Label.COMPARE, "Figure 10: the thesis's robust stability and performance "
+                "barriers come from Stevani et al. (2018) and are not printed; ours shows the "
+                "nominal loop they bound.")
+    for block in (rr / "table.md").read_text().split("\n\n"):
         lines = [ln for ln in block.strip().splitlines() if ln.startswith("|")]
         if len(lines) > 2:
             header = [c.strip() for c in lines[0].strip("|").split("|")]
             rep.table(header, [[c.strip() for c in ln.strip("|").split("|")]
                                for ln in lines[2:]])
-    med = summary["improvement_median"]
-    pred = summary["improvement_predicted"]
-    nominal = max(summary["nominal_rmse"].values())
     tau = summary["tau_peak_ratio_range"]
-    rep.verdict(nominal < 1e-4 and summary["improvement_min"] > 5 and tau[0] > 0.98
-                and tau[1] < 1.02,
-                "Figs 11-12's findings: on the nominal arm FL and FL+K are equivalent (RMSE "
-                f"at most {nominal:.2g} rad, what the torques held over each step leave, on a "
-                "0.5 rad sine); under uncertainty FL+K is much better (worst sample "
-                f"{summary['improvement_min']:.3g} times) with the same torques (peak of FL+K "
-                f"over FL: {tau[0]:.4f} to {tau[1]:.4f}).")
-    rep.verdict(False, "The factor: ours "
-                + ", ".join(f"{v:.3g} at {f} Hz" for f, v in med.items())
-                + " (median over the samples), the thesis's \"almost ten times\". It follows "
-                "the linear prediction " + ", ".join(f"{v:.3g}" for v in pred.values())
-                + " (|1 + K(j 2 pi f)| in effect), so it depends on the reference's frequency, "
-                "and the thesis gives neither its reference nor its samples.")
-    for f in summary["improvement_median"]:
-        rep.figure(rr / f"fig11_{f}Hz.png", f"Figure 11: nominal arm, {f} Hz")
-        rep.figure(rr / f"fig12_{f}Hz.png", f"Figure 12: uncertain samples, {f} Hz")
+    nominal = list(summary["nominal_rmse"].values())
+    parts = [assess(nominal, RRR_NOMINAL_TOL, 0.0, "below",
+                    what="nominal arm, RMSE of FL and of FL+K [rad]"),
+             assess(tau, 1.0, RRR_TAU_TOL, "abs",
+                    what="peak torque of FL+K / FL over the samples")]
+    _say(ctx, combine(*parts), "Figures 11-12: on the nominal arm FL and FL+K are "
+         "equivalent (what the torques held over each step leave, on a 0.5 rad sine); under "
+         "uncertainty FL+K tracks better with the same torques ("
+         + "; ".join(p.line() for p in parts) + ").", subset=True)
+    med, pred = summary["improvement_median"], summary["improvement_predicted"]
+    a = assess(list(med.values()), RRR_FACTOR, RRR_FACTOR_TOL, "rel",
+               what="median improvement factor of FL+K over FL against 'almost ten times'")
+    _say(ctx, a, "Figure 12's factor: ours " + ", ".join(f"{v:.3g} at {f} Hz"
+                                                      for f, v in med.items())
+         + "; it follows the linear prediction " + ", ".join(f"{v:.3g}" for v in pred.values())
+         + " (|1 + K(j 2 pi f)| in effect), so it depends on the reference's frequency, which "
+         "the thesis does not give", subset=True)
+    for f in med:
+        rep.figure(rr / f"fig11_{f}Hz.png", f"Figure 11: nominal arm, {f} Hz, FL and FL+K")
+        rep.figure(rr / f"fig12_{f}Hz.png", f"Figure 12: the 10 uncertain samples, {f} Hz, "
+                   "FL and FL+K")
 
-    _beyond_the_thesis(rep, results_dir)
-    from orchestration.scenarios.montecarlo import (
-        report_section,  # only when make montecarlo has run
-    )
 
-    report_section(rep, results_dir)
+def _item_provenance(ctx: Context) -> None:
+    from orchestration.cosim.paths import RRR_CONTROLLER_FMU, RRR_PLANT_FMU
 
+    rep = ctx.rep
     rep.h(2, "How this was made")
-    prov = provenance({"quick": quick})
-    rep.table(["stage", "wall time [s]"], [[k, f"{v:.1f}"] for k, v in stages.items()])
+    prov = provenance({"quick": ctx.quick}, fmus=(PLANT_FMU, CONTROLLER_FMU, RRR_PLANT_FMU,
+                                                  RRR_CONTROLLER_FMU))
+    rep.table(["stage", "wall time [s]"], [[k, f"{v:.1f}"] for k, v in ctx.stages.items()])
     rep.table(["item", "value"],
               [["FMU " + k, v["sha256"]] for k, v in prov["fmus"].items()]
               + [[k, v] for k, v in prov["versions"].items()]
               + [["machine", f"{platform.platform()}, {prov['machine']['cpus']} cores"],
                  ["git commit", prov["git_commit"]], ["written", prov["written"]]])
+
+
+def _item_beyond(ctx: Context) -> None:
+    from orchestration.scenarios.montecarlo import report_section
+
+    _beyond_the_thesis(ctx.rep, ctx.results)
+    report_section(ctx.rep, ctx.results)  # only when make montecarlo has run
+
+
+EXAMPLE_SAMPLE = 11  # Figures 21 and 28: sample 11 at four frequencies
+EXAMPLE_FREQS = (1.0, 2.0, 4.0, 8.0)
+EXAMPLE_STEP = 1e-3  # the sweep's step
+
+
+def _thd_record(master: Master, cfg: str, f: float) -> np.ndarray:
+    """theta11 over the sweep's THD record (same settling and length) of the sample."""
+    _, _, k0, n = sweep._record_length(f, EXAMPLE_STEP)
+    c = sweep.CONFIGS[cfg]
+    r = master.run((k0 + n - 1) * EXAMPLE_STEP, EXAMPLE_STEP, table4()[EXAMPLE_SAMPLE],
+                   {"f_ref": f, "model_source": c["model_source"],
+                    "outer_loop": c["outer_loop"]}, ("plant.theta11",))
+    return r["plant.theta11"][k0:]
+
+
+def _item_thd_examples(ctx: Context) -> None:
+    rep = ctx.rep
+    rep.h(2, "Figures 16, 21 and 28: spectrum and THD of sample 11")
+    master = Master()
+    for cfg, fig, tab in (("fl_feedforward", 21, "Table 5"), ("closed_loop", 28, "Table 6")):
+        by = {p.f: p.thd_db for p in _points(ctx.sw / cfg)
+              if p.sample == EXAMPLE_SAMPLE and p.joint == 1 and not p.error}
+        freqs = [f for f in EXAMPLE_FREQS if f in by]
+        if not freqs:
+            rep.p(f"(Figure {fig}: sample {EXAMPLE_SAMPLE} not in the sweep)")
+            continue
+        records = {f: _thd_record(master, cfg, f) for f in freqs}
+        png = rep.out / "figures" / f"fig{fig}.png"
+        sweep.plot_thd_spectra(records, 1 / EXAMPLE_STEP, png,
+                               f"{sweep.CONFIGS[cfg]['title']}: theta11 of sample "
+                               f"{EXAMPLE_SAMPLE}")
+        rep.image(f"figures/fig{fig}.png", f"Figure {fig}{' (and 16)' if fig == 21 else ''}: "
+                  f"periodogram of theta11 (Kaiser window, beta 38), sample {EXAMPLE_SAMPLE}, "
+                  f"{', '.join(f'{f:g}' for f in freqs)} Hz, fundamental and harmonics 2-6 "
+                  "marked")
+        ours = [thd(records[f], 1 / EXAMPLE_STEP) for f in freqs]
+        thesis = sweep.thesis_thd(cfg)
+        a_same = assess(ours, [by[f] for f in freqs], 1e-6, "abs",
+                        what=f"|THD of the example record - our {tab} cell| [dB]")
+        a_th = assess(ours, [thesis[(EXAMPLE_SAMPLE, f)] for f in freqs], THD_TOL_DB, "abs",
+                      what=f"|ours - the thesis's {tab} cell| [dB]")
+        _say(ctx, a_same, f"Figure {fig}: the example's THD values are those of {tab} (the "
+             "thesis: 'as expected, the THD values match')", "dB")
+        _say(ctx, a_th, f"Figure {fig}: sample {EXAMPLE_SAMPLE}'s THD at "
+             f"{', '.join(f'{f:g}' for f in freqs)} Hz ("
+             + ", ".join(f"{o:.2f} / {thesis[(EXAMPLE_SAMPLE, f)]:.2f}"
+                         for o, f in zip(ours, freqs, strict=True)) + " dBc, ours / thesis)",
+             "dB", subset=True)
+
+
+#: The report, one function per item of the thesis's chapter 4 (in the thesis's order,
+#: section 4.1 after the five-bar), then what goes beyond it and how it was made.
+ITEMS = (
+    ("Tables 1-3", _item_tables_1_3),
+    ("Table 4", _item_table4),
+    ("Figure 15", _item_figure15),
+    ("Figures 17-19", _item_figures17_19),
+    ("Figure 20", _item_figure20),
+    ("Figures 16, 21, 28", _item_thd_examples),
+    ("Figures 22-23", _item_centric),
+    ("Eq. 4.17-4.22", _item_synthesis),
+    ("Eq. 4.23-4.27", _item_loop_norms),
+    ("Figure 27", _item_figure27),
+    ("Tables 5-6", _item_thd_tables),
+    ("Figure 29", _item_figure29),
+    ("Table 7", _item_table7),
+    ("Current limit", _item_current_limit),
+    ("Figures 30-32", _item_figures30_32),
+    ("Section 4.1", _item_rrr),
+    ("Beyond the thesis", _item_beyond),
+    ("Provenance", _item_provenance),
+)
+
+
+def _write_report(out: Path, results_dir: Path, stages: dict, quick: bool) -> None:
+    rep = Report(out)
+    rep.h(1, "fivebar-fmi: the thesis's chapter 4, reproduced")
+    rep.p("Each section puts a table or figure of the thesis beside ours and closes with "
+          "lines that say whether it reproduces, each naming its criterion and tolerance and "
+          "computed from the numbers; where it differs, the text says which definition "
+          "differs (SPEC section 2).")
+    if quick:
+        rep.p(f"QUICK run: coarse grid ({', '.join(f'{f:g}' for f in QUICK_FREQS)} Hz), "
+              f"samples {', '.join(map(str, QUICK_SAMPLES))} only. The verdicts computed "
+              "from the sweeps, the design and the RRR runs are marked provisional: they "
+              "come from that subset, and such an item may read differently in the full run "
+              "(make reproduce).")
+    ctx = Context(rep, results_dir, quick, stages)
+    for _, item in ITEMS:
+        item(ctx)
     rep.write()
 
 
@@ -471,7 +965,7 @@ def _beyond_the_thesis(rep: Report, results_dir: Path) -> None:
     header, rows = _md_rows(cdir / "ranking.md")
     rep.table(header, rows)
     rank = summary["results"]["ranking"]
-    rep.verdict(None, f"Ranking: {', '.join(r['controller'] for r in rank)} (by the "
+    rep.verdict(Label.COMPARE, f"Ranking: {', '.join(r['controller'] for r in rank)} (by the "
                 "family's median tracking RMSE with the limit on, geometric mean over the "
                 "trajectories).")
     header, rows = _md_rows(cdir / "table.md")

@@ -121,15 +121,49 @@ def predicted_factor(f: float, fmu: Path = RRR_CONTROLLER_FMU) -> float:
     linearization and a disturbance d at the joint, the error is d / (s + lambda)^2 without K
     and d / (s^2 + 2 lambda s + lambda^2 (1 + K(s))) with it; their ratio at s = j 2 pi f.
     lambda and K(s) are the controller FMU's defaults (eq. 4.9)."""
+    b, a, lam = _fmu_loop(fmu)
+    s = 2j * math.pi * f
+    k = np.polyval(b, s) / np.polyval(a, s)
+    return float(abs(s * s + 2 * lam * s + lam**2 * (1 + k)) / abs((s + lam) ** 2))
+
+
+def _fmu_loop(fmu: Path = RRR_CONTROLLER_FMU) -> tuple[np.ndarray, np.ndarray, float]:
+    """K's numerator and denominator (descending powers of s) and lambda: the controller
+    FMU's defaults (eq. 4.9, lambda = 100 rad/s)."""
     from fmpy import read_model_description
 
     start = {v.name: float(v.start) for v in read_model_description(str(fmu)).modelVariables
              if v.start is not None and (v.name.startswith("K.") or v.name == "lambda")}
     b = np.array([start[f"K.b[{i}]"] for i in range(9)])
     a = np.array([start[f"K.a[{i}]"] for i in range(9)])
-    lam, s = start["lambda"], 2j * math.pi * f
-    k = np.polyval(b, s) / np.polyval(a, s)
-    return float(abs(s * s + 2 * lam * s + lam**2 * (1 + k)) / abs((s + lam) ** 2))
+    return b, a, start["lambda"]
+
+
+def plot_loop_shaping(path: Path, fmu: Path = RRR_CONTROLLER_FMU) -> None:
+    """Figure 10's loop: open loop L = G0 K and closed loop T = L / (1 + L) of the RRR arm,
+    G0 = lambda^2/(s+lambda)^2 (eq. 4.8) and K of eq. 4.9 from the controller FMU."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    b, a, lam = _fmu_loop(fmu)
+    w = np.logspace(-2, 4, 500)
+    s = 1j * w
+    g0 = lam**2 / (s + lam) ** 2
+    L = g0 * np.polyval(b, s) / np.polyval(a, s)
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ax.semilogx(w, 20 * np.log10(np.abs(L)), label="open loop L = G0 K")
+    ax.semilogx(w, 20 * np.log10(np.abs(L / (1 + L))), label="closed loop T = L/(1+L)")
+    ax.semilogx(w, 20 * np.log10(np.abs(g0)), "k--", lw=0.8, label="G0 (FL alone)")
+    ax.axhline(0, color="r", ls=":", lw=0.8, label="0 dB (crossover)")
+    ax.set(xlabel="w [rad/s]", ylabel="magnitude [dB]",
+           title=f"RRR arm, nominal model: FL (lambda = {lam:g} rad/s) with K of eq. 4.9")
+    ax.grid(True, which="both", lw=0.3)
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def improvement(rows: Sequence[RunMetrics]) -> list[dict[str, float]]:
@@ -156,7 +190,7 @@ def _plot(results: dict[tuple[str, int], Result], samples: Sequence[int], f: flo
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    fig, ax = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
     colours = ("C0", "C1", "C2")
     for i, name in enumerate(("FL+K", "FL")):
         for s in samples:
@@ -164,8 +198,8 @@ def _plot(results: dict[tuple[str, int], Result], samples: Sequence[int], f: flo
             for j, c in zip(JOINTS, colours, strict=True):
                 ax[i].plot(r.time, r[f"controller.tau{j}"], c, lw=0.8, alpha=0.7,
                            label=f"tau{j}" if s == samples[0] else None)
-        ax[i].set(ylabel="[N.m]", title=f"({'ab'[i]}) torques, {name}")
-        ax[i].legend(loc="upper right")
+        ax[i].set(ylabel="joint torque [N.m]", title=f"({'ab'[i]}) torques, {name}")
+        ax[i].legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
     for name, ls in (("FL", ":"), ("FL+K", "-")):
         for s in samples:
             r = results[(name, s)]
@@ -173,8 +207,9 @@ def _plot(results: dict[tuple[str, int], Result], samples: Sequence[int], f: flo
                             for j in JOINTS))
             ax[2].semilogy(r.time, np.maximum(e, 1e-9), ls, color="C3" if name == "FL"
                            else "C0", lw=0.8, label=name if s == samples[0] else None)
-    ax[2].set(xlabel="t [s]", ylabel="|q_ref - q| [rad]", title="(c) tracking error")
-    ax[2].legend(loc="upper right")
+    ax[2].set(xlabel="t [s]", ylabel="tracking error |q_ref - q| [rad]",
+              title="(c) tracking error")
+    ax[2].legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -274,10 +309,11 @@ def run(out: Path, freqs: Sequence[float] = (0.5, 1.0, 2.0), n_samples: int = 10
                 k += 1
                 results[(name, s)] = r
                 rows.append(metrics(r, f, s, name))
-        _plot(results, [0], f, f"RRR arm, nominal model, {f:g} Hz (Fig. 11)",
+        _plot(results, [0], f,
+              f"RRR arm, nominal model (sample 0), {f:g} Hz, FL and FL+K (Fig. 11)",
               out / f"fig11_{f:g}Hz.png")
         _plot(results, list(range(1, len(samples))), f,
-              f"RRR arm, {len(samples) - 1} uncertain samples, {f:g} Hz (Fig. 12)",
+              f"RRR arm, uncertain samples 1-{len(samples) - 1}, {f:g} Hz, FL and FL+K (Fig. 12)",
               out / f"fig12_{f:g}Hz.png")
         for name in CONTROLLERS:
             results[(name, 0)].write_csv(out / f"nominal_{f:g}Hz_{name}.csv")

@@ -321,7 +321,21 @@ def envelope(points: list[Point], exclude_nominal: bool = True) -> dict:
     return env
 
 
-def plot_bode(points: list[Point], config: str, path: Path, model=None) -> None:
+def samples_text(points: list[Point]) -> str:
+    """'samples 1-12' / 'sample 0' / 'samples 0, 1, 4': the samples the points cover."""
+    ids = sorted({p.sample for p in points})
+    if len(ids) == 1:
+        return f"sample {ids[0]}"
+    if len(ids) > 2 and ids == list(range(ids[0], ids[-1] + 1)):
+        return f"samples {ids[0]}-{ids[-1]}"
+    return "samples " + ", ".join(map(str, ids))
+
+
+def plot_bode(points: list[Point], config: str, path: Path, model=None,
+              title: str | None = None) -> None:
+    """The Bode figure of a sweep: each sample, the family's envelope, the design model;
+    ``title`` (default: the configuration's) says which controller; the samples are
+    appended."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -356,7 +370,7 @@ def plot_bode(points: list[Point], config: str, path: Path, model=None) -> None:
         ax[0, col].set_title(f"theta{joint}1 / theta{joint}1_ref")
         ax[1, col].set_xlabel("f [Hz]")
     ax[0, 0].legend(fontsize=8, loc="lower left")
-    fig.suptitle(CONFIGS[config]["title"])
+    fig.suptitle(f"{title or CONFIGS[config]['title']}; {samples_text(points)}")
     fig.tight_layout()
     save_figure(fig, path)
 
@@ -404,25 +418,66 @@ def thd_table(points: list[Point], config: str, joint: int = 1) -> str:
 
 
 def plot_thd_comparison(open_loop: list[Point], closed: list[Point], path: Path) -> None:
-    """Figure 29: mean and standard deviation of the THD over the samples, per frequency."""
+    """Figure 29: mean and standard deviation of the THD over samples 1-12, per frequency,
+    ours (solid) beside the thesis's from Tables 5-6 (dashed)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    for pts, label in ((open_loop, "FL, precomputed model (open loop)"),
-                       (closed, "robust closed loop")):
+    fig, ax = plt.subplots(figsize=(10, 4.8))
+    for pts, cfg, label, color in ((open_loop, "fl_feedforward", "FL, precomputed model "
+                                    "(open loop)", "tab:red"),
+                                   (closed, "closed_loop", "robust loop, eq. 4.22's K",
+                                    "tab:blue")):
         freqs = sorted({p.f for p in pts})
         vals = [[p.thd_db for p in pts if p.f == f and p.joint == 1 and p.sample and
                  not p.error] for f in freqs]
         mean = [np.mean(v) if v else np.nan for v in vals]
         std = [np.std(v) if v else np.nan for v in vals]
-        ax.errorbar(freqs, mean, yerr=std, marker="o", capsize=3, label=label)
+        ax.errorbar(freqs, mean, yerr=std, marker="o", capsize=3, color=color,
+                    label=f"ours: {label}, {samples_text([p for p in pts if p.sample])}")
+        thesis = thesis_thd(cfg)
+        tf = sorted({f for _, f in thesis})
+        tv = [[v for (_, g), v in thesis.items() if g == f] for f in tf]
+        ax.errorbar(tf, [np.mean(v) for v in tv], yerr=[np.std(v) for v in tv], ls="--",
+                    marker="s", mfc="none", capsize=3, color=color, alpha=0.7,
+                    label=f"thesis: {label} (Table {5 if cfg == 'fl_feedforward' else 6})")
     ax.set(xlabel="f [Hz]", ylabel="THD of theta11 [dBc]",
            title="THD over the uncertain samples: mean +/- std (Fig. 29)")
     ax.grid(True, lw=0.3)
-    ax.legend()
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def plot_thd_spectra(records: dict[float, np.ndarray], fs: float, path: Path,
+                     title: str) -> None:
+    """Figures 16, 21, 28: the periodogram of each record (Kaiser window of MATLAB's thd)
+    with the fundamental and harmonics 2-6 marked and the THD in each panel's title."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from orchestration.analysis.signals import periodogram, thd_details
+
+    fig, axes = plt.subplots(len(records), 1, figsize=(9, 2.4 * len(records)), squeeze=False)
+    for ax, (f, x) in zip(axes[:, 0], records.items(), strict=True):
+        freqs, psd = periodogram(x, fs)
+        d = thd_details(x, fs)
+        ax.semilogy(freqs, np.maximum(psd, 1e-30), lw=0.8, label="periodogram")
+        ax.plot([d["f1_Hz"]], [psd[np.argmin(abs(freqs - d["f1_Hz"]))]], "go",
+                label="fundamental")
+        hk = [fh for fh, _ in d["harmonics"]]
+        ax.plot(hk, [psd[np.argmin(abs(freqs - fh))] for fh in hk], "rv",
+                label="harmonics 2-6")
+        ax.set(xlim=(0, 7.5 * f), ylim=(max(psd.max() * 1e-12, 1e-30), psd.max() * 10),
+               ylabel="PSD [rad^2/Hz]", title=f"{f:g} Hz: THD {d['thd_dB']:.2f} dBc")
+        ax.grid(True, lw=0.3)
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
+    axes[-1, 0].set_xlabel("f [Hz]")
+    fig.suptitle(title)
     fig.tight_layout()
     save_figure(fig, path)
 
@@ -480,7 +535,9 @@ def run(out: Path, config: str = "fl_feedforward", freqs=DEFAULT_FREQS,
         w.writerow(["joint", "f", "mag_db_min", "mag_db_max", "phase_deg_min", "phase_deg_max"])
         for (joint, f), e in sorted(env.items()):
             w.writerow([joint, f, *e])
-    plot_bode(points, config, out / "bode.png", model)
+    plot_bode(points, config, out / "bode.png", model,
+              title=None if not controller else f"{cfg['title'].split(',')[0]} with the "
+              f"controller {out.name} loaded into the FMU (not eq. 4.22's K)")
     for joint in (1, 2):
         with atomic_write(out / f"thd_theta{joint}1.md") as fh:
             fh.write(thd_table(points, config, joint))

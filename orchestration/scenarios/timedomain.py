@@ -75,30 +75,106 @@ def thesis_table7() -> dict[float, tuple[float, float, float, float]]:
             for r in rows}
 
 
-def plot_run(result: Result, m: RunMetrics, sample: int, path: Path) -> None:
+def _pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    t = result.time
-    fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    for a, j in zip(ax[:2], ("11", "21"), strict=True):
-        a.plot(t, result[f"controller.theta{j}_ref"], "k--", label=f"theta{j} reference")
-        a.plot(t, result[f"plant.theta{j}"], label=f"theta{j}")
-        a.set_ylabel("[rad]")
-        a.legend(loc="upper right")
-    ax[2].plot(t, result["controller.i1"], label="i1")
-    ax[2].plot(t, result["controller.i2"], label="i2")
+    return plt
+
+
+def _limit_lines(ax) -> None:
+    """The drives' +/-8 A threshold, labelled once."""
     for s in (1, -1):
-        ax[2].axhline(s * CURRENT_LIMIT, color="r", lw=0.8, ls=":")
-    ax[2].set(xlabel="t [s]", ylabel="current [A]")
-    ax[2].legend(loc="upper right")
+        ax.axhline(s * CURRENT_LIMIT, color="r", lw=0.8, ls=":",
+                   label=f"+/-{CURRENT_LIMIT:g} A drive limit" if s > 0 else None)
+
+
+def _joint_panel(ax, t, ref, y, joint: str, title: str) -> None:
+    ax.plot(t, ref, "k--", lw=1, label=f"theta{joint}_ref")
+    ax.plot(t, y, lw=1, label=f"theta{joint}")
+    ax.set(ylabel=f"joint angle theta{joint} [rad]", title=title)
+    ax.grid(True, lw=0.3)
+
+
+def _current_panel(ax, t, i1, i2, title: str) -> None:
+    ax.plot(t, i1, lw=0.8, label="i1 (right motor)")
+    ax.plot(t, i2, lw=0.8, label="i2 (left motor)")
+    _limit_lines(ax)
+    ax.set(xlabel="t [s]", ylabel="motor current [A]", title=title)
+    ax.grid(True, lw=0.3)
+
+
+def _legends_outside(fig, axes) -> None:
+    """One legend per row, to the right of the plots, so that none covers a curve."""
+    for a in axes:
+        a.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
+    fig.tight_layout()
+
+
+def plot_run(result: Result, m: RunMetrics, sample: int, path: Path) -> None:
+    plt = _pyplot()
+    t = result.time
+    fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    for a, j in zip(ax[:2], ("11", "21"), strict=True):
+        _joint_panel(a, t, result[f"controller.theta{j}_ref"], result[f"plant.theta{j}"], j,
+                     f"actuated joint theta{j}")
+    _current_panel(ax[2], t, result["controller.i1"], result["controller.i2"],
+                   "control effort")
     status = "" if m.completed else f" - stopped at t = {m.t_end:.3f} s"
     fig.suptitle(f"sample {sample}, {m.f:g} Hz, {LOOPS[m.outer_loop]}: RMSE "
                  f"{m.rmse_theta11:.4f} / {m.rmse_theta21:.4f} rad{status}")
-    fig.tight_layout()
+    _legends_outside(fig, ax)
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_with_without(without: dict, with_k: dict, f: float, path: Path,
+                      sample: int = 11) -> None:
+    """Figures 30-32: the joints and the control effort without K (unity feedback) and
+    with K, side by side; ``without``, ``with_k``: the runs' columns by name."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(3, 2, figsize=(13, 9), sharex=True, sharey="row")
+    for col, (d, name) in enumerate(((without, LOOPS[1]), (with_k, LOOPS[2]))):
+        t = d["time"]
+        for row, j in enumerate(("11", "21")):
+            _joint_panel(ax[row, col], t, d[f"controller.theta{j}_ref"], d[f"plant.theta{j}"],
+                         j, f"theta{j}, {name}")
+        _current_panel(ax[2, col], t, d["controller.i1"], d["controller.i2"],
+                       f"control effort, {name}")
+        if col:
+            for a in ax[:, col]:
+                a.set_ylabel("")
+    fig.suptitle(f"sample {sample}, {f:g} Hz reference: without and with the robust "
+                 "controller K = 1.7(s+24)/(s+0.025)")
+    _legends_outside(fig, ax[:, 1])
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_reference(run: dict, path: Path) -> None:
+    """Figure 15: the end-effector reference x_ref(t), y_ref(t) of eq. 4.12 as the
+    controller outputs it, and the start point of eq. 4.13; ``run``: columns by name."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    t = run["time"]
+    ax[0].plot(t, run["controller.x_ref"], label="x_ref")
+    ax[0].plot(t, run["controller.y_ref"], label="y_ref")
+    ax[0].set(xlabel="t [s]", ylabel="end-effector reference [m]",
+              title="reference against time")
+    ax[0].legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
+    ax[1].plot(run["controller.x_ref"], run["controller.y_ref"], label="reference path")
+    ax[1].plot(run["plant.x"], run["plant.y"], lw=0.8, label="end effector (sample 11, "
+               "robust K)")
+    ax[1].plot([0.0], [0.108], "ko", label="start (0, 0.108) m, eq. 4.13")
+    ax[1].set(xlabel="x [m]", ylabel="y [m]", title="path in the plane", aspect="equal")
+    ax[1].legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
+    for a in ax:
+        a.grid(True, lw=0.3)
+    fig.suptitle("reference circle of eq. 4.12 (controller FMU output)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
     plt.close(fig)
 
 
