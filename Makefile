@@ -262,6 +262,19 @@ compare: fmus
 reproduce: fmus
 	$(PY) -m orchestration reproduce $(if $(QUICK),--quick) $(if $(JOBS),--jobs $(JOBS)) $(ENGINE_ARGS)
 
+# The README's figures (docs/figures/) from the results of a full `make reproduce` (not
+# QUICK=1: the figures show every sample and frequency).
+DOCS_FIGURES := results/sweep/closed_loop/bode.png:closed_loop_bode.png \
+	results/sweep/thd_comparison.png:thd_comparison.png \
+	results/compare/error_circle_2Hz.png:compare_circle_2Hz.png \
+	results/compare/workspace.png:workspace.png results/compare/animation.gif:animation.gif
+.PHONY: docs-figures
+docs-figures:
+	@if ! [ -f results/report/index.md ] || grep -q "QUICK run" results/report/index.md; then \
+	  echo "docs-figures: run a full 'make reproduce' first (not QUICK=1)"; exit 1; fi
+	@for pair in $(DOCS_FIGURES); do src=$${pair%%:*}; dst=docs/figures/$${pair##*:}; \
+	  cp "$$src" "$$dst" && echo "$$src -> $$dst"; done
+
 # Regenerate tests/reference/ after a deliberate change of the model or the controller.
 update-reference: fmus
 	$(PY) -m orchestration.scenarios.reference update

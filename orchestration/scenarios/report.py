@@ -264,8 +264,10 @@ def _item_table4(ctx: Context) -> None:
     off = _offenders(ours, stated, keys)
     _say(ctx, a, "Table 4 ships as data (orchestration/data/table4.csv) and drives every "
          f"run; its bound samples against section 4.2.2's tolerances ({off})")
-    strata = [len({min(int((samples[i][k] / nominal[k] - 1 + tol[k]) / (2 * tol[k]) * 10), 9)
-                   for i in range(1, 11)}) for k in keys]
+    # the tenth of [-tol, +tol] each of samples 1-10 falls in (outside: not counted)
+    tenth = [[math.floor((samples[i][k] / nominal[k] - 1 + tol[k]) / (2 * tol[k]) * 10)
+              for i in range(1, 11)] for k in keys]
+    strata = [len({min(j, 9) for j in js if 0 <= j <= 10}) for js in tenth]
     a = assess(strata, 10, 0, "abs", what="distinct tenths of [-tol, +tol] that samples "
                "1-10 occupy, per parameter (a Latin hypercube: all 10)")
     _say(ctx, a, "Table 4: samples 1-10 as a Latin hypercube over the stated tolerances")
@@ -549,19 +551,17 @@ def _item_figure27(ctx: Context) -> None:
         rep.figure(Path(v["bode"]), f"Figure 27 with our shipped K ({name}) loaded into the "
                    "controller FMU, over the samples")
         resp = Path(v["bode"]).with_name("responses.csv")
+        prm = dsum["fmu_controller"]["parameters"]
         if resp.exists():
-            Gc = _centric_plant(dsum)
-            K = robust.ct.tf(*[np.trim_zeros(np.array(dsum["fmu_controller"]["parameters"][k]),
-                                             "f") for k in ("K.b", "K.a")]) \
-                if "K.b" in dsum["fmu_controller"].get("parameters", {}) else None
-            if K is not None:
-                out, _ = _outside_envelope(sweep.read_points(resp),
-                                           robust.loop_functions(Gc, K)[1])
-                a = assess(out, 0.0, ENVELOPE_TOL_DB, "abs", what="our T (our G, our K) "
-                           "outside the family's envelope [dB]")
-                _say(ctx, a, f"Figure 27 with our K: {v['runs']} co-simulated runs, "
-                     f"{v['failed']} failed", "dB", subset=True)
-                return
+            b, a = ([prm[f"K.{c}[{i}]"] for i in range(9)] for c in "ba")
+            K = robust.ct.tf(np.trim_zeros(np.array(b), "f"), np.trim_zeros(np.array(a), "f"))
+            out, _ = _outside_envelope(sweep.read_points(resp),
+                                       robust.loop_functions(_centric_plant(dsum), K)[1])
+            a = assess(out, 0.0, ENVELOPE_TOL_DB, "abs", what="our T (our G, our K) "
+                       "outside the family's envelope [dB]")
+            _say(ctx, a, f"Figure 27 with our K: {v['runs']} co-simulated runs, "
+                 f"{v['failed']} failed", "dB", subset=True)
+            return
         rep.p(f"{v['runs']} co-simulated runs with our K, {v['failed']} failed; the family "
               f"stays within {v['closed_loop_deviation_max']:.2f} (relative) of our T.")
 
