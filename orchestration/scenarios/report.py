@@ -1,10 +1,13 @@
 """``make reproduce``: the whole study, and a report that puts it beside the thesis.
 
 Stages (a progress line each): the four sweeps, the robust design with its verification,
-the time-domain scenario, then ``results/report/index.md`` and ``index.html`` with every
-table and figure of the thesis's chapter 4 beside ours, each comparison closed by one line
-that says whether it reproduces and, where not, which definition differs (SPEC section 2).
-``quick=True`` runs a coarser grid on fewer samples for a first look.
+the time-domain scenario, the RRR arm, the 8 A runs, the comparison of controllers, then
+``results/report/index.md`` and ``index.html``.  The report is a table of items
+(:data:`ITEMS`), one function per table, figure or statement of the thesis's chapter 4;
+each puts the thesis beside ours and closes with verdict lines computed by
+:func:`orchestration.analysis.verdicts.assess` from the numbers, each naming its criterion
+and tolerance.  ``quick=True`` runs a coarser grid on fewer samples for a first look; the
+verdicts that depend on that subset are then marked provisional.
 """
 
 from __future__ import annotations
@@ -200,14 +203,17 @@ def _fmu_defaults(fmu: Path, names) -> dict[str, float]:
 def _parameter_table(ctx: Context, fmus: dict[str, Path], thesis: dict, what: str) -> None:
     cols = {label: _fmu_defaults(f, thesis) for label, f in fmus.items()}
     ctx.rep.table(["parameter"] + [f"{k} default" for k in cols] + ["thesis"],
-                  [[n] + [f"{c[n]:.6g}" for c in cols.values()] + [f"{v:g}"]
-                   for n, v in thesis.items()])
-    ours = [c[n] for c in cols.values() for n in thesis]
-    ref = [v for _ in cols for v in thesis.values()]
-    scale = [abs(r) if r else 1.0 for r in ref]  # relative, or absolute for zero entries
-    a = assess(np.array(ours) / scale, np.array(ref) / scale, TABLE_TOL, "abs",
-               what="|ours - thesis| / |thesis| per entry")
-    _say(ctx, a, f"{what}: the FMUs' parameter defaults against the thesis")
+                  [[n] + [f"{c[n]:.6g}" if math.isfinite(c[n]) else "not a parameter"
+                          for c in cols.values()] + [f"{v:g}"] for n, v in thesis.items()])
+    pairs = [(c[n], v) for c in cols.values() for n, v in thesis.items()
+             if math.isfinite(c[n])]
+    absent = sorted({n for c in cols.values() for n in thesis if not math.isfinite(c[n])})
+    scale = np.array([abs(r) if r else 1.0 for _, r in pairs])  # zero entries: absolute
+    a = assess(np.array([o for o, _ in pairs]) / scale, np.array([r for _, r in pairs]) / scale,
+               TABLE_TOL, "abs", what="|ours - thesis| / |thesis| per entry")
+    note = (f"; not parameters of the FMU: {', '.join(absent)} (no effect on the joint "
+            "dynamics, SPEC section 6)" if absent else "")
+    _say(ctx, a, f"{what}: the FMUs' parameter defaults against the thesis{note}")
 
 
 def _item_tables_1_3(ctx: Context) -> None:

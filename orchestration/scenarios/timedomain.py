@@ -26,8 +26,11 @@ from orchestration.cosim.provenance import write_summary
 
 LOOPS = {0: "FL only (uR = qref)", 1: "unity feedback (uR = e)", 2: "robust K (uR = K e)",
          3: "robust K, feedforward (uR = qref + K e)", 4: "FL, feedforward (uR = qref)"}
-#: The outer loops the thesis's Table 7 has: 0 and 1 are readings of "without", 2 is "with".
-THESIS_LOOPS = (0, 1, 2)
+#: The outer loops whose rows carry the thesis's Table 7 numbers: "without robust
+#: controller" beside unity feedback (1), "with" beside robust K (2).  Mode 0 (FL only) is
+#: the other reading of "without" (SPEC section 2 item 9); the report compares it in its
+#: verdicts, but its rows carry no thesis numbers.
+THESIS_LOOPS = (1, 2)
 CURRENT_LIMIT = 8.0  # A, the drives' saturation threshold of the thesis (section 4.4)
 
 
