@@ -113,7 +113,7 @@ def assess(ours, ref, tol: float = 0.0, kind: str = "abs", need: float = 1.0,
         rule = (f"ours {'<=' if kind == 'below' else '>='} {_fmt(bound)}"
                 + (f" (margin {tol:g})" if tol else ""))
     share = "every point" if need >= 1.0 else f"at least {100 * need:.0f} % of the points"
-    criterion = f"{what + ': ' if what else ''}{rule} at {share}"
+    criterion = f"{what + ', required ' if what else ''}{rule} at {share}"
     ok = total > 0 and met >= math.ceil(need * total - 1e-9)
     return Assessment(Label.REPRODUCES if ok else Label.DIFFERS, criterion, met, total, worst)
 

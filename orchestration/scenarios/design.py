@@ -75,13 +75,16 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     w = np.logspace(-2, 4, 600)
     # Fig. 22: the family and the centric plant.
     fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
-    for r in resp:
-        ax[0].semilogx(freqs, 20 * np.log10(np.abs(r)), color="tab:red", lw=0.5)
+    for k, r in enumerate(resp):
+        ax[0].semilogx(freqs, 20 * np.log10(np.abs(r)), color="tab:red", lw=0.5,
+                       label="family: one curve per sample and joint" if k == 0 else None)
         ax[1].semilogx(freqs, np.degrees(np.unwrap(np.angle(r))), color="tab:red", lw=0.5)
     _bode(ax[0], ax[1], G, w, color="b", label=f"centric G = {G}")
     _bode(ax[0], ax[1], robust.THESIS_G, w, color="k", ls="--", label="thesis eq. 4.15")
-    ax[0].set(ylabel="magnitude [dB]", title="FL with the precomputed model, no outer "
-              "loop: the family (samples 1-12, both joints) and G(s)")
+    ax[0].set(ylabel="magnitude [dB]")
+    ax[0].set_title("FL with the precomputed model, no outer loop: the family (the sweep's "
+                    "uncertain samples,\nboth joints), our centric G(s) and eq. 4.15's",
+                    fontsize=10)
     ax[1].set(xlabel="f [Hz]", ylabel="phase [deg]")
     ax[0].legend(fontsize=8, loc="lower left")
     ax[0].set_xlim(0.1, 30)
@@ -108,8 +111,8 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     ax.loglog(w / (2 * np.pi), np.abs(robust.THESIS_W_DELTA(1j * w)), "k--",
               label="thesis eq. 4.16")
     ax.set(xlabel="f [Hz]", ylabel="relative magnitude [-]",
-           title="worst-case multiplicative uncertainty of the family (samples 1-12) about "
-           "our G")
+           title="worst-case multiplicative uncertainty of the family (the sweep's uncertain "
+           "samples) about our G")
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     fig.savefig(out / "fig23_uncertainty.png", dpi=110)
