@@ -231,7 +231,7 @@ def _item_tables_1_3(ctx: Context) -> None:
     rep.table(["i", "a_i", "alpha_i", "d_i", "theta_i"],
               [["1", "0", "pi/2", "l1", "q1"], ["2", "l2", "0", "0", "q2"],
                ["3", "l3", "0", "0", "q3"]])
-    mech = rrr_model.Mechanism()
+    mech = rrr_model.RRRArm()
     p = rrr_model.nominal_params_from_c()
     qs = np.random.default_rng(1).uniform(-math.pi, math.pi, (50, 3))
     ours = np.array([mech.tip(q) for q in qs])
