@@ -854,7 +854,8 @@ def _item_thd_examples(ctx: Context) -> None:
         sweep.plot_thd_spectra(records, 1 / EXAMPLE_STEP, png,
                                f"{sweep.CONFIGS[cfg]['title']}: theta11 of sample "
                                f"{EXAMPLE_SAMPLE}")
-        rep.image(f"figures/fig{fig}.png", f"Figure {fig}{' (and 16)' if fig == 21 else ''}: "
+        also = " (and Figure 16)" if fig == 21 else ""
+        rep.image(f"figures/fig{fig}.png", f"Figure {fig}{also}: "
                   f"periodogram of theta11 (Kaiser window, beta 38), sample {EXAMPLE_SAMPLE}, "
                   f"{', '.join(f'{f:g}' for f in freqs)} Hz, fundamental and harmonics 2-6 "
                   "marked")
