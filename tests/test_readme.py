@@ -8,6 +8,7 @@ import sys
 
 import pytest
 from fmpy import read_model_description
+from test_ssp import needs_libcosim
 
 from orchestration.cosim.paths import ROOT
 
@@ -37,16 +38,54 @@ def test_variable_tables_match_the_model_descriptions(heading, fmu, request):
     assert _table(section) == expected
 
 
-def _run_example(index: int) -> list[str]:
+def _example_output(index: int) -> str:
+    """What the README's index-th Python example prints (stdout)."""
     code = re.findall(r"```python\n(.*?)```", _readme(), re.S)[index]
     return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300, check=True).stdout.split()
+                          text=True, timeout=300, check=True).stdout
+
+
+def _run_example(index: int) -> list[str]:
+    return _example_output(index).split()
+
+
+TYPE2_WARNING = "[WARNING] passing close to a Type-2 singularity at t = "
 
 
 def test_fmpy_example_runs(plant_fmu):
-    out = _run_example(0)
-    y_end, phi_max = float(out[-2]), float(out[-1])
+    """The free swing: the five Type-2 warnings the README explains, at the times it names,
+    then y at 1 s and the largest loop-closure residual."""
+    out = _example_output(0)
+    times = [float(line[len(TYPE2_WARNING):].split()[0]) for line in out.splitlines()
+             if line.startswith(TYPE2_WARNING)]
+    assert [round(t, 3) for t in times] == [0.09, 0.414, 0.605, 0.714, 0.813]
+    y_end, phi_max = (float(v) for v in out.split()[-2:])
     assert -0.3 < y_end < 0.3 and phi_max < 1e-10
+
+
+FMIL_ORDER = "XML element 'ModelExchange' cannot be placed after element 'CoSimulation'"
+
+
+def _libcosim_example(index: int, rmse: float) -> None:
+    """A libcosim example prints its RMSE (to the printed 4 decimals) after at most the two
+    FMI Library lines the README explains (the plant's description read twice), and none of
+    libcosim's debug, info or trace logging (its default prints about 90 lines)."""
+    *log, last = _example_output(index).splitlines()
+    assert len(log) <= 2 and all(FMIL_ORDER in line for line in log), log
+    assert abs(float(last.split()[-2]) - rmse) <= 0.5e-4, last
+
+
+@needs_libcosim
+def test_libcosim_example_is_quiet_and_tracks(plant_fmu, controller_fmu):
+    _libcosim_example(3, 0.0485)  # the closed loop at 1 Hz, one step of delay (README)
+
+
+@needs_libcosim
+def test_libcosim_ssp_example_is_quiet_and_tracks(plant_fmu, controller_fmu):
+    from orchestration.cosim.paths import FMU_DIR
+
+    assert (FMU_DIR / "FiveBarClosedLoop.ssp").exists()
+    _libcosim_example(4, 0.0929)  # the SSP's 2 Hz robust loop in libcosim (README)
 
 
 def test_closed_loop_example_tracks(plant_fmu, controller_fmu):
