@@ -30,7 +30,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from orchestration.cosim.output import write_json, write_text
+from orchestration.cosim.output import save_figure, write_json, write_text
 from orchestration.cosim.paths import RESULTS_DIR
 from orchestration.cosim.provenance import write_summary
 from orchestration.design import certificate, fixed_structure, robust, uncertainty
@@ -95,8 +95,7 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     ph = np.degrees(np.unwrap(np.angle(np.asarray(resp)), axis=-1))
     ax[1].set_ylim(np.nanmin(ph) - 15, np.nanmax(ph) + 15)
     fig.tight_layout()
-    fig.savefig(out / "fig22_family.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "fig22_family.png", dpi=110)
     # Fig. 23: lm and its bound.
     fig, ax = plt.subplots(figsize=(8, 4.5))
     fh, held = ident["freqs"], ident["held"]
@@ -117,8 +116,7 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
            "samples) about our G")
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
-    fig.savefig(out / "fig23_uncertainty.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "fig23_uncertainty.png", dpi=110)
     # Fig. 24: the weights.
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for sys, label in ((wP, "wP"), (wu, "wu"), (wdelta.to_tf(), "w_delta")):
@@ -127,8 +125,7 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
            title="our weights of the S/KS/T problem (wP of eq. 4.17, our w_delta)")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(out / "fig24_weights.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "fig24_weights.png", dpi=110)
     # Fig. 25: the controllers.
     fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for name, K in controllers.items():
@@ -138,8 +135,7 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     ax[1].set(xlabel="f [Hz]", ylabel="phase [deg]")
     ax[0].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / "fig25_controllers.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "fig25_controllers.png", dpi=110)
     # Fig. 26: S and T of the FMU's controller, with the weights' bounds.
     fig, ax = plt.subplots(figsize=(10.5, 4.5))
     _bode(ax, None, S, w, color="tab:blue", label=f"S, our G and {fmu_name}")
@@ -155,8 +151,7 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
            title=f"S and T: our G with our {fmu_name} (solid), the thesis's (dashed)")
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / "fig26_loop.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "fig26_loop.png", dpi=110)
 
 
 def _norm_row(name: str, r: dict) -> str:

@@ -29,6 +29,7 @@ from orchestration.analysis.samples import table4
 from orchestration.analysis.signals import thd
 from orchestration.analysis.verdicts import Assessment, Label, assess, combine
 from orchestration.cosim.master import Master
+from orchestration.cosim.output import write_text
 from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU, RESULTS_DIR
 from orchestration.cosim.provenance import provenance
 from orchestration.design import robust
@@ -126,8 +127,8 @@ class Report:
                 + "\n".join(body) + "</body></html>\n")
 
     def write(self) -> None:
-        (self.out / "index.md").write_text(self.markdown())
-        (self.out / "index.html").write_text(self.html())
+        write_text(self.out / "index.md", self.markdown())
+        write_text(self.out / "index.html", self.html())
 
 
 def _points(config_dir: Path) -> list[sweep.Point]:
