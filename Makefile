@@ -74,10 +74,10 @@ HEADERS := $(BUILD)/fmi-headers/.stamp $(COMMON_HDR)
 #    sanitizer build (make sanitize), md_gen, the libraries and the native hosts.
 ZIG_CC := $(PY) -m ziglang cc
 # Zig keeps the C libraries it builds per target (glibc stubs, MinGW's CRT, ...) in its global
-# cache, ~/.cache/zig; without a HOME, in the tree
-ifeq ($(HOME),)
-export ZIG_GLOBAL_CACHE_DIR ?= $(CURDIR)/build/zig-global-cache
-endif
+# cache.  Their cache keys name the Zig installation's path, so checkouts sharing ~/.cache/zig
+# (each with its own .venv) throw away each other's entries and rebuild them under one lock
+# (builds stalled for an hour with six checkouts); each venv gets its own cache instead.
+export ZIG_GLOBAL_CACHE_DIR ?= $(CURDIR)/$(VENV)/zig-global-cache
 ZIG_TARGET_linux64 := -target x86_64-linux-gnu.2.17 -mcpu=baseline -fPIC
 ZIG_TARGET_win64 := -target x86_64-windows-gnu -mcpu=baseline
 # (macOS: the oldest versions to load on, 10.15 on Intel, 11.0 the first on Apple silicon;
