@@ -279,6 +279,9 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
         printf(" generationDateAndTime=\"%s\"", when);
     printf("\n");
     printf("  variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">\n\n");
+    /* The schema's sequence: <ModelExchange> before <CoSimulation> (FMI Library, under
+     * libcosim, skipped a <ModelExchange> written after it). */
+    write_model_exchange(m, nsources, sources);
     printf("  <CoSimulation modelIdentifier=\"%s\" needsExecutionTool=\"false\"\n",
            m->identifier);
     printf("    canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\"\n");
@@ -296,7 +299,6 @@ static int write_model_description(const fmu_model *m, int nsources, char **sour
         }
         printf("    </SourceFiles>\n  </CoSimulation>\n");
     }
-    write_model_exchange(m, nsources, sources);
     printf("\n");
 
     /* Units: each one used, once, in the order of first use. */

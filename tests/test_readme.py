@@ -63,15 +63,13 @@ def test_fmpy_example_runs(plant_fmu):
     assert -0.3 < y_end < 0.3 and phi_max < 1e-10
 
 
-FMIL_ORDER = "XML element 'ModelExchange' cannot be placed after element 'CoSimulation'"
-
-
 def _libcosim_example(index: int, rmse: float) -> None:
-    """A libcosim example prints its RMSE (to the printed 4 decimals) after at most the two
-    FMI Library lines the README explains (the plant's description read twice), and none of
-    libcosim's debug, info or trace logging (its default prints about 90 lines)."""
+    """A libcosim example prints only its RMSE (to the printed 4 decimals): none of libcosim's
+    debug, info or trace logging (its default prints about 90 lines) and no FMI Library
+    complaint about the plant's description (it skipped a <ModelExchange> written after
+    <CoSimulation>, md_gen writes the schema's order now)."""
     *log, last = _example_output(index).splitlines()
-    assert len(log) <= 2 and all(FMIL_ORDER in line for line in log), log
+    assert log == [], log
     assert abs(float(last.split()[-2]) - rmse) <= 0.5e-4, last
 
 
