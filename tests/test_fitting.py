@@ -1,4 +1,5 @@
-"""Tests of orchestration.design.fitting: centric plant, eq. 3.15 uncertainty, eq. 3.16 weight."""
+"""Tests of orchestration.design.fitting (centric plant, eq. 3.15 uncertainty) and
+orchestration.design.weight_fit (eq. 3.16 weight)."""
 
 from __future__ import annotations
 
@@ -12,10 +13,10 @@ from orchestration.design.fitting import (
     ZPK,
     family_centre,
     fit_centric_plant,
-    fit_uncertainty_weight,
     min_achievable_uncertainty,
     worst_case_uncertainty,
 )
+from orchestration.design.weight_fit import fit_uncertainty_weight
 
 FREQS = np.array([0.2, 0.5] + [float(f) for f in range(1, 17)])
 W = 2.0 * np.pi * FREQS

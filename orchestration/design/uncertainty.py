@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from orchestration.design.fitting import ZPK, fit_uncertainty_weight
+from orchestration.design.fitting import ZPK
+from orchestration.design.weight_fit import fit_uncertainty_weight
 
 
 def dense_freqs(f_min: float = 0.2, f_max: float = 30.3, n: int = 60,

@@ -4,7 +4,8 @@ controller loaded into the controller FMU.
 1. The family: the complex responses of the feedback-linearized joints (model matrices
    precomputed, ``sweep --config fl_feedforward``) of samples 1-12, both joints.
 2. The centric nominal plant G(s) (eq. 4.15), the worst-case multiplicative uncertainty
-   lm(w) (eq. 3.15) and its rational bound w_delta(s) (eq. 3.16): ``orchestration.design.fitting``.
+   lm(w) (eq. 3.15) and its rational bound w_delta(s) (eq. 3.16): ``orchestration.design.fitting``
+   and ``orchestration.design.weight_fit``.
    The default criterion of the centric fit is ``relative-minimax``: the smallest worst
    factor by which lm exceeds, at any swept frequency, the least uncertainty any model could
    have there; it puts G at the centre of the family frequency by frequency, as the

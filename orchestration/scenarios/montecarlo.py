@@ -36,11 +36,8 @@ from orchestration.analysis.samples import NOMINAL, PARAMETERS, latin_hypercube,
 from orchestration.cosim.engine import n_cores
 from orchestration.cosim.provenance import write_summary
 from orchestration.cosim.store import RunStore, atomic_write
-from orchestration.design.fitting import (
-    fit_centric_plant,
-    fit_uncertainty_weight,
-    worst_case_uncertainty,
-)
+from orchestration.design.fitting import fit_centric_plant, worst_case_uncertainty
+from orchestration.design.weight_fit import fit_uncertainty_weight
 from orchestration.scenarios import sweep
 
 METHODS = ("lhs", "sobol")
