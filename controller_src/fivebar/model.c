@@ -573,9 +573,10 @@ static void point_prefix(const controller *c, double t, char *out, size_t size)
 }
 
 /* Checks the reference at t and fills the table node j with Ha, ha there.  Pass 0:
- * reachable and not singular (IK, Type-2 inverse dynamics); pass 1: the margins and the
- * current.  The whole path is run through pass 0 first, so a path leaving the workspace is
- * named as such rather than by the Type-1 margin it crosses on the way out. */
+ * reachable and not singular (IK, Type-2 inverse dynamics), Ha, ha stored; pass 1: the
+ * margins and the current, from the stored Ha, ha.  The whole path is run through pass 0
+ * first, so a path leaving the workspace is named as such rather than by the Type-1 margin
+ * it crosses on the way out. */
 static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t, int pass)
 {
     char where[200];
@@ -590,19 +591,25 @@ static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t,
                                      : "at a singularity of the nominal model");
         return fmi2Error;
     }
+    double Ha[4], ha[2];
+    if (pass == 0) {
+        /* The node's Ha, ha go into the table now; pass 1 reads them back. */
+        st = fb_inverse_dynamics(&c->p, ref.q, ref.dq, Ha, ha);
+        if (st != FB_OK) {
+            point_prefix(c, t, where, sizeof where);
+            fmu_log(inst, fmi2Error, "logStatusError", "%s (x, y) = (%g, %g) m is at a "
+                    "singularity of the nominal model (Type-2: %s)", where, ref.x, ref.y,
+                    fb_status_string(st));
+            return fmi2Error;
+        }
+        memcpy(c->table[j], Ha, sizeof Ha);
+        memcpy(c->table[j] + 4, ha, sizeof ha);
+        return fmi2OK;
+    }
+    memcpy(Ha, c->table[j], sizeof Ha);
+    memcpy(ha, c->table[j] + 4, sizeof ha);
     const double t1 = fmin(fabs(sin(ref.q[3])), fabs(sin(ref.q[5])));
     const double t2 = fb_type2_measure(&c->p, ref.q);
-    double Ha[4], ha[2];
-    st = fb_inverse_dynamics(&c->p, ref.q, ref.dq, Ha, ha);
-    if (pass == 0 && st != FB_OK) {
-        point_prefix(c, t, where, sizeof where);
-        fmu_log(inst, fmi2Error, "logStatusError", "%s (x, y) = (%g, %g) m is at a "
-                "singularity of the nominal model (Type-2: %s)", where, ref.x, ref.y,
-                fb_status_string(st));
-        return fmi2Error;
-    }
-    if (pass == 0)
-        return fmi2OK;
     const char *why = NULL, *margin_name = NULL;
     double measure = 0.0, margin = 0.0;
     if (t1 < c->type1_margin) {
@@ -610,7 +617,7 @@ static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t,
         margin_name = "type1_margin";
         measure = t1;
         margin = c->type1_margin;
-    } else if (st != FB_OK || t2 < c->type2_margin) {
+    } else if (t2 < c->type2_margin) {
         why = "Type-2 singularity (distal links collinear): Type-2 measure";
         margin_name = "type2_margin";
         measure = t2;
@@ -639,8 +646,6 @@ static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t,
             }
         }
     }
-    memcpy(c->table[j], Ha, sizeof Ha);
-    memcpy(c->table[j] + 4, ha, sizeof ha);
     return fmi2OK;
 }
 
