@@ -97,6 +97,33 @@ def test_same_variables_as_fmi2(model):
         assert int(arrays["K.a"].dimensions[0].start) == 9
 
 
+@pytest.mark.parametrize("model", MODELS.values())
+def test_scalar_variables_read_both_versions_by_the_fmi2_names(model):
+    """``scalar_variables`` (what the scenarios read defaults and ranges through) gives the
+    FMI 3.0 FMU's arrays as the FMI 2.0 scalars: same names, causalities, starts and ranges
+    (a scenario reading ``float(v.start)`` of an array failed on ``make reproduce FMI=3``)."""
+    from orchestration.cosim.master import scalar_variables
+
+    v2, v3 = scalar_variables(fmu2(model)), scalar_variables(fmu3(model))
+    assert set(v3) == set(v2) | {"time"}
+    for name, v in v2.items():
+        w = v3[name]
+        assert w.causality == v.causality, name
+        for attr in ("start", "min", "max"):
+            a, b = getattr(v, attr), getattr(w, attr)
+            assert (a is None) == (b is None) and (a is None or float(a) == float(b)), \
+                (name, attr)
+
+
+def test_rrr_linear_prediction_same_on_fmi3():
+    """The RRR scenario's K(s) and lambda read from either controller FMU are the same."""
+    from orchestration.scenarios import rrr
+
+    b2, a2, lam2 = rrr._fmu_loop(fmu2("RRRSerialController"))
+    b3, a3, lam3 = rrr._fmu_loop(fmu3("RRRSerialController"))
+    assert lam3 == lam2 and (b3 == b2).all() and (a3 == a2).all()
+
+
 # ------------------------------------------------------------------ each FMU alone
 
 

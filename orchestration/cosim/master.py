@@ -233,6 +233,27 @@ def _array_elements(md) -> dict[str, tuple[str, int]]:
     return out
 
 
+@cache
+def scalar_variables(path: Path | str) -> dict[str, object]:
+    """name -> model variable of an FMU's description, with FMI 3.0 arrays given as their
+    FMI 2.0 scalars (``K.b`` of 9 values as ``K.b[0]`` ... ``K.b[8]``, each with its own
+    start value), so that a caller reads either version by the same names."""
+    import copy
+
+    out = {}
+    for v in read_model_description(str(path)).modelVariables:
+        if not v.dimensions:
+            out[v.name] = v
+            continue
+        starts = str(v.start).split() if v.start is not None else None
+        for i in range(int(v.dimensions[0].start)):
+            e = copy.copy(v)
+            e.name, e.dimensions = f"{v.name}[{i}]", []
+            e.start = starts[i] if starts else None
+            out[e.name] = e
+    return out
+
+
 def fmu_checksum(path: Path) -> str:
     """SHA-256 of an FMU file (as loaded by this process)."""
     return _unpacked(str(require(path)))[2]

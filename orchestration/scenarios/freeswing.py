@@ -14,7 +14,7 @@ import fmpy
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from orchestration.cosim.master import Result, SimulationError
+from orchestration.cosim.master import LoadedFMU, Result, SimulationError
 from orchestration.cosim.output import staged, write_json
 from orchestration.cosim.paths import PLANT_FMU, require
 
@@ -25,23 +25,25 @@ RECORDED = ["theta11", "theta12", "theta21", "theta22", "x", "y", "vx", "vy", "p
 def simulate(stop_time: float = 1.0, step: float = 1e-3, start_values: dict | None = None,
              fmu: Path = PLANT_FMU) -> np.ndarray:
     """Run the plant with zero currents and return fmpy's structured result array;
-    :class:`SimulationError` (with the FMU's log) if the FMU refuses a call."""
+    :class:`SimulationError` (with the FMU's log) if the FMU refuses a call.
+
+    fmpy runs an instance made by :class:`LoadedFMU`, whose logger keeps the FMU's messages:
+    fmpy's own ``logger=`` argument installs the callback in its logging proxy's one
+    process-wide slot, which outlives the call (a later fmpy run whose FMU logs then called
+    the freed callback and crashed the process)."""
     values = {"vx_start": 0.0, "vy_start": 0.0}
     values.update(start_values or {})
-    messages: list[str] = []
-
-    def logger(env, instance, status, category, message) -> None:
-        messages.append(message.decode(errors="replace") if isinstance(message, bytes)
-                        else str(message))
-
+    plant = LoadedFMU(require(Path(fmu)), Path(fmu).stem)
     try:
-        return fmpy.simulate_fmu(str(require(fmu)), stop_time=stop_time, step_size=step,
+        return fmpy.simulate_fmu(str(plant.path), stop_time=stop_time, step_size=step,
                                  output_interval=step, start_values=values, output=RECORDED,
-                                 logger=logger)
+                                 fmu_instance=plant.slave)
     except FMICallException as e:  # the FMU refused: its own message says why
         t = 0.0 if "DoStep" not in str(e) else math.nan  # fmpy does not say when
-        raise SimulationError(Path(fmu).stem, t, "fmi2Error", str(e), messages,
+        raise SimulationError(plant.name, t, "fmi2Error", str(e), list(plant.messages),
                               Result(np.zeros(0), {})) from None
+    finally:
+        plant.close()
 
 
 def summarize(result: np.ndarray) -> dict:

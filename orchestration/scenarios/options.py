@@ -23,10 +23,10 @@ import json
 import math
 import os
 from collections.abc import Callable, Iterable
-from functools import cache
 from pathlib import Path
 
 from orchestration.analysis import samples as sample_sets
+from orchestration.cosim.master import scalar_variables
 from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU
 from orchestration.scenarios.timedomain import LOOPS
 
@@ -238,18 +238,12 @@ def _existing_file(option: str, path: Path) -> Path:
     return path
 
 
-@cache
-def _variables(fmu: Path) -> dict:
-    """name -> fmpy ScalarVariable of an FMU's model description."""
-    import fmpy
-
-    return {v.name: v for v in fmpy.read_model_description(str(fmu)).modelVariables}
 
 
 def _fmu_variables(option: str, fmu: Path) -> dict:
     if not Path(fmu).exists():
         raise OptionError(option, f"cannot check the names: {fmu} not found (run `make fmus`)")
-    return _variables(Path(fmu))
+    return scalar_variables(Path(fmu))
 
 
 def _check_controller(args) -> None:

@@ -28,7 +28,7 @@ import numpy as np
 from orchestration.analysis.samples import table4
 from orchestration.analysis.signals import thd
 from orchestration.analysis.verdicts import Assessment, Label, assess, combine
-from orchestration.cosim.master import Master
+from orchestration.cosim.master import Master, scalar_variables
 from orchestration.cosim.output import write_text
 from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU, RESULTS_DIR
 from orchestration.cosim.provenance import provenance
@@ -193,10 +193,7 @@ TABLE_TOL = 5e-5
 
 
 def _fmu_defaults(fmu: Path, names) -> dict[str, float]:
-    from fmpy import read_model_description
-
-    md = read_model_description(str(fmu))
-    start = {v.name: float(v.start) for v in md.modelVariables
+    start = {n: float(v.start) for n, v in scalar_variables(fmu).items()
              if v.causality == "parameter" and v.start is not None}
     return {n: start.get(n, math.nan) for n in names}
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestration.analysis.samples import latin_hypercube
-from orchestration.cosim.master import Master, Result, SimulationError
+from orchestration.cosim.master import Master, Result, SimulationError, scalar_variables
 from orchestration.cosim.output import atomic_write, staged, write_text
 from orchestration.cosim.paths import RRR_CONTROLLER_FMU, RRR_PLANT_FMU
 from orchestration.cosim.provenance import write_summary
@@ -131,10 +131,8 @@ def predicted_factor(f: float, fmu: Path = RRR_CONTROLLER_FMU) -> float:
 def _fmu_loop(fmu: Path = RRR_CONTROLLER_FMU) -> tuple[np.ndarray, np.ndarray, float]:
     """K's numerator and denominator (descending powers of s) and lambda: the controller
     FMU's defaults (eq. 4.9, lambda = 100 rad/s)."""
-    from fmpy import read_model_description
-
-    start = {v.name: float(v.start) for v in read_model_description(str(fmu)).modelVariables
-             if v.start is not None and (v.name.startswith("K.") or v.name == "lambda")}
+    start = {n: float(v.start) for n, v in scalar_variables(fmu).items()
+             if v.start is not None and (n.startswith("K.") or n == "lambda")}
     b = np.array([start[f"K.b[{i}]"] for i in range(9)])
     a = np.array([start[f"K.a[{i}]"] for i in range(9)])
     return b, a, start["lambda"]
