@@ -124,6 +124,25 @@ def test_rrr_linear_prediction_same_on_fmi3():
     assert lam3 == lam2 and (b3 == b2).all() and (a3 == a2).all()
 
 
+def test_trajectory_start_and_path_same_on_fmi3():
+    """The trajectory helpers of make compare (start state read in Initialization Mode, the
+    path sampled by stepping the controller alone) give the same bits on FMI 3.0 (they
+    called the FMI 2.0-only getReal and refused every trajectory on FMI=3)."""
+    from orchestration.analysis.trajectories import TRAJECTORIES, sample_path, start_state
+
+    t = np.linspace(0.0, 0.5, 11)
+    got = []
+    for fmu in (fmu2, fmu3):
+        m = Master(fmu("FiveBarPlant"), fmu("FiveBarController"))
+        try:
+            ctrl = TRAJECTORIES["lissajous"]
+            got.append((start_state(m, ctrl), sample_path(ctrl, t, m)))
+        finally:
+            m.close()
+    assert got[1][0] == got[0][0] and np.array_equal(got[1][1], got[0][1])
+    assert np.all(np.isfinite(got[1][1]))
+
+
 # ------------------------------------------------------------------ each FMU alone
 
 

@@ -77,7 +77,7 @@ def start_state(master, controller: Mapping) -> dict:
     c.start(dict(controller))
     names = ("x_ref", "y_ref", "vx_ref", "vy_ref")
     try:
-        values = c.slave.getReal(list(c.vrs(names)))
+        values = c.get_reals(names)
     except Exception as e:  # noqa: BLE001 (the FMU's log says why)
         raise ValueError(f"controller refused the trajectory: {'; '.join(c.messages)}") \
             from e
@@ -89,11 +89,10 @@ def sample_path(controller: Mapping, t: np.ndarray, master) -> np.ndarray:
     c = master.controller
     c.start(dict(controller))
     c.slave.exitInitializationMode()
-    vr = list(c.vrs(("x_ref", "y_ref")))
     out, now = np.empty((len(t), 2)), 0.0
     for k, tk in enumerate(t):
         if tk > now:
             c.slave.doStep(now, tk - now)
             now = tk
-        out[k] = c.slave.getReal(vr)
+        out[k] = c.get_reals(("x_ref", "y_ref"))
     return out

@@ -148,6 +148,7 @@ def simulate(sample: int, plant_params: dict, f: tuple[float, float], amplitude:
                                   "vx_start": float(v_start[0]), "vy_start": float(v_start[1])}
     s = plant.slave
     comp = s.component
+    get, set_, step = plant.raw_calls()  # FMI 2.0 or 3.0
     out_vr, in_vr = plant.vrs(("theta11", "theta21", "omega11", "omega21")), plant.vrs(
         ("i1", "i2"))
     meas, cur = (ctypes.c_double * 4)(), (ctypes.c_double * 2)()
@@ -158,8 +159,8 @@ def simulate(sample: int, plant_params: dict, f: tuple[float, float], amplitude:
     try:
         plant.start(start)
         for k in range(n_steps):
-            if s.fmi2GetReal(comp, out_vr, 4, meas) > 1:
-                raise SimulationError("plant", k * h, "error", "fmi2GetReal failed",
+            if get(comp, out_vr, 4, meas) > 1:
+                raise SimulationError("plant", k * h, "error", "getting the outputs failed",
                                       list(plant.messages), None)
             q1, q2, w1, w2 = meas
             if not all(map(math.isfinite, (q1, q2, w1, w2))):
@@ -170,13 +171,13 @@ def simulate(sample: int, plant_params: dict, f: tuple[float, float], amplitude:
             cur[0] = (H[0][0] * v1 + H[0][1] * v2 + hh[0]) / kt
             cur[1] = (H[1][0] * v1 + H[1][1] * v2 + hh[1]) / kt
             i_peak = max(i_peak, abs(cur[0]), abs(cur[1]))
-            s.fmi2SetReal(comp, in_vr, 2, cur)
+            set_(comp, in_vr, 2, cur)
             if k == 0:
                 s.exitInitializationMode()
             if k >= k0:
                 y[k - k0] = (q1, q2)
-            if s.fmi2DoStep(comp, k * h, h, 1) > 1:
-                raise SimulationError("plant", k * h, "error", "fmi2DoStep failed",
+            if step(comp, k * h, h, 1) > 1:
+                raise SimulationError("plant", k * h, "error", "the step failed",
                                       list(plant.messages), None)
         s.terminate()
     except Exception as e:  # noqa: BLE001 - reported with the run, as the sweeps do
