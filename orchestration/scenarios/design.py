@@ -199,16 +199,19 @@ def _identification(out: Path, freqs, resp, G_zpk, lm_freqs, heldout_every: int,
 
 def _twotone(G_zpk, pairs, amplitudes, sample_ids, workers, cache: Path) -> dict:
     """The 2x2 relative errors per amplitude; the identification runs are kept in
-    ``cache`` (keyed by the pairs, amplitude, samples and the plant FMU's checksum)."""
+    ``cache`` (keyed by the pairs, amplitude, samples, the plant FMU's checksum and the
+    sources of the two-tone run and the master: a changed run never reuses old numbers)."""
     from orchestration.analysis.samples import table4
     from orchestration.cosim.master import fmu_checksum
     from orchestration.cosim.paths import PLANT_FMU
+    from orchestration.cosim.store import code_version
     from orchestration.scenarios import twotone
 
     out = {}
     store = json.loads(cache.read_text()) if cache.exists() else {}
+    code = code_version(("orchestration/scenarios/twotone.py", "orchestration/cosim/master.py"))
     for a in amplitudes:
-        key = json.dumps([fmu_checksum(PLANT_FMU), [list(p) for p in pairs], a,
+        key = json.dumps([fmu_checksum(PLANT_FMU), code, [list(p) for p in pairs], a,
                           list(sample_ids)])
         if key in store:
             ident = store[key] | {"G": np.array(store[key]["G_re"])
