@@ -83,9 +83,16 @@ def _wait_for_runs(out: Path, n: int, proc: subprocess.Popen) -> None:
     wait_until(lambda: _stored(out) >= n, "the sweep made no progress", alive)
 
 
+# The interrupted sweep: all 13 samples at 0.5, 1 and 2 Hz, 39 runs in tasks of 4 (about
+# four tasks per worker).  The fault comes as soon as the first task is stored, so that
+# about nine tasks remain however slowly the test process is scheduled: with 21 runs and the
+# fault after 3 stored, a sweep on a busy machine finished before the SIGINT reached it.
+N_RUNS = 39
+
+
 def _samples_csv(tmp_path: Path) -> Path:
     path = tmp_path / "samples.csv"
-    write_csv(table4()[:7], path)  # samples 0-6: 21 runs
+    write_csv(table4(), path)  # samples 0-12: 39 runs
     return path
 
 
@@ -94,7 +101,7 @@ def test_an_interrupted_sweep_keeps_its_runs_and_resumes(tmp_path, fault):
     out = tmp_path / "sweep"
     samples_csv = _samples_csv(tmp_path)
     proc = _start_sweep(out, samples_csv)
-    _wait_for_runs(out, 3, proc)
+    _wait_for_runs(out, 1, proc)
     if fault == "kill-worker":
         children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
                                   text=True).stdout.split()
@@ -107,11 +114,11 @@ def test_an_interrupted_sweep_keeps_its_runs_and_resumes(tmp_path, fault):
     assert ("a worker process died" in err) if fault == "kill-worker" else \
         (proc.returncode == 130)
     saved = _stored(out)
-    assert 3 <= saved < 21
+    assert 1 <= saved < N_RUNS
     # Rerun: only the missing runs are computed, and the sweep completes.
     proc = _start_sweep(out, samples_csv)
     stdout, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
-    assert f"resuming: {saved} of 21 runs already done" in stdout
-    assert _stored(out) == 21
-    assert len(list(csv.DictReader(open(out / "responses.csv")))) == 42
+    assert f"resuming: {saved} of {N_RUNS} runs already done" in stdout
+    assert _stored(out) == N_RUNS
+    assert len(list(csv.DictReader(open(out / "responses.csv")))) == 2 * N_RUNS
