@@ -60,8 +60,12 @@ def _start_sweep(out: Path, samples_csv: Path) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "orchestration", "sweep", "--config", "fl_feedforward",
            "--freqs", "0.5,1,2", "--samples-csv", str(samples_csv), "--jobs", "2",
            "--no-progress", "--out", str(out)]
+    # SIGINT as at a terminal: a suite started in the background by a shell without job
+    # control inherits SIGINT ignored, and so would the sweep, which then ran to the end
+    # (exit 0) under `nohup make test &`
     return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _stored(out: Path) -> int:
@@ -85,8 +89,7 @@ def _wait_for_runs(out: Path, n: int, proc: subprocess.Popen) -> None:
 
 # The interrupted sweep: all 13 samples at 0.5, 1 and 2 Hz, 39 runs in tasks of 4 (about
 # four tasks per worker).  The fault comes as soon as the first task is stored, so that
-# about nine tasks remain however slowly the test process is scheduled: with 21 runs and the
-# fault after 3 stored, a sweep on a busy machine finished before the SIGINT reached it.
+# about nine tasks remain however slowly the test process is scheduled.
 N_RUNS = 39
 
 
