@@ -61,8 +61,8 @@ def _start_sweep(out: Path, samples_csv: Path) -> subprocess.Popen:
            "--freqs", "0.5,1,2", "--samples-csv", str(samples_csv), "--jobs", "2",
            "--no-progress", "--out", str(out)]
     # SIGINT as at a terminal: a suite started in the background by a shell without job
-    # control inherits SIGINT ignored, and so would the sweep, which then ran to the end
-    # (exit 0) under `nohup make test &`
+    # control inherits SIGINT ignored, and so would the sweep (it would run to its end and
+    # exit 0; the Ctrl-C case failed that way twice in background runs of the suite)
     return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
