@@ -102,6 +102,13 @@ typedef struct {
     /* Computes the start state from the parameters (Initialization Mode:
      * before outputs are read, and at fmi2ExitInitializationMode). */
     fmi2Status (*start)(fmu_instance *inst);
+    /* 1 when start() is a function of the parameter values alone: it reads no input,
+     * time or earlier data, writes only the data, and logs nothing when it succeeds
+     * quietly.  The layer then keeps the data of the last start() that returned fmi2OK
+     * without a message, and a start() with bit-identical parameter values (after
+     * fmi2Reset, or the check of a restored FMU state) copies it instead of running
+     * again (the five-bar controller's check of its whole reference). */
+    int start_is_pure;
     /* Advances the model state over [t, t + h] with the current inputs. */
     fmi2Status (*do_step)(fmu_instance *inst, double t, double h);
     /* Updates the outputs from the state and the current inputs (also in

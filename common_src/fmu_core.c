@@ -53,6 +53,7 @@ static int category_index(const char *category)
 
 void fmu_log(fmu_instance *inst, fmi2Status status, const char *category, const char *fmt, ...)
 {
+    inst->n_logged++;
     char buf[MSG_SIZE];
     va_list ap;
     va_start(ap, fmt);
@@ -270,6 +271,10 @@ void fmu_free_instance(fmu_instance *inst)
         memset(s, 0, sizeof hd);
         free_memory(s);
     }
+    if (inst->memo_v)
+        free_memory(inst->memo_v);
+    if (inst->memo_data)
+        free_memory(inst->memo_data);
     free_memory(inst->data);
     free_memory(inst->v);
     free_memory(inst->name);
@@ -318,12 +323,56 @@ fmi2Status fmu_setup_experiment(fmu_instance *inst, const char *func, int tolera
     return fmi2OK;
 }
 
+/* 1 when the parameter values v are bit for bit those of memo. */
+static int same_parameters(const fmu_model *m, const double *v, const double *memo)
+{
+    for (int i = 0; i < m->nvars; ++i)
+        if (m->vars[i].causality == FMU_PARAMETER &&
+            memcmp(&v[i], &memo[i], sizeof v[i]) != 0)
+            return 0;
+    return 1;
+}
+
+/* The model's start() on target (inst itself, or a scratch instance with inst's model and
+ * memory), through inst's memo of the last quiet start() when the model's start() is pure
+ * (fmu_model.start_is_pure): the same parameter values give the same data, copied. */
+static fmi2Status memo_start(fmu_instance *inst, fmu_instance *target)
+{
+    const fmu_model *m = inst->model;
+    if (!m->start_is_pure)
+        return m->start(target);
+    if (inst->memo_v && same_parameters(m, target->v, inst->memo_v)) {
+        memcpy(target->data, inst->memo_data, m->data_size);
+        return fmi2OK;
+    }
+    const unsigned long logged = target->n_logged;
+    const fmi2Status s = m->start(target);
+    if (s != fmi2OK || target->n_logged != logged)
+        return s; /* a message would not be repeated by a copy */
+    if (!inst->memo_v) {
+        inst->memo_v = inst->cb.allocateMemory((size_t)m->nvars, sizeof(double));
+        inst->memo_data = inst->cb.allocateMemory(m->data_size ? m->data_size : 1, 1);
+        if (!inst->memo_v || !inst->memo_data) { /* no memo then: start() runs each time */
+            if (inst->memo_v)
+                inst->cb.freeMemory(inst->memo_v);
+            if (inst->memo_data)
+                inst->cb.freeMemory(inst->memo_data);
+            inst->memo_v = NULL;
+            inst->memo_data = NULL;
+            return s;
+        }
+    }
+    memcpy(inst->memo_v, target->v, (size_t)m->nvars * sizeof(double));
+    memcpy(inst->memo_data, target->data, m->data_size);
+    return s;
+}
+
 /* Runs the model's start() if a parameter changed since it last ran. */
 static fmi2Status ensure_started(fmu_instance *inst)
 {
     if (inst->started)
         return fmi2OK;
-    fmi2Status s = inst->model->start(inst);
+    fmi2Status s = memo_start(inst, inst);
     if (s <= fmi2Warning) {
         inst->started = 1;
         inst->outputs_dirty = 1;
@@ -662,7 +711,7 @@ static int model_part_valid(fmu_instance *inst, const snapshot_header *hd, const
         scratch.stop_time = hd->stop_time;
         scratch.stop_defined = hd->stop_defined;
         scratch.state = ST_INIT;
-        if (m->start(&scratch) > fmi2Warning)
+        if (memo_start(inst, &scratch) > fmi2Warning)
             snprintf(msg, msg_size, "its parameter values are refused by the model: %.300s",
                      scratch.last_message);
         else

@@ -55,6 +55,11 @@ struct fmu_instance {
     int me_continuous;        /* Model Exchange: 1 in Continuous-Time Mode, 0 in Event Mode */
     int fmi_version;          /* 2 or 3: the API it was instantiated through (state names) */
     void *api;                /* the API layer's own data (fmu3.c: the host's callbacks) */
+    unsigned long n_logged;   /* messages passed to fmu_log (shown or not) */
+    /* fmu_model.start_is_pure: the parameter values (nvars doubles, the others unused)
+     * and the data of the last quiet start(), or NULL; kept across fmi2Reset */
+    double *memo_v;
+    void *memo_data;
 };
 
 /* ---- fmu_core.c: the functions of both APIs.  `func` is the API function being called,

@@ -385,7 +385,7 @@ typedef struct {
 /* ------------------------------------------------------------ reference */
 
 typedef struct {
-    double x, y, vx, vy;
+    double x, y, vx, vy, ax, ay; /* the path: position, velocity, acceleration */
     double q[6], dq[6], ddq[6];
 } ref_state;
 
@@ -499,6 +499,8 @@ static fb_status reference(const controller *c, double t, int accelerations, ref
         ax = acc[0];
         ay = acc[1];
     }
+    ref->ax = ax;
+    ref->ay = ay;
     fb_status st = fb_ik(&c->p, ref->x, ref->y, ref->q);
     if (st == FB_OK)
         st = fb_ik_velocity(&c->p, ref->q, ref->vx, ref->vy, ref->dq);
@@ -572,14 +574,26 @@ static void point_prefix(const controller *c, double t, char *out, size_t size)
                  kTrajectoryNames[c->trajectory], t);
 }
 
-/* Checks the reference at t and fills the table node j with Ha, ha there.  Pass 0:
- * reachable and not singular (IK, Type-2 inverse dynamics), Ha, ha stored; pass 1: the
- * margins and the current, from the stored Ha, ha.  The whole path is run through pass 0
- * first, so a path leaving the workspace is named as such rather than by the Type-1 margin
- * it crosses on the way out. */
-static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t, int pass)
+/* What check_node found at a node. */
+enum { NODE_OK = 0, NODE_OFF_PATH = 1, NODE_MARGIN = 2 };
+
+/* The time of the table node j (a periodic circle: nodes over one period; otherwise over
+ * [0, t_span]). */
+static double node_time(const controller *c, int j)
+{
+    if (c->trajectory == TRAJ_CIRCLE)
+        return c->f > 0.0 ? j / (c->nodes * c->f) : 0.0;
+    return c->t_span * j / (c->nodes - 1);
+}
+
+/* Checks the reference at node j and fills its row of the table with Ha, ha there:
+ * reachable and not singular (IK, Type-2 inverse dynamics: NODE_OFF_PATH, logged), then
+ * the singularity margins and the current of i_ref_max (NODE_MARGIN, logged only when
+ * log_margin is set). */
+static int check_node(fmu_instance *inst, controller *c, int j, int log_margin)
 {
     char where[200];
+    const double t = node_time(c, j);
     ref_state ref;
     fb_status st = reference(c, t, 0, &ref);
     if (st != FB_OK) {
@@ -589,25 +603,19 @@ static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t,
                 ref.x, ref.y,
                 st == FB_UNREACHABLE ? "outside the workspace of the nominal model"
                                      : "at a singularity of the nominal model");
-        return fmi2Error;
+        return NODE_OFF_PATH;
     }
     double Ha[4], ha[2];
-    if (pass == 0) {
-        /* The node's Ha, ha go into the table now; pass 1 reads them back. */
-        st = fb_inverse_dynamics(&c->p, ref.q, ref.dq, Ha, ha);
-        if (st != FB_OK) {
-            point_prefix(c, t, where, sizeof where);
-            fmu_log(inst, fmi2Error, "logStatusError", "%s (x, y) = (%g, %g) m is at a "
-                    "singularity of the nominal model (Type-2: %s)", where, ref.x, ref.y,
-                    fb_status_string(st));
-            return fmi2Error;
-        }
-        memcpy(c->table[j], Ha, sizeof Ha);
-        memcpy(c->table[j] + 4, ha, sizeof ha);
-        return fmi2OK;
+    st = fb_inverse_dynamics(&c->p, ref.q, ref.dq, Ha, ha);
+    if (st != FB_OK) {
+        point_prefix(c, t, where, sizeof where);
+        fmu_log(inst, fmi2Error, "logStatusError", "%s (x, y) = (%g, %g) m is at a "
+                "singularity of the nominal model (Type-2: %s)", where, ref.x, ref.y,
+                fb_status_string(st));
+        return NODE_OFF_PATH;
     }
-    memcpy(Ha, c->table[j], sizeof Ha);
-    memcpy(ha, c->table[j] + 4, sizeof ha);
+    memcpy(c->table[j], Ha, sizeof Ha);
+    memcpy(c->table[j] + 4, ha, sizeof ha);
     const double t1 = fmin(fabs(sin(ref.q[3])), fabs(sin(ref.q[5])));
     const double t2 = fb_type2_measure(&c->p, ref.q);
     const char *why = NULL, *margin_name = NULL;
@@ -624,27 +632,52 @@ static fmi2Status check_node(fmu_instance *inst, controller *c, int j, double t,
         margin = c->type2_margin;
     }
     if (why) {
-        point_prefix(c, t, where, sizeof where);
-        fmu_log(inst, fmi2Error, "logStatusError",
-                "%s (x, y) = (%g, %g) m is too close to a %s %g < %s = %g (a singularity of "
-                "the nominal model)", where, ref.x, ref.y, why, measure,
-                margin_name, margin);
-        return fmi2Error;
+        if (log_margin) {
+            point_prefix(c, t, where, sizeof where);
+            fmu_log(inst, fmi2Error, "logStatusError",
+                    "%s (x, y) = (%g, %g) m is too close to a %s %g < %s = %g (a singularity "
+                    "of the nominal model)", where, ref.x, ref.y, why, measure,
+                    margin_name, margin);
+        }
+        return NODE_MARGIN;
     }
-    if (c->i_ref_max > 0.0) {
-        st = reference(c, t, 1, &ref);
-        for (int k = 0; k < 2 && st == FB_OK; ++k) {
+    if (c->i_ref_max > 0.0 &&
+        fb_ik_acceleration(&c->p, ref.q, ref.dq, ref.ax, ref.ay, ref.ddq) == FB_OK) {
+        for (int k = 0; k < 2; ++k) {
             const double dd[2] = {ref.ddq[2], ref.ddq[4]};
             const double cur = (Ha[k * 2] * dd[0] + Ha[k * 2 + 1] * dd[1] + ha[k]) / c->Kt;
             if (!(fabs(cur) <= c->i_ref_max)) {
-                point_prefix(c, t, where, sizeof where);
-                fmu_log(inst, fmi2Error, "logStatusError",
-                        "%s (x, y) = (%g, %g) m needs the current i%d = %g A of the nominal "
-                        "inverse dynamics, beyond i_ref_max = %g A", where, ref.x, ref.y, k + 1,
-                        cur, c->i_ref_max);
-                return fmi2Error;
+                if (log_margin) {
+                    point_prefix(c, t, where, sizeof where);
+                    fmu_log(inst, fmi2Error, "logStatusError",
+                            "%s (x, y) = (%g, %g) m needs the current i%d = %g A of the "
+                            "nominal inverse dynamics, beyond i_ref_max = %g A", where, ref.x,
+                            ref.y, k + 1, cur, c->i_ref_max);
+                }
+                return NODE_MARGIN;
             }
         }
+    }
+    return NODE_OK;
+}
+
+/* The whole reference, node by node, in one pass that fills the table.  A path leaving
+ * the workspace is named as such wherever it leaves, rather than by the margin it crosses
+ * on the way out: a node too close to a singularity (or beyond i_ref_max) is reported only
+ * when every node is reachable, the first such node. */
+static fmi2Status check_reference(fmu_instance *inst, controller *c)
+{
+    int first_margin = -1;
+    for (int j = 0; j < c->nodes; ++j) {
+        const int found = check_node(inst, c, j, 0);
+        if (found == NODE_OFF_PATH)
+            return fmi2Error;
+        if (found == NODE_MARGIN && first_margin < 0)
+            first_margin = j;
+    }
+    if (first_margin >= 0) {
+        check_node(inst, c, first_margin, 1); /* again, to say why */
+        return fmi2Error;
     }
     return fmi2OK;
 }
@@ -755,11 +788,6 @@ static fmi2Status controller_start(fmu_instance *inst)
     if (c->trajectory == TRAJ_CIRCLE) {
         c->periodic = c->f > 0.0;
         c->nodes = c->f > 0.0 ? (int)v[VR_ff_nodes] : 1;
-        for (int pass = 0; pass < 2; ++pass)
-            for (int j = 0; j < c->nodes; ++j)
-                if (check_node(inst, c, j, c->f > 0.0 ? j / (c->nodes * c->f) : 0.0,
-                               pass) != fmi2OK)
-                    return fmi2Error;
     } else {
         c->t_span = c->trajectory == TRAJ_LISSAJOUS ? v[VR_t_check] : c->wp_t[c->wp_n - 1];
         if (!(c->t_span > 0.0)) {
@@ -770,12 +798,8 @@ static fmi2Status controller_start(fmu_instance *inst)
             return fmi2Error;
         }
         c->nodes = (int)v[VR_ff_nodes];
-        for (int pass = 0; pass < 2; ++pass)
-            for (int j = 0; j < c->nodes; ++j)
-                if (check_node(inst, c, j, c->t_span * j / (c->nodes - 1), pass) != fmi2OK)
-                    return fmi2Error;
     }
-    return fmi2OK;
+    return check_reference(inst, c);
 }
 
 /* Ha, ha of the nominal model at the measured state (qa, dqa). */
@@ -1018,6 +1042,7 @@ const fmu_model fmu_model_definition = {
     .default_step = 1e-3,
     .default_tolerance = 1e-9,
     .start = controller_start,
+    .start_is_pure = 1,
     .do_step = controller_do_step,
     .outputs = controller_outputs,
     .check_state = controller_check_state,
