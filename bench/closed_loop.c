@@ -7,9 +7,10 @@
  *        VR_MEAS_PLANT VR_CMD_PLANT VR_MEAS_CTRL VR_CMD_CTRL [repeats]
  * (comma-separated value references: measured outputs and commands, either mechanism)
  * prints: "<microseconds per communication step> <first measured output at the end>
- *          <microseconds per step including the run's set-up>" (set-up: fmi2SetupExperiment,
- *          Initialization Mode, the exchange of t = 0, as the master makes it per run; the
- *          best loop plus the best set-up of the repeats, each timed on its own)
+ *          <microseconds per step including the run's set-up>" (set-up: fmi2Reset from the
+ *          second run on, fmi2SetupExperiment, Initialization Mode, the exchange of t = 0, as
+ *          the master makes it per run over its two instances; the best loop plus the best
+ *          set-up of the repeats, each timed on its own)
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -45,13 +46,14 @@ int main(int argc, char **argv)
     const double h = 1e-3;
     double best = 1e300, best_setup = 1e300;
     fmi2Real meas[HOST_MAX_VRS] = {0}, cur[HOST_MAX_VRS];
+    fmi2Component p = P.instantiate("plant", fmi2CoSimulation, argv[2], "", &cb, 0, 0);
+    fmi2Component c = C.instantiate("controller", fmi2CoSimulation, argv[4], "", &cb, 0, 0);
+    if (!p || !c)
+        return 1;
     for (int r = 0; r < repeats; ++r) {
-        fmi2Component p = P.instantiate("plant", fmi2CoSimulation, argv[2], "", &cb, 0, 0);
-        fmi2Component c = C.instantiate("controller", fmi2CoSimulation, argv[4], "", &cb, 0, 0);
-        if (!p || !c)
-            return 1;
         const double t_run = bench_now(); /* the run's set-up as the master makes it */
-        if (P.setup(p, 0, 0, 0, 0, 0) || C.setup(c, 0, 0, 0, 0, 0) ||
+        if ((r > 0 && (P.reset(p) || C.reset(c))) ||
+            P.setup(p, 0, 0, 0, 0, 0) || C.setup(c, 0, 0, 0, 0, 0) ||
             P.enter_init(p) || C.enter_init(c))
             return 1;
         P.get_real(p, mp, nm, meas);
@@ -73,9 +75,9 @@ int main(int argc, char **argv)
         best = fmin(best, bench_now() - t0);
         best_setup = fmin(best_setup, t0 - t_run);
         P.get_real(p, mp, nm, meas);
-        P.free_instance(p);
-        C.free_instance(c);
     }
+    P.free_instance(p);
+    C.free_instance(c);
     printf("%.4f %.17g %.4f\n", 1e6 * best / steps, meas[0], 1e6 * (best + best_setup) / steps);
     return 0;
 }
