@@ -65,6 +65,7 @@ from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU, require
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 CALL_NAMES = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
+CALL_NAMES_FMI3 = ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep")
 MEASURED = ("theta11", "theta21", "omega11", "omega21")
 CURRENTS = ("i1", "i2")
 
@@ -276,6 +277,7 @@ class LoadedFMU:
         # FMI 3.0 arrays: the element names of the FMI 2.0 FMUs -> (array name, index)
         self.elements = _array_elements(md) if self.fmi3 else {}
         self._used = False
+        self._native: _CosimFmu | None = None
         # (current run, warnings per run) while Master.run_batch runs, else None
         self.batch: tuple[ct.c_long, list[int]] | None = None
         if self.fmi3:
@@ -411,7 +413,14 @@ class LoadedFMU:
 
     def native(self) -> _CosimFmu:
         """The instance's function pointers and handle, for the native loop (FMI 3.0: the
-        fmi3 functions of the same roles, see ``master_src/cosim_loop.c``)."""
+        fmi3 functions of the same roles, see ``master_src/cosim_loop.c``); the pointers
+        are looked up once, the handle is the current one."""
+        if self._native is None:
+            self._native = self._native_functions()
+        self._native.component = self.slave.component
+        return self._native
+
+    def _native_functions(self) -> _CosimFmu:
         dll = self.slave.dll
 
         def fn(name: str) -> int:
@@ -545,6 +554,123 @@ def steps_of(t_end: float, h: float) -> int:
     return n
 
 
+class _Run:
+    """One run of a :class:`Master`: its record, where it is (``t``, rows ``r``, the FMU
+    called last, ``who``) and the steps that make it (Initialization Mode and the exchange
+    of t = 0, then the native or the Python loop); :meth:`error` makes the
+    :class:`SimulationError` of a failure with the rows recorded so far."""
+
+    def __init__(self, master: Master, spec: list[tuple[str, str]], n_rows: int):
+        p, c = self.p, self.c = master.plant, master.controller
+        self.names = [f"{f}.{v}" for f, v in spec]
+        self.rec_p, self.rec_c, self.col_p, self.col_c = _columns(spec)
+        measured, commands = master.wiring.measured, master.wiring.commands
+        self.m_p, self.m_c = p.vrs(measured), c.vrs(measured)
+        self.i_c, self.i_p = c.vrs(commands), p.vrs(commands)
+        self.meas = (ct.c_double * len(measured))()
+        self.cur = (ct.c_double * len(commands))()
+        self.command_name = "currents" if commands == CURRENTS else "commands"
+        self.times = np.empty(n_rows)
+        self.rows = np.empty((n_rows, len(spec)))
+        self.who, self.t, self.r = p, 0.0, 0
+
+    def error(self, cause: str, status: str) -> SimulationError:
+        """The failure of this run at ``t`` in ``who``, with the rows recorded so far."""
+        p, c, r = self.p, self.c, self.r
+        result = Result(self.times[:r].copy(),
+                        {nm: self.rows[:r, i].copy() for i, nm in enumerate(self.names)},
+                        {"plant": p.warnings, "controller": c.warnings}, False, None)
+        err = SimulationError(self.who.name, self.t, status, cause, list(self.who.messages),
+                              result)
+        result.error = str(err)
+        return err
+
+    def result(self) -> Result:
+        r = self.r
+        return Result(self.times[:r], {nm: self.rows[:r, i] for i, nm in enumerate(self.names)},
+                      {"plant": self.p.warnings, "controller": self.c.warnings})
+
+    def exchange(self, pget, cget, cset, pset) -> None:
+        """Plant outputs -> controller inputs -> controller outputs -> plant inputs."""
+        p, c, meas, cur = self.p, self.c, self.meas, self.cur
+        self.who = p
+        pget(p.slave.component, self.m_p, len(meas), meas)
+        if not all(map(math.isfinite, meas)):
+            raise self.error(f"non-finite measured state {list(meas)}", "non-finite")
+        self.who = c
+        cset(c.slave.component, self.m_c, len(meas), meas)
+        cget(c.slave.component, self.i_c, len(cur), cur)
+        if not all(map(math.isfinite, cur)):
+            raise self.error(f"non-finite {self.command_name} {list(cur)}", "non-finite")
+        self.who = p
+        pset(p.slave.component, self.i_p, len(cur), cur)
+
+    def initialize(self, plant_params: Mapping, ctrl_params: Mapping) -> None:
+        """Both FMUs into Initialization Mode with their parameters, the exchange of t = 0,
+        and out of it."""
+        p, c = self.p, self.c
+        self.who = p
+        p.start(plant_params)
+        self.who = c
+        c.start(ctrl_params)
+        (pget, pset, _), (cget, cset, _) = p.raw_calls(), c.raw_calls()
+        self.exchange(pget, cget, cset, pset)
+        self.who = p
+        p.slave.exitInitializationMode()
+        self.who = c
+        c.slave.exitInitializationMode()
+
+    def native_loop(self, vrs: _CosimVrs, h: float, n: int, every: int) -> None:
+        """Steps 0 .. n in the native inner loop (``master_src/cosim_loop.c``)."""
+        p, c = self.p, self.c
+        rp_val = (ct.c_double * len(self.rec_p))()
+        rc_val = (ct.c_double * len(self.rec_c))()
+        res = _CosimResult()
+        _native_loop().cosim_run(ct.byref(p.native()), ct.byref(c.native()), ct.byref(vrs),
+                                 h, n, every, self.times.ctypes.data, self.rows.ctypes.data,
+                                 ct.addressof(rp_val), ct.addressof(rc_val), ct.byref(res))
+        self.r = res.rows
+        if res.code == 3:  # COSIM_BAD_ARGUMENT: nothing was called
+            raise RuntimeError(f"the native loop refused its arguments (h = {h}, n = {n}, "
+                               f"every = {every})")
+        if res.code:
+            self.who = (p, c)[res.fmu]
+            self.t = res.step * h
+            if res.code == 2:
+                raise self.error("non-finite " + ("measured state" if res.fmu == 0
+                                                  else self.command_name), "non-finite")
+            names = CALL_NAMES_FMI3 if self.who.fmi3 else CALL_NAMES
+            raise self.error(f"{names[res.call]} returned {STATUS_NAMES[res.status]}",
+                             STATUS_NAMES[res.status])
+
+    def python_loop(self, h: float, n: int, every: int) -> None:
+        """Steps 0 .. n in Python, the same calls in the same order as the native loop."""
+        p, c = self.p, self.c
+        pc, cc = p.slave.component, c.slave.component
+        pget, pset, pstep = p.raw_calls()
+        cget, cset, cstep = c.raw_calls()
+        rp_vr, rc_vr = p.vrs(self.rec_p), c.vrs(self.rec_c)
+        rp_val = (ct.c_double * len(self.rec_p))()
+        rc_val = (ct.c_double * len(self.rec_c))()
+        for k in range(n + 1):
+            self.t = t = k * h
+            if k > 0:
+                self.exchange(pget, cget, cset, pset)
+            if k % every == 0:
+                pget(pc, rp_vr, len(self.rec_p), rp_val)
+                cget(cc, rc_vr, len(self.rec_c), rc_val)
+                self.times[self.r] = t
+                self.rows[self.r, self.col_p] = rp_val
+                self.rows[self.r, self.col_c] = rc_val
+                self.r += 1
+            if k == n:
+                break
+            self.who = p
+            pstep(pc, t, h, fmi2True)
+            self.who = c
+            cstep(cc, t, h, fmi2True)
+
+
 class Master:
     """Steps one plant and one controller instance; call :meth:`run` any number of times."""
 
@@ -567,6 +693,7 @@ class Master:
             self.close()
             raise
         self.wiring = wiring
+        self._vrs_cache: dict[tuple, _CosimVrs] = {}
         if fast is None:
             fast = os.environ.get("FIVEBAR_PYTHON_LOOP", "") != "1"
         self.fast = fast and _native_loop() is not None
@@ -577,7 +704,13 @@ class Master:
 
     def _native_vrs(self, spec: list[tuple[str, str]]) -> _CosimVrs:
         """The value references of the native loop for the wiring and the record ``spec``
-        (the arrays are kept alive by the structure's ``_keep``)."""
+        (the arrays are kept alive by the structure's ``_keep``); made once per record."""
+        key = (self.wiring, tuple(spec))
+        if key not in self._vrs_cache:
+            self._vrs_cache[key] = self._make_native_vrs(spec)
+        return self._vrs_cache[key]
+
+    def _make_native_vrs(self, spec: list[tuple[str, str]]) -> _CosimVrs:
         p, c = self.plant, self.controller
         rec_p, rec_c, col_p, col_c = _columns(spec)
         measured, commands = self.wiring.measured, self.wiring.commands
@@ -683,101 +816,19 @@ class Master:
         n, every = _steps(t_end, h, output_interval)
         spec = _split(self.wiring.record if record is None else record)
         _check_record_size(n, every, len(spec), t_end, h)
-        names = [f"{f}.{v}" for f, v in spec]
-        p, c = self.plant, self.controller
-        rec_p, rec_c, col_p, col_c = _columns(spec)
-        rp_vr, rc_vr = p.vrs(rec_p), c.vrs(rec_c)
-        rp_val, rc_val = (ct.c_double * len(rec_p))(), (ct.c_double * len(rec_c))()
-        measured, commands = self.wiring.measured, self.wiring.commands
-        n_m, n_u = len(measured), len(commands)
-        m_p, m_c = p.vrs(measured), c.vrs(measured)
-        i_c, i_p = c.vrs(commands), p.vrs(commands)
-        meas, cur = (ct.c_double * n_m)(), (ct.c_double * n_u)()
-        n_rec = n // every + 1
-        times = np.empty(n_rec)
-        rows = np.empty((n_rec, len(spec)))
-        pc, cc = p.slave.component, c.slave.component
-        pget, pset, pstep = p.raw_calls()
-        cget, cset, cstep = c.raw_calls()
-        who, t, r = p, 0.0, 0
-        command_name = "currents" if commands == CURRENTS else "commands"
-
-        def partial(cause: str, status: str) -> SimulationError:
-            result = Result(times[:r].copy(), {nm: rows[:r, i].copy() for i, nm in
-                                               enumerate(names)},
-                            {"plant": p.warnings, "controller": c.warnings}, False, None)
-            err = SimulationError(who.name, t, status, cause, list(who.messages), result)
-            result.error = str(err)
-            return err
-
-        def exchange() -> None:
-            """Plant outputs -> controller inputs -> controller outputs -> plant inputs."""
-            nonlocal who
-            who = p
-            pget(pc, m_p, n_m, meas)
-            if not all(map(math.isfinite, meas)):
-                raise partial(f"non-finite measured state {list(meas)}", "non-finite")
-            who = c
-            cset(cc, m_c, n_m, meas)
-            cget(cc, i_c, n_u, cur)
-            if not all(map(math.isfinite, cur)):
-                raise partial(f"non-finite {command_name} {list(cur)}", "non-finite")
-            who = p
-            pset(pc, i_p, n_u, cur)
-
+        run = _Run(self, spec, n // every + 1)
         try:
-            who = p
-            p.start(plant_params or {})
-            who = c
-            c.start(controller_params or {})
-            exchange()  # t = 0, in Initialization Mode
-            who = p
-            p.slave.exitInitializationMode()
-            who = c
-            c.slave.exitInitializationMode()
-            if self.fast and max(n_m, n_u) <= _NATIVE_MAX_EXCHANGED:
-                vrs = self._native_vrs(spec)
-                res = _CosimResult()
-                _native_loop().cosim_run(ct.byref(p.native()), ct.byref(c.native()),
-                                         ct.byref(vrs), h, n, every, times.ctypes.data,
-                                         rows.ctypes.data, ct.addressof(rp_val),
-                                         ct.addressof(rc_val), ct.byref(res))
-                r = res.rows
-                if res.code == 3:  # COSIM_BAD_ARGUMENT: nothing was called
-                    raise RuntimeError("the native loop refused its arguments (h = "
-                                       f"{h}, n = {n}, every = {every})")
-                if res.code:
-                    who = (p, c)[res.fmu]
-                    t = res.step * h
-                    if res.code == 2:
-                        raise partial("non-finite " + ("measured state" if res.fmu == 0
-                                                       else command_name), "non-finite")
-                    raise partial(f"{CALL_NAMES[res.call]} returned "
-                                  f"{STATUS_NAMES[res.status]}", STATUS_NAMES[res.status])
-                n = -1  # done: skip the Python loop
-            for k in range(n + 1):
-                t = k * h
-                if k > 0:
-                    exchange()
-                if k % every == 0:
-                    pget(pc, rp_vr, len(rec_p), rp_val)
-                    cget(cc, rc_vr, len(rec_c), rc_val)
-                    times[r] = t
-                    rows[r, col_p] = rp_val
-                    rows[r, col_c] = rc_val
-                    r += 1
-                if k == n:
-                    break
-                who = p
-                pstep(pc, t, h, fmi2True)
-                who = c
-                cstep(cc, t, h, fmi2True)
+            run.initialize(plant_params or {}, controller_params or {})
+            if self.fast and max(len(self.wiring.measured),
+                                 len(self.wiring.commands)) <= _NATIVE_MAX_EXCHANGED:
+                run.native_loop(self._native_vrs(spec), h, n, every)
+            else:
+                run.python_loop(h, n, every)
         except SimulationError:
             raise
         except FMICallException as e:
-            raise partial(f"{e.function} returned {STATUS_NAMES[e.status]}",
-                          STATUS_NAMES[e.status]) from e
+            raise run.error(f"{e.function} returned {STATUS_NAMES[e.status]}",
+                            STATUS_NAMES[e.status]) from e
         except Exception as e:  # noqa: BLE001 (report anything with its context)
-            raise partial(f"{type(e).__name__}: {e}", "exception") from e
-        return Result(times[:r], {nm: rows[:r, i] for i, nm in enumerate(names)},
-                      {"plant": p.warnings, "controller": c.warnings})
+            raise run.error(f"{type(e).__name__}: {e}", "exception") from e
+        return run.result()
