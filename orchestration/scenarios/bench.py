@@ -395,28 +395,13 @@ def engine_rows(pairs: int = 3) -> dict[str, float]:
     return rows
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m orchestration.scenarios.bench")
-    parser.add_argument("--no-sweep", action="store_true", help="skip the sweep timings")
-    parser.add_argument("--no-engine", action="store_true",
-                        help="skip the local-pool / Dask timings")
-    parser.add_argument("--engine-only", action="store_true",
-                        help="only the local-pool / Dask timings")
-    parser.add_argument("--fmi3-only", action="store_true",
-                        help="only the FMI 3.0 against FMI 2.0 rows")
-    parser.add_argument("--out", type=Path, default=RESULTS_DIR / "bench")
-    args = parser.parse_args(argv)
-    if args.engine_only:
-        _write_rows(engine_rows(), args.out)
-        return
-    if args.fmi3_only:
-        _write_rows(fmi3_against_fmi2(), args.out, "bench_fmi3")
-        return
+def fivebar_rows() -> dict[str, float]:
+    """The five-bar's closed loop: the native C master, the master's loops and batch, plain
+    fmpy (each paired with the native C master), the right-hand-side evaluations per step,
+    the batch's Python overhead and the cost of reusing the instances."""
     fast, slow = Master(fast=True), Master(fast=False)
-    master = slow
-    rows = {"machine load average (1 min) at the start": os.getloadavg()[0]}
-    native = float(np.median([native_closed_loop() for _ in range(5)]))
-    rows["native C master, both FMUs [us/step]"] = native
+    rows = {"native C master, both FMUs [us/step]":
+            float(np.median([native_closed_loop() for _ in range(5)]))}
     for label, variant in (
             ("master, native inner loop (default), 12 signals every step",
              lambda: master_per_step(fast, None)),
@@ -441,12 +426,19 @@ def main(argv: list[str] | None = None) -> None:
         1e6 / rows["master, native inner loop (default), 12 signals every step [us/step]"] * H
     rows["native batch: per-run Python overhead, % of the runs' simulation cost"] = \
         batch_python_overhead(fast)
-    reset_ms, reinst_ms = reuse_cost(master)
+    reset_ms, reinst_ms = reuse_cost(slow)
     rows["fmi2Reset of both FMUs [ms]"] = reset_ms
     rows["fmi2FreeInstance + fmi2Instantiate of both [ms]"] = reinst_ms
     fast.close()
     slow.close()
+    return rows
+
+
+def rrr_rows() -> dict[str, float]:
+    """The RRR arm's closed loop: the native C master against the master's native loop and
+    its batch (5 pairs each), and its right-hand-side evaluations per step."""
     rrr = Master(RRR_PLANT_FMU, RRR_CONTROLLER_FMU, fast=True)
+    rows = {}
     pairs = [(native_closed_loop(RRR_PLANT_FMU, RRR_CONTROLLER_FMU), master_per_step(rrr, None))
              for _ in range(5)]
     rows["RRR arm: native C master [us/step]"] = float(np.median([a for a, _ in pairs]))
@@ -459,24 +451,57 @@ def main(argv: list[str] | None = None) -> None:
     rows["RRR arm: native batch of 10 runs / native"] = \
         float(np.median([b / a for a, b in pairs]))
     rows["RRR arm: plant right-hand-side evaluations per step"] = \
-        _rhs_evaluations(rrr) / n_steps
+        _rhs_evaluations(rrr) / int(round(T_SIM / H))
     rrr.close()
+    return rows
+
+
+def portable_rows(system: str, fmus: tuple[Path, Path]) -> dict[str, float]:
+    """The native C master over the shipped Zig binaries against the local cc build."""
+    pc = portable_against_cc(*fmus)
+    return {f"{system}: native C master, shipped Zig linux64 binaries [us/step]": pc["zig"],
+            f"{system}: native C master, local cc -O2 binaries [us/step]": pc["cc"],
+            f"{system}: Zig / cc (paired)": pc["ratio"],
+            f"{system}: Zig - cc, first output at 2 s [abs]": pc["end_difference"]}
+
+
+def sweep_rows() -> dict[str, float]:
+    """The default sweep: its per-run Python overhead and its wall time on 1 and 2 workers."""
+    whole, setup = sweep_python_overhead()
+    jobs = len(_default_sweep_jobs())
+    return {"sweep task (batched runs): per-run Python overhead with the DFT/THD analysis, "
+            "% of the runs' simulation cost": whole,
+            "sweep task (batched runs): per-run Python overhead of the runs alone, "
+            "% of the runs' simulation cost": setup,
+            f"default sweep ({jobs} runs), 1 worker [s]": sweep_wall(1),
+            f"default sweep ({jobs} runs), 2 workers [s]": sweep_wall(2)}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m orchestration.scenarios.bench")
+    parser.add_argument("--no-sweep", action="store_true", help="skip the sweep timings")
+    parser.add_argument("--no-engine", action="store_true",
+                        help="skip the local-pool / Dask timings")
+    parser.add_argument("--engine-only", action="store_true",
+                        help="only the local-pool / Dask timings")
+    parser.add_argument("--fmi3-only", action="store_true",
+                        help="only the FMI 3.0 against FMI 2.0 rows")
+    parser.add_argument("--out", type=Path, default=RESULTS_DIR / "bench")
+    args = parser.parse_args(argv)
+    if args.engine_only:
+        _write_rows(engine_rows(), args.out)
+        return
+    if args.fmi3_only:
+        _write_rows(fmi3_against_fmi2(), args.out, "bench_fmi3")
+        return
+    rows = {"machine load average (1 min) at the start": os.getloadavg()[0]}
+    rows |= fivebar_rows()
+    rows |= rrr_rows()
     for system, fmus in (("five-bar", (PLANT_FMU, CONTROLLER_FMU)),
                          ("RRR arm", (RRR_PLANT_FMU, RRR_CONTROLLER_FMU))):
-        pc = portable_against_cc(*fmus)
-        rows[f"{system}: native C master, shipped Zig linux64 binaries [us/step]"] = pc["zig"]
-        rows[f"{system}: native C master, local cc -O2 binaries [us/step]"] = pc["cc"]
-        rows[f"{system}: Zig / cc (paired)"] = pc["ratio"]
-        rows[f"{system}: Zig - cc, first output at 2 s [abs]"] = pc["end_difference"]
+        rows |= portable_rows(system, fmus)
     if not args.no_sweep:
-        whole, setup = sweep_python_overhead()
-        rows["sweep task (batched runs): per-run Python overhead with the DFT/THD analysis, "
-             "% of the runs' simulation cost"] = whole
-        rows["sweep task (batched runs): per-run Python overhead of the runs alone, "
-             "% of the runs' simulation cost"] = setup
-        jobs = len(_default_sweep_jobs())
-        rows[f"default sweep ({jobs} runs), 1 worker [s]"] = sweep_wall(1)
-        rows[f"default sweep ({jobs} runs), 2 workers [s]"] = sweep_wall(2)
+        rows |= sweep_rows()
     rows |= fmi3_against_fmi2()
     if not args.no_engine:
         rows |= engine_rows()
