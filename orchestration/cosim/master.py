@@ -278,6 +278,7 @@ class LoadedFMU:
         self.elements = _array_elements(md) if self.fmi3 else {}
         self._used = False
         self._native: _CosimFmu | None = None
+        self._vrs: dict[tuple[str, ...], ct.Array] = {}
         # (current run, warnings per run) while Master.run_batch runs, else None
         self.batch: tuple[ct.c_long, list[int]] | None = None
         if self.fmi3:
@@ -310,11 +311,17 @@ class LoadedFMU:
         self._log(env, None, status, category, message)
 
     def vrs(self, names: Iterable[str]) -> ct.Array:
-        try:
-            refs = [self.variables[n].valueReference for n in names]
-        except KeyError as e:
-            raise KeyError(f"{self.name} has no variable {e.args[0]!r}") from None
-        return (ct.c_uint * len(refs))(*refs)
+        """The value references of ``names`` as a C array (made once per tuple of names;
+        the callers only read it)."""
+        key = tuple(names)
+        cached = self._vrs.get(key)
+        if cached is None:
+            try:
+                refs = [self.variables[n].valueReference for n in key]
+            except KeyError as e:
+                raise KeyError(f"{self.name} has no variable {e.args[0]!r}") from None
+            cached = self._vrs[key] = (ct.c_uint * len(refs))(*refs)
+        return cached
 
     def split_parameters(self, parameters: Mapping[str, float]) -> tuple[dict, dict]:
         """``(reals, ints)``: the parameters by type; KeyError for an unknown name."""
