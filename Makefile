@@ -297,10 +297,12 @@ fmus/FiveBarClosedLoop.fmu: fmus/FiveBarClosedLoop.ssp tools/make_container.py
 # --- the mechanism model as a plain library, for tests and analyses ---------
 MECH_LIB := $(BUILD)/libfivebar_mechanism.$(SHLIB)
 
-$(MECH_LIB): common_src/mechanism.c common_src/linalg.c common_src/mechanism.h common_src/linalg.h
+# (mechanism_batch.c: batch entry points for the analyses, in this library only)
+$(MECH_LIB): common_src/mechanism.c common_src/mechanism_batch.c common_src/linalg.c \
+		common_src/mechanism.h common_src/linalg.h
 	mkdir -p $(BUILD)
 	$(CC) $(ALL_CFLAGS) -DFIVEBAR_EXPORT_INTERNALS -fPIC -shared common_src/mechanism.c \
-		common_src/linalg.c $(LDLIBS) -o $@
+		common_src/mechanism_batch.c common_src/linalg.c $(LDLIBS) -o $@
 
 RRR_LIB := $(BUILD)/librrr_mechanism.$(SHLIB)
 

@@ -414,3 +414,73 @@ COSIM_EXPORT long cosim_batch(const cosim_fmu *plant, const cosim_fmu *ctrl, con
     return failed;
 }
 
+
+/* cosim_twotone: the plant alone under the feedback-linearization law of the two-tone
+ * identification (orchestration/scenarios/twotone.py, whose Python loop it replaces with
+ * the same calls in the same order, so the records are bit-identical).  The plant is set up
+ * and in Initialization Mode (the caller's fmi2EnterInitializationMode); at each step
+ * k = 0 .. n_steps - 1: fmi2GetReal of (theta11, theta21, omega11, omega21) at out_vr, the
+ * law of step k
+ *     v = -lam w - lam2 (q - q_ref[k]),   i = (Ha[k] v + ha[k]) / kt
+ * (lam = 2 lambda, lam2 = lambda^2; Ha row-major 2x2 per step, every expression in the
+ * Python loop's order: no reassociation, and the library is built without -ffast-math and
+ * without FMA contraction on x86_64), fmi2SetReal of the two currents at in_vr, at k = 0
+ * fmi2ExitInitializationMode, from k = k0 on (q1, q2) into y[2 (k - k0) ...], then
+ * fmi2DoStep(t_k, h).  *i_peak is the largest |i| set (as Python's max: a NaN never
+ * replaces it), also on failure.  Stops at the first status above fmi2Warning or
+ * non-finite output (res->code, ->call, ->step as cosim_run's; res->fmu = 0); bad
+ * arguments make no call (COSIM_BAD_ARGUMENT). */
+COSIM_EXPORT int cosim_twotone(const cosim_fmu *plant, const fmi2ValueReference *out_vr,
+                               const fmi2ValueReference *in_vr, const double *q_ref,
+                               const double *Ha, const double *ha, double lam, double lam2,
+                               double kt, double h, long n_steps, long k0, double *y,
+                               double *i_peak, cosim_result *res);
+
+COSIM_EXPORT int cosim_twotone(const cosim_fmu *plant, const fmi2ValueReference *out_vr,
+                               const fmi2ValueReference *in_vr, const double *q_ref,
+                               const double *Ha, const double *ha, double lam, double lam2,
+                               double kt, double h, long n_steps, long k0, double *y,
+                               double *i_peak, cosim_result *res)
+{
+    if (!res)
+        return COSIM_BAD_ARGUMENT;
+    res->code = COSIM_OK;
+    res->fmu = res->call = res->status = 0;
+    res->step = res->rows = 0;
+    res->warnings[0] = res->warnings[1] = 0;
+    if (!fmu_valid(plant) || !plant->exit_init || !out_vr || !in_vr || !q_ref || !Ha ||
+        !ha || !y || !i_peak || !(h > 0.0) || !isfinite(h) || n_steps < 1 || k0 < 0 ||
+        k0 > n_steps || !isfinite((double)n_steps * h)) {
+        res->code = COSIM_BAD_ARGUMENT;
+        return res->code;
+    }
+    fmi2Real meas[4], cur[2];
+    *i_peak = 0.0;
+    for (long k = 0; k < n_steps; ++k) {
+        CALL(0, CALL_GET_REAL, get_real(plant, out_vr, 4, meas));
+        if (!all_finite(meas, 4)) {
+            res->code = COSIM_NOT_FINITE;
+            res->step = k;
+            return res->code;
+        }
+        const double *H = Ha + 4 * k, *hh = ha + 2 * k;
+        const double v1 = -lam * meas[2] - lam2 * (meas[0] - q_ref[2 * k]);
+        const double v2 = -lam * meas[3] - lam2 * (meas[1] - q_ref[2 * k + 1]);
+        cur[0] = (H[0] * v1 + H[1] * v2 + hh[0]) / kt;
+        cur[1] = (H[2] * v1 + H[3] * v2 + hh[1]) / kt;
+        if (fabs(cur[0]) > *i_peak) /* max(i_peak, |i1|, |i2|) in Python's order */
+            *i_peak = fabs(cur[0]);
+        if (fabs(cur[1]) > *i_peak)
+            *i_peak = fabs(cur[1]);
+        CALL(0, CALL_SET_REAL, set_real(plant, in_vr, 2, cur));
+        if (k == 0)
+            CALL(0, CALL_EXIT_INIT, exit_init(plant));
+        if (k >= k0) {
+            y[2 * (k - k0)] = meas[0];
+            y[2 * (k - k0) + 1] = meas[1];
+            res->rows++;
+        }
+        CALL(0, CALL_DO_STEP, do_step(plant, (double)k * h, h));
+    }
+    return COSIM_OK;
+}

@@ -80,6 +80,12 @@ def _lib() -> ct.CDLL:
                                               ct.c_int, _PD]),
         "fb_inverse_dynamics": (ct.c_int, [ct.POINTER(_Params), _PD, _PD, _PD, _PD]),
         "fb_energy": (None, [ct.POINTER(_Params), _PD, _PD, _PD, _PD]),
+        # common_src/mechanism_batch.c
+        "fb_fk_C_batch": (ct.c_int, [ct.POINTER(_Params), ct.c_long, _PD, _PD, _PD,
+                                     ct.POINTER(ct.c_long), ct.POINTER(ct.c_int)]),
+        "fb_inverse_dynamics_batch": (ct.c_int, [ct.POINTER(_Params), ct.c_long, _PD, _PD,
+                                                 _PD, _PD, ct.POINTER(ct.c_long),
+                                                 ct.POINTER(ct.c_int)]),
     }
     for name, (res, args) in sig.items():
         f = getattr(lib, name)
@@ -217,3 +223,34 @@ class Mechanism:
         _lib().fb_energy(ct.byref(self._p), _ptr(_vec(q, 6)), _ptr(_vec(dq, 6)),
                          ct.byref(k), ct.byref(p))
         return k.value, p.value
+
+    # along a trajectory (common_src/mechanism_batch.c) ----------------------------------
+    def actuated_dynamics(self, qa, dqa):
+        """``(q, Ha, ha)`` at every point of an actuated-joint trajectory ``qa``, ``dqa``
+        (n x 2 each): ``q = fk_actuated(qa)``, ``(Ha, ha) = inverse_dynamics(q, C(q) dqa)``
+        in two native calls, bit-identical to those calls point by point (the product
+        ``C(q) dqa`` is numpy's, as theirs).  A failure raises the MechanismError the
+        point-by-point calls would raise first."""
+        qa = np.ascontiguousarray(qa, dtype=float)
+        dqa = np.ascontiguousarray(dqa, dtype=float)
+        if qa.ndim != 2 or qa.shape[1] != 2 or dqa.shape != qa.shape:
+            raise ValueError(f"expected n x 2 trajectories, got {qa.shape} and {dqa.shape}")
+        n = len(qa)
+        q, C = np.empty((n, 6)), np.empty((n, 6, 2))
+        Ha, ha = np.empty((n, 2, 2)), np.empty((n, 2))
+        where, which = ct.c_long(), ct.c_int()
+        st = _lib().fb_fk_C_batch(ct.byref(self._p), n, _ptr(qa), _ptr(q), _ptr(C),
+                                  ct.byref(where), ct.byref(which))
+        n_ok, first = where.value, (st, which.value, where.value)
+        dq = np.matmul(C[:n_ok], dqa[:n_ok, :, None])[..., 0]
+        st = _lib().fb_inverse_dynamics_batch(ct.byref(self._p), n_ok, _ptr(q), _ptr(dq),
+                                              _ptr(Ha), _ptr(ha), ct.byref(where),
+                                              ct.byref(which))
+        if st != 0:  # before the first failure of fk_actuated / C, if any
+            first = (st, which.value, where.value)
+        st, which_, k = first
+        if st != 0:
+            func = ("fk_actuated", "C", "inverse_dynamics")[which_]
+            detail = f"(t11, t21) = ({qa[k, 0]}, {qa[k, 1]})" if which_ == 0 else ""
+            raise MechanismError(func, st, detail)
+        return q, Ha, ha

@@ -33,6 +33,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from orchestration.cosim import fl_loop
 from orchestration.cosim.master import SimulationError
 from orchestration.cosim.paths import PLANT_FMU
 from orchestration.models.fivebar import Mechanism, MechanismError, Params
@@ -98,18 +99,85 @@ def _reference(f: tuple[float, float], amplitude: float, h: float, n_steps: int)
     t = np.arange(n_steps) * h
     qr = q0[None, :] + amplitude * np.sin(np.outer(t, w))
     dqr = amplitude * w[None, :] * np.cos(np.outer(t, w))
-    Ha = np.empty((n_steps, 2, 2))
-    ha = np.empty((n_steps, 2))
-    for k in range(n_steps):
-        q6 = nominal.fk_actuated(*qr[k])
-        Ha[k], ha[k] = nominal.inverse_dynamics(q6, nominal.C(q6) @ dqr[k])
-    q_start = nominal.fk_actuated(*qr[0])
+    # (one native call per stage, bit-identical to fk_actuated, C and inverse_dynamics
+    # point by point: tests/test_twotone.py)
+    q6, Ha, ha = nominal.actuated_dynamics(qr, dqr)
+    q_start = q6[0]
     v_start = nominal.C(q_start)[:2] @ dqr[0]
     return q0, t, qr, Ha, ha, q_start, v_start
 
 
+def _python_loop(plant, out_vr, in_vr, qr, Ha, ha, kt: float, h: float, n_steps: int,
+                 k0: int, peak: list[float]) -> np.ndarray:
+    """The loop of :func:`simulate` in Python (the reference of ``fl_loop.run``, which
+    makes the same calls with the same arithmetic): the plant (started) is stepped
+    ``n_steps`` times; returns (q1, q2) from step k0 on; ``peak[0]``: the largest |i| set
+    so far (also when it raises)."""
+    s = plant.slave
+    comp = s.component
+    get, set_, step = plant.raw_calls()  # FMI 2.0 or 3.0
+    meas, cur = (ctypes.c_double * 4)(), (ctypes.c_double * 2)()
+    y = np.empty((n_steps - k0, 2))
+    i_peak = 0.0
+    lam2, lam = LAMBDA**2, 2 * LAMBDA
+    Hl, hl, ql = Ha.tolist(), ha.tolist(), qr.tolist()
+    try:
+        for k in range(n_steps):
+            if get(comp, out_vr, 4, meas) > 1:
+                raise SimulationError("plant", k * h, "error", "getting the outputs failed",
+                                      list(plant.messages), None)
+            q1, q2, w1, w2 = meas
+            if not all(map(math.isfinite, (q1, q2, w1, w2))):
+                raise fl_loop.non_finite(k * h)
+            v1 = -lam * w1 - lam2 * (q1 - ql[k][0])
+            v2 = -lam * w2 - lam2 * (q2 - ql[k][1])
+            H, hh = Hl[k], hl[k]
+            cur[0] = (H[0][0] * v1 + H[0][1] * v2 + hh[0]) / kt
+            cur[1] = (H[1][0] * v1 + H[1][1] * v2 + hh[1]) / kt
+            i_peak = max(i_peak, abs(cur[0]), abs(cur[1]))
+            set_(comp, in_vr, 2, cur)
+            if k == 0:
+                s.exitInitializationMode()
+            if k >= k0:
+                y[k - k0] = (q1, q2)
+            if step(comp, k * h, h, 1) > 1:
+                raise SimulationError("plant", k * h, "error", "the step failed",
+                                      list(plant.messages), None)
+    finally:
+        peak[0] = i_peak
+    return y
+
+
+def _record(plant_params: dict, qr, Ha, ha, q_start, v_start, h: float, k0: int,
+            fast: bool | None) -> tuple[np.ndarray | None, float, str]:
+    """The plant from (q_start, v_start) under the law of the tables, in the native loop
+    or the Python one (``fast``, see :func:`simulate`): ``(y, i_peak, error)`` with y the
+    (q1, q2) of the steps from k0 on, or None and the error's text."""
+    plant = _plant()
+    kt = float(plant.variables["Kt"].start)  # the controller's nominal motor constant
+    start = dict(plant_params) | {"x_start": float(q_start[0]), "y_start": float(q_start[1]),
+                                  "vx_start": float(v_start[0]), "vy_start": float(v_start[1])}
+    out_vr, in_vr = plant.vrs(("theta11", "theta21", "omega11", "omega21")), plant.vrs(
+        ("i1", "i2"))
+    n_steps, peak = len(qr), [0.0]
+    try:
+        plant.start(start)
+        if fl_loop.available(fast):
+            y, peak[0], error = fl_loop.run(plant, out_vr, in_vr, qr, Ha, ha, 2 * LAMBDA,
+                                            LAMBDA**2, kt, h, n_steps, k0)
+            if error is not None:
+                raise error
+        else:
+            y = _python_loop(plant, out_vr, in_vr, qr, Ha, ha, kt, h, n_steps, k0, peak)
+        plant.slave.terminate()
+    except Exception as e:  # noqa: BLE001 - reported with the run, as the sweeps do
+        return None, peak[0], f"{type(e).__name__}: {e}"
+    return y, peak[0], ""
+
+
 def simulate(sample: int, plant_params: dict, f: tuple[float, float], amplitude: float,
-             h: float = 1e-3, settle: float = 1.0, min_periods: int = 10) -> Run:
+             h: float = 1e-3, settle: float = 1.0, min_periods: int = 10,
+             fast: bool | None = None) -> Run:
     """One two-tone run of the feedback-linearized plant (see the module docstring).
 
     Parameters
@@ -126,6 +194,10 @@ def simulate(sample: int, plant_params: dict, f: tuple[float, float], amplitude:
     h, settle, min_periods : float, float, int
         Step [s]; the record starts after max(settle, 2 periods of the slower tone) and
         holds at least ``min_periods`` periods of it, a whole number of both.
+    fast : bool, optional
+        Step in the native loop (``orchestration.cosim.fl_loop``, bit-identical to the
+        Python one); default: unless the environment sets FIVEBAR_PYTHON_LOOP=1, as for the
+        master.  The Python loop is used when the native library is not built.
     """
     n_per = [round(1.0 / (fk * h)) for fk in f]
     for fk, n in zip(f, n_per, strict=True):
@@ -142,47 +214,9 @@ def simulate(sample: int, plant_params: dict, f: tuple[float, float], amplitude:
     except MechanismError as e:
         return Run(sample, tuple(f), amplitude, np.full((2, 2), np.nan + 0j), 0.0,
                    f"reference: {e}")
-    plant = _plant()
-    kt = float(plant.variables["Kt"].start)  # the controller's nominal motor constant
-    start = dict(plant_params) | {"x_start": float(q_start[0]), "y_start": float(q_start[1]),
-                                  "vx_start": float(v_start[0]), "vy_start": float(v_start[1])}
-    s = plant.slave
-    comp = s.component
-    get, set_, step = plant.raw_calls()  # FMI 2.0 or 3.0
-    out_vr, in_vr = plant.vrs(("theta11", "theta21", "omega11", "omega21")), plant.vrs(
-        ("i1", "i2"))
-    meas, cur = (ctypes.c_double * 4)(), (ctypes.c_double * 2)()
-    y = np.empty((n_rec, 2))
-    i_peak = 0.0
-    lam2, lam = LAMBDA**2, 2 * LAMBDA
-    Hl, hl, ql = Ha.tolist(), ha.tolist(), qr.tolist()
-    try:
-        plant.start(start)
-        for k in range(n_steps):
-            if get(comp, out_vr, 4, meas) > 1:
-                raise SimulationError("plant", k * h, "error", "getting the outputs failed",
-                                      list(plant.messages), None)
-            q1, q2, w1, w2 = meas
-            if not all(map(math.isfinite, (q1, q2, w1, w2))):
-                raise ValueError(f"non-finite plant output at t = {k * h:g} s")
-            v1 = -lam * w1 - lam2 * (q1 - ql[k][0])
-            v2 = -lam * w2 - lam2 * (q2 - ql[k][1])
-            H, hh = Hl[k], hl[k]
-            cur[0] = (H[0][0] * v1 + H[0][1] * v2 + hh[0]) / kt
-            cur[1] = (H[1][0] * v1 + H[1][1] * v2 + hh[1]) / kt
-            i_peak = max(i_peak, abs(cur[0]), abs(cur[1]))
-            set_(comp, in_vr, 2, cur)
-            if k == 0:
-                s.exitInitializationMode()
-            if k >= k0:
-                y[k - k0] = (q1, q2)
-            if step(comp, k * h, h, 1) > 1:
-                raise SimulationError("plant", k * h, "error", "the step failed",
-                                      list(plant.messages), None)
-        s.terminate()
-    except Exception as e:  # noqa: BLE001 - reported with the run, as the sweeps do
-        return Run(sample, tuple(f), amplitude, np.full((2, 2), np.nan + 0j), i_peak,
-                   f"{type(e).__name__}: {e}")
+    y, i_peak, error = _record(plant_params, qr, Ha, ha, q_start, v_start, h, k0, fast)
+    if error:
+        return Run(sample, tuple(f), amplitude, np.full((2, 2), np.nan + 0j), i_peak, error)
     w = 2 * math.pi * np.asarray(f)
     resp = np.empty((2, 2), dtype=complex)
     u = qr[k0:] - q0[None, :]
