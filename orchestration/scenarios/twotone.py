@@ -13,13 +13,17 @@ multiplicative output uncertainty is E_i = G_i / G(jw) - I; lm(w) = max_i sigma_
 is what the SISO RP test with K = k I needs w_delta to bound, and the per-joint
 lm = max_i,j |E_i,jj| is what the circle sweep can see.
 
-The controller C is not used: the loop is closed in Python around the plant FMU with the
+The controller C is not used: the loop is closed around the plant FMU alone with the
 feedback linearization of SPEC section 3 (``i = (Ha v + ha) / Kt``,
 ``v = -2 lambda dqa - lambda^2 (qa - q_ref)``), Ha and ha evaluated at the reference with
 the nominal parameters by the C mechanism model through its ctypes binding
-(``orchestration.models.fivebar``): the controller FMU's model_source = 2, outer_loop = 0, but for
-an arbitrary joint reference.  Frequencies are f = 1/(N h) with an integer N (whole samples
-per period); the record spans a whole number of periods of both tones.
+(``orchestration.models.fivebar``, the whole reference in two batch calls): the controller
+FMU's model_source = 2, outer_loop = 0, but for an arbitrary joint reference.  The loop
+runs natively (``cosim_twotone`` of ``master_src/cosim_loop.c`` through
+``orchestration.cosim.fl_loop``), bit-identical to the Python loop :func:`_python_loop`,
+which is the fallback and the reference (FIVEBAR_PYTHON_LOOP=1 selects it).  Frequencies
+are f = 1/(N h) with an integer N (whole samples per period); the record spans a whole
+number of periods of both tones.
 """
 
 from __future__ import annotations
