@@ -139,7 +139,8 @@ def test_native_loop_refuses_bad_arguments(plant):
 
 
 def _point_by_point(mech: Mechanism, qa, dqa):
-    """The reference tables as twotone._reference made them before the batch calls."""
+    """The reference tables as twotone._reference made them before the batch calls (one
+    call of fk_actuated, C, inverse_dynamics per point)."""
     Ha, ha = np.empty((len(qa), 2, 2)), np.empty((len(qa), 2))
     for k in range(len(qa)):
         q6 = mech.fk_actuated(*qa[k])
@@ -156,6 +157,10 @@ def test_reference_tables_bit_identical_to_point_by_point(f):
     dqr = 0.2 * w[None, :] * np.cos(np.outer(t, w))
     Ha0, ha0 = _point_by_point(nominal, qr, dqr)
     assert np.array_equal(Ha, Ha0) and np.array_equal(ha, ha0)
+    # (and so does the fallback for a library built without the batch calls)
+    fallback = nominal._actuated_dynamics_by_point(qr, dqr)
+    assert all(np.array_equal(a, b) for a, b in
+               zip(fallback, nominal.actuated_dynamics(qr, dqr), strict=True))
     assert np.array_equal(q_start, nominal.fk_actuated(*qr[0]))
     assert np.array_equal(v_start, nominal.C(q_start)[:2] @ dqr[0])
 

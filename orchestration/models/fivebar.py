@@ -88,6 +88,8 @@ def _lib() -> ct.CDLL:
                                                  ct.POINTER(ct.c_int)]),
     }
     for name, (res, args) in sig.items():
+        if name.endswith("_batch") and not hasattr(lib, name):
+            continue  # a library built before mechanism_batch.c: Mechanism falls back
         f = getattr(lib, name)
         f.restype = res
         f.argtypes = args
@@ -235,6 +237,8 @@ class Mechanism:
         dqa = np.ascontiguousarray(dqa, dtype=float)
         if qa.ndim != 2 or qa.shape[1] != 2 or dqa.shape != qa.shape:
             raise ValueError(f"expected n x 2 trajectories, got {qa.shape} and {dqa.shape}")
+        if not hasattr(_lib(), "fb_fk_C_batch"):  # not rebuilt since (make fmus)
+            return self._actuated_dynamics_by_point(qa, dqa)
         n = len(qa)
         q, C = np.empty((n, 6)), np.empty((n, 6, 2))
         Ha, ha = np.empty((n, 2, 2)), np.empty((n, 2))
@@ -253,4 +257,13 @@ class Mechanism:
             func = ("fk_actuated", "C", "inverse_dynamics")[which_]
             detail = f"(t11, t21) = ({qa[k, 0]}, {qa[k, 1]})" if which_ == 0 else ""
             raise MechanismError(func, st, detail)
+        return q, Ha, ha
+
+    def _actuated_dynamics_by_point(self, qa, dqa):
+        """:meth:`actuated_dynamics` one call per point (its reference, and the fallback
+        for a library without the batch calls)."""
+        q, Ha, ha = np.empty((len(qa), 6)), np.empty((len(qa), 2, 2)), np.empty((len(qa), 2))
+        for k in range(len(qa)):
+            q[k] = self.fk_actuated(*qa[k])
+            Ha[k], ha[k] = self.inverse_dynamics(q[k], self.C(q[k]) @ dqa[k])
         return q, Ha, ha
