@@ -275,6 +275,29 @@ def reuse_cost(master: Master) -> tuple[float, float]:
     return 1e3 * _best(by_reset, 20), 1e3 * _best(by_reinstantiate, 20)
 
 
+def controller_startup(master: Master, runs: int = 40) -> tuple[float, float]:
+    """Milliseconds of the five-bar controller's start (its check of the whole reference and
+    the feedforward table), median thread time of ``runs`` from fmi2EnterInitializationMode
+    to the first output: ``(computed, from the start memo)``.  Computed: r_ref alternates
+    between two values, so no start has the parameters of the one before it."""
+    c = master.controller
+    vr = [c.variables["i1"].valueReference]
+
+    def start(r_ref: float) -> float:
+        c.slave.reset()
+        c.slave.setupExperiment(startTime=0.0)
+        c.slave.setReal([c.variables["r_ref"].valueReference], [r_ref])
+        t0 = time.thread_time()
+        c.slave.enterInitializationMode()
+        c.slave.getReal(vr)
+        return time.thread_time() - t0
+
+    computed = [start((0.05, 0.0499)[k % 2]) for k in range(runs)]
+    memo = [start(0.05) for _ in range(runs)]
+    c._used = True  # in Initialization Mode: the next run resets it
+    return 1e3 * float(np.median(computed)), 1e3 * float(np.median(memo))
+
+
 def sweep_wall(workers: int) -> float:
     from orchestration.scenarios import sweep
 
@@ -426,6 +449,9 @@ def fivebar_rows() -> dict[str, float]:
         1e6 / rows["master, native inner loop (default), 12 signals every step [us/step]"] * H
     rows["native batch: per-run Python overhead, % of the runs' simulation cost"] = \
         batch_python_overhead(fast)
+    rows["controller start (reference check, 1024-node table), computed [ms]"], \
+        rows["controller start, from the start memo (same parameters after fmi2Reset) [ms]"] \
+        = controller_startup(slow)
     reset_ms, reinst_ms = reuse_cost(slow)
     rows["fmi2Reset of both FMUs [ms]"] = reset_ms
     rows["fmi2FreeInstance + fmi2Instantiate of both [ms]"] = reinst_ms
