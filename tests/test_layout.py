@@ -8,6 +8,8 @@ imports of every module with ``ast``, so it also sees imports inside functions.
 from __future__ import annotations
 
 import ast
+import io
+import tokenize
 from pathlib import Path
 
 import pytest
@@ -70,3 +72,85 @@ def test_the_check_sees_a_violation(tmp_path):
     bad.write_text("def f():\n    from orchestration.scenarios import sweep\n"
                    "from orchestration import scenarios\n")
     assert sorted(_imports(bad)) == [(2, "scenarios"), (3, "scenarios")]
+
+
+# --- function length (issue 18: "functions under ~80 lines") ------------------------------
+
+#: The most code lines a function body may have: not blank, not a comment, not the docstring.
+MAX_CODE_LINES = 80
+TOOLS = PACKAGE.parent / "tools"
+#: Functions allowed over the limit for now, (file under orchestration/, qualified name).
+#: Both are being split on the lead's branch; remove each entry when it passes (the test
+#: fails on an entry that is no longer needed, so the list cannot go stale).
+EXEMPT = {("cosim/master.py", "Master.run"), ("scenarios/bench.py", "main")}
+
+
+def _code_lines(source: str) -> set[int]:
+    """Line numbers holding a code token (a string token spans all its lines)."""
+    skip = {tokenize.COMMENT, tokenize.NL, tokenize.NEWLINE, tokenize.INDENT,
+            tokenize.DEDENT, tokenize.ENCODING, tokenize.ENDMARKER}
+    lines = set()
+    for tok in tokenize.generate_tokens(io.StringIO(source).readline):
+        if tok.type not in skip:
+            lines.update(range(tok.start[0], tok.end[0] + 1))
+    return lines
+
+
+def function_lengths(source: str) -> dict[str, int]:
+    """Qualified name -> code lines of the body (without the ``def`` line, decorators and
+    the docstring) of every function and method in ``source``; nested functions count in
+    their parent too."""
+    code = _code_lines(source)
+    found = {}
+
+    def visit(node, prefix: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                body = child.body
+                first = body[0]
+                if (isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant)
+                        and isinstance(first.value.value, str)):
+                    docstring = set(range(first.lineno, first.end_lineno + 1))
+                else:
+                    docstring = set()
+                span = set(range(first.lineno, child.end_lineno + 1)) - docstring
+                found[prefix + child.name] = len(span & code)
+                visit(child, f"{prefix}{child.name}.")
+            elif isinstance(child, ast.ClassDef):
+                visit(child, f"{prefix}{child.name}.")
+            else:
+                visit(child, prefix)
+
+    visit(ast.parse(source), "")
+    return found
+
+
+def _python_files() -> list[tuple[str, Path]]:
+    return [(str(p.relative_to(PACKAGE)), p) for p in sorted(PACKAGE.rglob("*.py"))] + \
+        [(f"../tools/{p.name}", p) for p in sorted(TOOLS.glob("*.py"))]
+
+
+def test_no_function_over_80_code_lines():
+    long, exempt_seen = [], set()
+    for rel, path in _python_files():
+        for name, n in function_lengths(path.read_text(encoding="utf-8")).items():
+            if (rel, name) in EXEMPT:
+                exempt_seen.add((rel, name))
+                if n <= MAX_CODE_LINES:
+                    long.append(f"{rel}::{name} has {n} code lines: remove its exemption")
+            elif n > MAX_CODE_LINES:
+                long.append(f"{rel}::{name} has {n} code lines (at most {MAX_CODE_LINES})")
+    assert long == []
+    assert exempt_seen == EXEMPT, f"exempt functions not found: {EXEMPT - exempt_seen}"
+
+
+def test_the_length_count():
+    """The counter itself: blank lines, comments and the docstring do not count, nested
+    functions and methods are named and count in their parent, a long string counts."""
+    src = ('@decorator\ndef f(a,\n      b):\n    """Doc\n\n    string."""\n\n'
+           "    # a comment\n    x = 1  # trailing\n    y = '''two\nlines'''\n"
+           "    def g():\n        return 2\n    return x\n"
+           "class C:\n    def m(self):\n        pass\n")
+    assert function_lengths(src) == {"f": 6, "f.g": 1, "C.m": 1}
+    many = "def h():\n" + "    x = 1\n" * (MAX_CODE_LINES + 1)
+    assert function_lengths(many)["h"] == MAX_CODE_LINES + 1

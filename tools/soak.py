@@ -49,15 +49,61 @@ def rss_bytes() -> int:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--seconds", type=float, default=3600.0)
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "soak")
-    args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
-    master = Master(fast=True)
-    assert master.fast, "the native inner loop is needed (make fmus)"
-    master.run(1.0, H, table4()[11], {}, RECORD, output_interval=INTERVAL)  # warm up
+def _steady_state(r) -> tuple[dict, dict, int]:
+    """(largest and last-period deviation from the first settled period per signal, number
+    of periods compared)."""
+    per = int(round(PERIOD / INTERVAL))
+    first = int(round(SETTLED / INTERVAL))
+    n_periods = (len(r.time) - 1 - first) // per
+    worst, last = {}, {}
+    for n in COMPARED:
+        blocks = r[n][first:first + n_periods * per].reshape(n_periods, per)
+        diff = np.abs(blocks - r[n][first:first + per])
+        worst[n] = float(diff.max())
+        last[n] = float(diff[-1].max())
+    return worst, last, n_periods
+
+
+def _write_markdown(path: Path, summary: dict) -> None:
+    """soak.md: the summary as a two-column table."""
+    lines = ["# Soak: 1 h of simulated closed loop", "",
+             "| figure | value |", "|---|---|"]
+    for k, v in summary.items():
+        if isinstance(v, dict):
+            v = ", ".join(f"{a}: {b:.3g}" if isinstance(b, float) else f"{a}: {b}"
+                          for a, b in v.items())
+        elif isinstance(v, float):
+            v = f"{v:.4g}"
+        lines.append(f"| {k} | {v} |")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _plot(path: Path, t, phi, samples) -> None:
+    """soak.png: phi_norm against its bound over simulated time, RSS over wall time."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(2, 1, figsize=(8, 6))
+        ax[0].semilogy(t, np.maximum(phi, 1e-18))
+        ax[0].axhline(PHI_BOUND, color="r", ls="--")
+        ax[0].set_ylabel("phi_norm [m]")
+        ax[0].set_xlabel("simulated time [s]")
+        w, b = np.array(samples).T
+        ax[1].plot(w, b / 2**20)
+        ax[1].set_ylabel("RSS [MiB]")
+        ax[1].set_xlabel("wall time [s]")
+        fig.tight_layout()
+        fig.savefig(path, dpi=100)
+    except Exception as e:  # noqa: BLE001 (the figure is optional)
+        print(f"no figure: {e}")
+
+
+def _timed_run(master: Master, seconds: float):
+    """(the closed-loop result, wall time [s], RSS samples (wall s, bytes) every 0.5 s,
+    RSS before and after)."""
     samples, stop = [], threading.Event()
 
     def sampler():
@@ -70,24 +116,27 @@ def main(argv=None) -> int:
     thread = threading.Thread(target=sampler, daemon=True)
     thread.start()
     wall0 = time.perf_counter()
-    r = master.run(args.seconds, H, table4()[11], {}, RECORD, output_interval=INTERVAL)
+    r = master.run(seconds, H, table4()[11], {}, RECORD, output_interval=INTERVAL)
     wall = time.perf_counter() - wall0
     stop.set()
     thread.join()
-    rss_end = rss_bytes()
+    return r, wall, samples, rss_start, rss_bytes()
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seconds", type=float, default=3600.0)
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "soak")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    master = Master(fast=True)
+    assert master.fast, "the native inner loop is needed (make fmus)"
+    master.run(1.0, H, table4()[11], {}, RECORD, output_interval=INTERVAL)  # warm up
+    r, wall, samples, rss_start, rss_end = _timed_run(master, args.seconds)
     record_bytes = (len(r.time) * (len(RECORD) + 1)) * 8
     t = r.time
     phi = r["plant.phi_norm"]
-    per = int(round(PERIOD / INTERVAL))
-    first = int(round(SETTLED / INTERVAL))
-    n_periods = (len(t) - 1 - first) // per
-    ref = {n: r[n][first:first + per] for n in COMPARED}
-    worst, last = {}, {}
-    for n in COMPARED:
-        blocks = r[n][first:first + n_periods * per].reshape(n_periods, per)
-        diff = np.abs(blocks - ref[n])
-        worst[n] = float(diff.max())
-        last[n] = float(diff[-1].max())
+    worst, last, n_periods = _steady_state(r)
     summary = {
         "simulated_s": args.seconds, "h_s": H, "record_interval_s": INTERVAL,
         "wall_s": wall, "steps": int(round(args.seconds / H)),
@@ -109,35 +158,8 @@ def main(argv=None) -> int:
     np.savetxt(args.out / "rss.csv", np.array(samples), delimiter=",",
                header="wall_s,rss_bytes", comments="", fmt="%.6g")
     (args.out / "soak.json").write_text(json.dumps(summary, indent=2) + "\n")
-    lines = ["# Soak: 1 h of simulated closed loop", "",
-             "| figure | value |", "|---|---|"]
-    for k, v in summary.items():
-        if isinstance(v, dict):
-            v = ", ".join(f"{a}: {b:.3g}" if isinstance(b, float) else f"{a}: {b}"
-                          for a, b in v.items())
-        elif isinstance(v, float):
-            v = f"{v:.4g}"
-        lines.append(f"| {k} | {v} |")
-    (args.out / "soak.md").write_text("\n".join(lines) + "\n")
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(2, 1, figsize=(8, 6))
-        ax[0].semilogy(t, np.maximum(phi, 1e-18))
-        ax[0].axhline(PHI_BOUND, color="r", ls="--")
-        ax[0].set_ylabel("phi_norm [m]")
-        ax[0].set_xlabel("simulated time [s]")
-        w, b = np.array(samples).T
-        ax[1].plot(w, b / 2**20)
-        ax[1].set_ylabel("RSS [MiB]")
-        ax[1].set_xlabel("wall time [s]")
-        fig.tight_layout()
-        fig.savefig(args.out / "soak.png", dpi=100)
-    except Exception as e:  # noqa: BLE001 (the figure is optional)
-        print(f"no figure: {e}")
+    _write_markdown(args.out / "soak.md", summary)
+    _plot(args.out / "soak.png", t, phi, samples)
     print(json.dumps(summary, indent=2))
     ok = (r.completed and summary["phi_norm_max_m"] < PHI_BOUND and
           summary["rss_growth_beyond_record_MiB"] < 5.0)

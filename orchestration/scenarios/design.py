@@ -68,15 +68,8 @@ def _bode(ax_mag, ax_ph, sys, w, **kw):
         ax_ph.semilogx(w / (2 * np.pi), np.degrees(np.unwrap(np.angle(g))), **kw)
 
 
-def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_name, S, T,
-             ident: dict, two: dict):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    w = np.logspace(-2, 4, 600)
-    # Fig. 22: the family and the centric plant.
+def _fig22_family(plt, out: Path, w, freqs, resp, G) -> None:
+    """Fig. 22: the family and the centric plant."""
     fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for k, r in enumerate(resp):
         ax[0].semilogx(freqs, 20 * np.log10(np.abs(r)), color="tab:red", lw=0.5,
@@ -97,7 +90,10 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     ax[1].set_ylim(np.nanmin(ph) - 15, np.nanmax(ph) + 15)
     fig.tight_layout()
     save_figure(fig, out / "fig22_family.png", dpi=110)
-    # Fig. 23: lm and its bound.
+
+
+def _fig23_uncertainty(plt, out: Path, w, wdelta, ident: dict, two: dict) -> None:
+    """Fig. 23: lm (circle sweep, fitted and held out; two-tone) and its bound w_delta."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
     fh, held = ident["freqs"], ident["held"]
     ax.loglog(fh[~held], ident["lm"][~held], "o", ms=4, color="tab:red",
@@ -118,7 +114,10 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     save_figure(fig, out / "fig23_uncertainty.png", dpi=110)
-    # Fig. 24: the weights.
+
+
+def _fig24_weights(plt, out: Path, w, wP, wu, wdelta) -> None:
+    """Fig. 24: the weights of the S/KS/T problem."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for sys, label in ((wP, "wP"), (wu, "wu"), (wdelta.to_tf(), "w_delta")):
         _bode(ax, None, ct.tf(sys), w, label=label)
@@ -127,7 +126,10 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     ax.legend()
     fig.tight_layout()
     save_figure(fig, out / "fig24_weights.png", dpi=110)
-    # Fig. 25: the controllers.
+
+
+def _fig25_controllers(plt, out: Path, w, controllers: dict) -> None:
+    """Fig. 25: the controllers (full, reductions, fixed-structure, the thesis's)."""
     fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for name, K in controllers.items():
         _bode(ax[0], ax[1], ct.tf(K), w, label=name, ls="--" if name == "thesis" else "-")
@@ -137,7 +139,10 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     ax[0].legend(fontsize=8)
     fig.tight_layout()
     save_figure(fig, out / "fig25_controllers.png", dpi=110)
-    # Fig. 26: S and T of the FMU's controller, with the weights' bounds.
+
+
+def _fig26_loop(plt, out: Path, w, S, T, wP, wdelta, fmu_name: str) -> None:
+    """Fig. 26: S and T of the FMU's controller, with the weights' bounds."""
     fig, ax = plt.subplots(figsize=(10.5, 4.5))
     _bode(ax, None, S, w, color="tab:blue", label=f"S, our G and {fmu_name}")
     _bode(ax, None, T, w, color="tab:orange", label=f"T, our G and {fmu_name}")
@@ -153,6 +158,22 @@ def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_nam
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
     fig.tight_layout()
     save_figure(fig, out / "fig26_loop.png", dpi=110)
+
+
+def _figures(out: Path, freqs, resp, G, lm, wdelta, wP, wu, controllers, fmu_name, S, T,
+             ident: dict, two: dict):
+    """Figures 22-26 of the design into ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w = np.logspace(-2, 4, 600)
+    _fig22_family(plt, out, w, freqs, resp, G)
+    _fig23_uncertainty(plt, out, w, wdelta, ident, two)
+    _fig24_weights(plt, out, w, wP, wu, wdelta)
+    _fig25_controllers(plt, out, w, controllers)
+    _fig26_loop(plt, out, w, S, T, wP, wdelta, fmu_name)
 
 
 def _norm_row(name: str, r: dict) -> str:
@@ -290,11 +311,8 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
     ``worstcase_n``: Latin-hypercube points of the search of the parameter box for the
     member farthest outside w_delta (0: no search), on ``worstcase_freqs`` (default: the
     three fitted frequencies >= 1 Hz where w_delta is tightest)."""
-    if reduction not in REDUCTIONS:
-        raise ValueError(f"reduction {reduction!r}: one of {', '.join(REDUCTIONS)}")
-    if fmu_controller not in ("shipped", "reduced", "full", "thesis"):
-        raise ValueError(f"fmu_controller {fmu_controller!r}: one of shipped, reduced, full, "
-                         "thesis")
+    settings = _summary_settings(locals())  # first: the parameters only
+    _check_choices(reduction, fmu_controller)
     out.mkdir(parents=True, exist_ok=True)
     freqs, resp = load_family(sweep_dir, workers, progress)
     G_zpk = fit_centric_plant(freqs, resp, order=plant_order, method=centre)
@@ -310,7 +328,6 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
     wdelta, wcheck = uncertainty.fit_with_margin(
         f_fit, lm_fit, ident["freqs"][ident["held"]], ident["lm"][ident["held"]],
         margin=wdelta_margin, order=wdelta_order, hf_gain_max=wdelta_hf_max)
-    margins = {"min_margin_db": 20 * math.log10(wcheck["fit_min_ratio"])}
     wP = robust.performance_weight(A, M, wB)
     wPr = robust.performance_weight(A, M, wB, rounded=True)
     wu_tf = ct.tf(wu, 1)
@@ -320,25 +337,15 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
                                                      pole_max)
     prefix = "fixed" if reduction == "fixed-structure" else reduction
     ladder = [n for n in (f"{prefix}-1", f"{prefix}-2", "full") if n in controllers]
-    lm_w = (2 * np.pi * ident["freqs"], ident["lm"])
-    norms = {name: robustness_or_nan(G, K, wP, wd_tf, lm_w)
-             for name, K in controllers.items()}
-    assessed = {name: certificate.assess(G, K, wP, wd_tf, wu, _order(K))
-                for name, K in controllers.items()}
+    norms, assessed = _assess(G, controllers, wP, wd_tf, wu, ident)
     gate_b = partial(_gate_b, out, G, controllers, wP, verify_freqs, verify_samples, workers,
                      progress)
     shipped, gb, rule = _ship(ladder, controllers, assessed, gate_b, verify, gate_b_all)
     worst = _worst_case(out, G_zpk, wdelta, f_fit, lm_fit, ident, worstcase_n,
                         worstcase_freqs, workers, progress) if worstcase_n else None
-    names = {"shipped": shipped, "reduced": f"{prefix}-{order}", "full": "full",
-             "thesis": "thesis"}
-    fmu_name = names[fmu_controller]
-    if fmu_name not in controllers:
-        raise ValueError(f"no controller {fmu_name!r} was designed")
+    fmu_name = _fmu_choice(fmu_controller, shipped, f"{prefix}-{order}", controllers)
     K_fmu = controllers[fmu_name]
-    reproduction = robust.robustness(robust.THESIS_G, robust.THESIS_K, wPr,
-                                     robust.THESIS_W_DELTA)
-    reproduction["sum_of_norms"] = reproduction["NP"] + reproduction["RS"]
+    reproduction = _thesis_reproduction(wPr)
     S, T = robust.loop_functions(G, K_fmu)
     _figures(out, freqs, resp, G_zpk, lm, wdelta, wP, wu_tf, controllers, fmu_name, S, T,
              ident, two)
@@ -359,8 +366,9 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
         "lm_max": float(ident["lm"].max()), "lm": ident["lm"].tolist(),
         "freqs_hz": ident["freqs"].tolist(), "lm_heldout": ident["held"].tolist(),
         "lm_family_grid": {"freqs_hz": freqs.tolist(), "lm": lm.tolist()},
-        "twotone": two,
-        "w_delta": str(wdelta), "w_delta_margins": margins, "w_delta_check": wcheck,
+        "twotone": two, "w_delta": str(wdelta),
+        "w_delta_margins": {"min_margin_db": 20 * math.log10(wcheck["fit_min_ratio"])},
+        "w_delta_check": wcheck,
         "wP": robust.zpk_string(wP), "wP_rounded": robust.zpk_string(wPr), "wu": wu,
         "gamma_opt": syn.gamma_opt, "gamma": syn.gamma, "gamma_rel_tol": gamma_tol,
         "controllers": {n: {"zpk": robust.zpk_string(K), "order": _order(K)}
@@ -370,27 +378,75 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
         "fmu_controller": controller_file, "S": robust.zpk_string(S),
         "T": robust.zpk_string(T), "certificate": cert,
     }
-    if verify and fmu_name in gb:
-        results["verification"] = _verification(gb[fmu_name]["points"], T,
-                                                out / "gates" / fmu_name / "bode.png")
     if verify:
-        rows = timedomain.run(out / "timedomain", 11, (1.0, 2.0, 4.0), (2,), controller=params)
-        results.setdefault("verification", {})["timedomain"] = [vars(m) for m in rows]
-    write_summary(out / "summary.json",
-                  {"scenario": "design", "sweep": str(sweep_dir), "A": A, "M": M, "wB": wB,
-                   "wu": wu, "plant_order": plant_order, "centre": centre,
-                   "wdelta_order": wdelta_order, "wdelta_hf_max": wdelta_hf_max,
-                   "wdelta_margin": wdelta_margin, "heldout_every": heldout_every,
-                   "lm_freqs": list(lm_freqs) if lm_freqs is not None else None,
-                   "twotone_pairs": [list(p) for p in twotone_pairs or ()],
-                   "twotone_amplitudes": list(twotone_amplitudes),
-                   "twotone_fit_amplitudes": list(twotone_fit_amplitudes),
-                   "pole_max": pole_max,
-                   "worstcase_n": worstcase_n,
-                   "gamma_tol": gamma_tol,
-                   "reduction": reduction, "order": order, "fmu_controller": fmu_controller},
-                  results)
+        results["verification"] = _verify(out, gb, fmu_name, T, params)
+    write_summary(out / "summary.json", settings, results)
     return results
+
+
+#: The settings of ``run`` in summary.json, in this order (``sweep``: ``sweep_dir``).
+SUMMARY_SETTINGS = ("sweep_dir", "A", "M", "wB", "wu", "plant_order", "centre",
+                    "wdelta_order", "wdelta_hf_max", "wdelta_margin", "heldout_every",
+                    "lm_freqs", "twotone_pairs", "twotone_amplitudes", "twotone_fit_amplitudes",
+                    "pole_max", "worstcase_n", "gamma_tol", "reduction", "order",
+                    "fmu_controller")
+
+
+def _summary_settings(args: dict) -> dict:
+    """The settings block of summary.json from ``run``'s arguments (JSON-ready)."""
+    s = {"scenario": "design"} | {k: args[k] for k in SUMMARY_SETTINGS}
+    s["sweep"] = str(s.pop("sweep_dir"))
+    s["lm_freqs"] = list(s["lm_freqs"]) if s["lm_freqs"] is not None else None
+    s["twotone_pairs"] = [list(p) for p in s["twotone_pairs"] or ()]
+    for k in ("twotone_amplitudes", "twotone_fit_amplitudes"):
+        s[k] = list(s[k])
+    return {k: s[k] for k in ("scenario", "sweep", *SUMMARY_SETTINGS[1:])}
+
+
+def _check_choices(reduction: str, fmu_controller: str) -> None:
+    """A clear error for an unknown ``reduction`` or ``fmu_controller``."""
+    if reduction not in REDUCTIONS:
+        raise ValueError(f"reduction {reduction!r}: one of {', '.join(REDUCTIONS)}")
+    if fmu_controller not in ("shipped", "reduced", "full", "thesis"):
+        raise ValueError(f"fmu_controller {fmu_controller!r}: one of shipped, reduced, full, "
+                         "thesis")
+
+
+def _assess(G, controllers: dict, wP, wd_tf, wu: float, ident: dict) -> tuple[dict, dict]:
+    """(NP/RS/RP, also against the measured lm; the certificate's assessment) by name."""
+    lm_w = (2 * np.pi * ident["freqs"], ident["lm"])
+    norms = {name: robustness_or_nan(G, K, wP, wd_tf, lm_w)
+             for name, K in controllers.items()}
+    assessed = {name: certificate.assess(G, K, wP, wd_tf, wu, _order(K))
+                for name, K in controllers.items()}
+    return norms, assessed
+
+
+def _fmu_choice(fmu_controller: str, shipped: str, reduced: str, controllers: dict) -> str:
+    """The name of the controller put into the FMU for the ``fmu_controller`` option."""
+    names = {"shipped": shipped, "reduced": reduced, "full": "full", "thesis": "thesis"}
+    fmu_name = names[fmu_controller]
+    if fmu_name not in controllers:
+        raise ValueError(f"no controller {fmu_name!r} was designed")
+    return fmu_name
+
+
+def _thesis_reproduction(wPr) -> dict:
+    """NP/RS/RP of the thesis's G, K and w_delta with the rounded wP (eq. 4.25-4.27)."""
+    reproduction = robust.robustness(robust.THESIS_G, robust.THESIS_K, wPr,
+                                     robust.THESIS_W_DELTA)
+    reproduction["sum_of_norms"] = reproduction["NP"] + reproduction["RS"]
+    return reproduction
+
+
+def _verify(out: Path, gb: dict, fmu_name: str, T, params) -> dict:
+    """The FMU controller's verification: its gate (b) sweep against T (when run) and the
+    time-domain runs of sample 11 at 1, 2 and 4 Hz."""
+    ver = _verification(gb[fmu_name]["points"], T, out / "gates" / fmu_name / "bode.png") \
+        if fmu_name in gb else {}
+    rows = timedomain.run(out / "timedomain", 11, (1.0, 2.0, 4.0), (2,), controller=params)
+    ver["timedomain"] = [vars(m) for m in rows]
+    return ver
 
 
 def _fitted_lm(ident: dict, two: dict, fit_amplitudes) -> tuple[np.ndarray, np.ndarray]:

@@ -103,6 +103,70 @@ def family_reference(fam_points, fam_freqs):
     return G, lm, wdelta
 
 
+def _check_freqs(freqs) -> list[float]:
+    """The chosen frequencies, sorted; a clear error unless all are positive and finite."""
+    freqs = sorted(float(f) for f in freqs)
+    if not freqs or any(not (f > 0 and math.isfinite(f)) for f in freqs):
+        raise ValueError(f"need positive finite frequencies, got {freqs}")
+    return freqs
+
+
+def _all_jobs(mc: dict[int, dict], t4: list[dict], fam_freqs, freqs, h) -> list[list]:
+    """The four job groups: the family FL on its grid, the family's closed loop (samples
+    1-12), the Monte Carlo FL and closed loop at ``freqs``."""
+    return [_jobs(dict(enumerate(t4)), fam_freqs, FL, h),
+            _jobs({s: t4[s] for s in range(1, len(t4))}, freqs, CL, h),
+            _jobs(mc, freqs, FL, h), _jobs(mc, freqs, CL, h)]
+
+
+def _run_groups(groups: list[list], path: Path, workers, progress, engine, scheduler):
+    """(the points of each group, runs computed by this call, wall time [s]): every job
+    through the sweep's engine and store."""
+    jobs = [j for g in groups for j in g]
+    stored = 0
+    if path.exists():  # for the summary: how many runs this call computes
+        with RunStore(path) as db:
+            stored = len(db.load([sweep._job_key(j) for j in jobs]))
+    t0 = time.perf_counter()
+    points = sweep.run_points(jobs, workers, progress, store=path, engine=engine,
+                              scheduler=scheduler)
+    wall = time.perf_counter() - t0
+    cuts = np.cumsum([0] + [len(g) for g in groups]) * 2  # two joints per run
+    parts = [points[a:b] for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
+    return parts, len(jobs) - stored, wall
+
+
+def _frequency_row(f, lk, worst_id, unsettled_k, l_settled, lm12_k, wd_k, tk, tf) -> dict:
+    """One row of lm_quantiles.csv: the Monte Carlo uncertainty ``lk`` (valid samples) and
+    closed loop ``tk`` [dB] at ``f`` against the 12-sample ``lm12_k``, ``wd_k``, ``tf``."""
+    return {
+        "f": f, "samples": int(lk.size),
+        **{f"lm_q{round(q * 100)}": float(np.quantile(lk, q)) for q in QUANTILES},
+        "lm_max": float(lk.max()), "worst_sample": worst_id,
+        "frac_unsettled": float(np.mean(unsettled_k)),
+        "lm_max_settled": float(l_settled.max()),
+        "lm_12": float(lm12_k), "w_delta": float(wd_k),
+        "frac_above_w_delta": float(np.mean(lk > wd_k)),
+        "frac_above_lm_12": float(np.mean(lk > lm12_k)),
+        "T_db_q1": float(np.quantile(tk, 0.01)), "T_db_q99": float(np.quantile(tk, 0.99)),
+        "T_db_min": float(tk.min()), "T_db_max": float(tk.max()),
+        "T_db_12_min": float(tf.min()), "T_db_12_max": float(tf.max()),
+        "frac_T_outside_12": float(np.mean((tk < tf.min()) | (tk > tf.max()))),
+    }
+
+
+def _per_frequency(freqs, ids, l_s, ok, unsettled, lm12, wd, T, T_fam) -> list[dict]:
+    """The rows of lm_quantiles.csv, one per chosen frequency."""
+    rows = []
+    for k, f in enumerate(freqs):
+        worst = int(np.nanargmax(np.where(ok, l_s[:, k], -np.inf)))
+        tk = 20 * np.log10(T[:, :, k][~np.isnan(T[:, :, k])])
+        tf = 20 * np.log10(T_fam[:, :, k][~np.isnan(T_fam[:, :, k])])
+        rows.append(_frequency_row(f, l_s[ok, k], ids[worst], unsettled[ok, k],
+                                   l_s[ok & ~unsettled[:, k], k], lm12[k], wd[k], tk, tf))
+    return rows
+
+
 def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lhs",
         seed: int = 0, inertial_tol: float = 0.10, length_tol: float = 0.05,
         h: float = 1e-3, workers: int | None = None, progress: bool = True,
@@ -114,9 +178,7 @@ def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lh
     ``family_freqs``: the grid on which G and w_delta are fitted to the 12-sample family
     (default the sweep's, as ``make design``; the chosen frequencies are added);
     ``samples``: explicit parameter sets instead of the ``n`` drawn ones."""
-    freqs = sorted(float(f) for f in freqs)
-    if not freqs or any(not (f > 0 and math.isfinite(f)) for f in freqs):
-        raise ValueError(f"need positive finite frequencies, got {freqs}")
+    freqs = _check_freqs(freqs)
     workers = workers or n_cores()
     samples = draw(n, method, seed, inertial_tol, length_tol) if samples is None else \
         [dict(s) for s in samples]
@@ -124,29 +186,13 @@ def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lh
     ids = list(range(1, n + 1))
     t4 = table4()
     fam_freqs = sorted({float(f) for f in family_freqs} | set(freqs))
-    fam_ids = list(range(len(t4)))
-    jobs_fam = _jobs(dict(enumerate(t4)), fam_freqs, FL, h)
-    jobs_fam_cl = _jobs({s: t4[s] for s in fam_ids[1:]}, freqs, CL, h)
-    mc = dict(zip(ids, samples, strict=True))
-    jobs_fl = _jobs(mc, freqs, FL, h)
-    jobs_cl = _jobs(mc, freqs, CL, h)
-    jobs = jobs_fam + jobs_fam_cl + jobs_fl + jobs_cl
-    path = Path(out) / "runs.sqlite"
-    stored = 0
-    if path.exists():  # for the summary: how many runs this call computes
-        with RunStore(path) as db:
-            stored = len(db.load([sweep._job_key(j) for j in jobs]))
-    t0 = time.perf_counter()
-    points = sweep.run_points(jobs, workers, progress, store=path, engine=engine,
-                              scheduler=scheduler)
-    wall = time.perf_counter() - t0
-    computed = len(jobs) - stored
-    cuts = np.cumsum([0, len(jobs_fam), len(jobs_fam_cl), len(jobs_fl), len(jobs_cl)]) * 2
-    fam, fam_cl, mc_fl, mc_cl = (points[a:b] for a, b in zip(cuts[:-1], cuts[1:], strict=True))
+    groups = _all_jobs(dict(zip(ids, samples, strict=True)), t4, fam_freqs, freqs, h)
+    out = Path(out)
+    (fam, fam_cl, mc_fl, mc_cl), computed, wall = _run_groups(
+        groups, out / "runs.sqlite", workers, progress, engine, scheduler)
 
     G, lm12_grid, wdelta = family_reference(fam, np.array(fam_freqs))
-    at = [fam_freqs.index(f) for f in freqs]
-    lm12 = lm12_grid[at]
+    lm12 = lm12_grid[[fam_freqs.index(f) for f in freqs]]
     wd = np.abs(wdelta.freqresp(freqs))
     g = G.freqresp(freqs)
     resp = _responses(mc_fl, freqs, ids)  # [sample, joint, freq]
@@ -154,28 +200,8 @@ def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lh
     ok = ~np.isnan(l_s).any(axis=1)
     unsettled = np.max(_responses(mc_fl, freqs, ids, "settle"), axis=1) > UNSETTLED
     T = np.abs(_responses(mc_cl, freqs, ids))
-    T_fam = np.abs(_responses(fam_cl, freqs, fam_ids[1:]))
-    rows = []
-    for k, f in enumerate(freqs):
-        lk = l_s[ok, k]
-        worst = int(np.nanargmax(np.where(ok, l_s[:, k], -np.inf)))
-        tk = 20 * np.log10(T[:, :, k][~np.isnan(T[:, :, k])])
-        tf = 20 * np.log10(T_fam[:, :, k][~np.isnan(T_fam[:, :, k])])
-        rows.append({
-            "f": f, "samples": int(lk.size),
-            **{f"lm_q{round(q * 100)}": float(np.quantile(lk, q)) for q in QUANTILES},
-            "lm_max": float(lk.max()), "worst_sample": ids[worst],
-            "frac_unsettled": float(np.mean(unsettled[ok, k])),
-            "lm_max_settled": float(l_s[ok & ~unsettled[:, k], k].max()),
-            "lm_12": float(lm12[k]), "w_delta": float(wd[k]),
-            "frac_above_w_delta": float(np.mean(lk > wd[k])),
-            "frac_above_lm_12": float(np.mean(lk > lm12[k])),
-            "T_db_q1": float(np.quantile(tk, 0.01)), "T_db_q99": float(np.quantile(tk, 0.99)),
-            "T_db_min": float(tk.min()), "T_db_max": float(tk.max()),
-            "T_db_12_min": float(tf.min()), "T_db_12_max": float(tf.max()),
-            "frac_T_outside_12": float(np.mean((tk < tf.min()) | (tk > tf.max()))),
-        })
-    out = Path(out)
+    T_fam = np.abs(_responses(fam_cl, freqs, list(range(1, len(t4)))))
+    rows = _per_frequency(freqs, ids, l_s, ok, unsettled, lm12, wd, T, T_fam)
     _write_csv(out / "lm_quantiles.csv", rows)
     _write_csv(out / "samples.csv", [{"sample": i, **s} for i, s in zip(ids, samples,
                                                                          strict=True)])
@@ -184,9 +210,10 @@ def run(out: Path, n: int = 1000, freqs=(2.0, 4.0, 8.0, 16.0), method: str = "lh
     worst_all = int(np.nanargmax(np.where(ok, np.max(l_s / wd[None, :], axis=1), -np.inf)))
     _plot(out / "montecarlo.png", freqs, l_s[ok], lm12_grid, fam_freqs, wdelta, T, T_fam, n,
           method)
-    failed = sum(1 for p in points if p.error) // 2
+    n_jobs = sum(len(g) for g in groups)
     results = {
-        "runs": len(jobs), "failed": failed, "runs_computed": computed, "wall_s": wall,
+        "runs": n_jobs, "failed": sum(1 for p in fam + fam_cl + mc_fl + mc_cl if p.error) // 2,
+        "runs_computed": computed, "wall_s": wall,
         "runs_per_s": computed / wall if computed and wall > 0 else math.nan,
         "workers": workers, "engine": engine or sweep.ENGINE["engine"],
         "centric_plant": str(G), "w_delta": str(wdelta),
