@@ -136,3 +136,32 @@ def test_shipping_rule(small_design):
         for before in ladder[:ladder.index(name)]:
             alt = cert["alternatives"][before]
             assert not (alt["gate_a"]["passed"] and alt.get("gate_b", {}).get("passed"))
+
+
+def test_time_domain_titles_name_the_controller_samples_and_frequency(small_design):
+    """The design's own-K time-domain figures say which K (ours: its order and the
+    synthesis's gamma; the thesis's: eq. 4.22), the sample and the frequency."""
+    import control as ct
+
+    from orchestration.scenarios import timedomain
+
+    _, r = small_design
+    c = r["certificate"]["controller"]
+    K = ct.tf(c["num"], c["den"])
+    text = design.controller_text(c["name"], K, r["gamma"])
+    if c["name"] == "thesis":
+        assert text == timedomain.THESIS_K_TEXT
+    else:
+        order = r["controllers"][c["name"]]["order"]
+        assert text == (f"our K '{c['name']}' (order {order}; synthesis at gamma = "
+                        f"{r['gamma']:.4f})")
+    assert design.controller_text("thesis", robust.THESIS_K, r["gamma"]) == \
+        timedomain.THESIS_K_TEXT and "eq. 4.22" in timedomain.THESIS_K_TEXT
+    td = r["verification"]["timedomain"]
+    assert [(m["f"], m["outer_loop"]) for m in td] == [(1.0, 2), (2.0, 2), (4.0, 2)]
+    title = timedomain.run_title(timedomain.RunMetrics(**td[1]), 11, text)
+    assert title.startswith(f"robust K (uR = K e) with {text}\nsample 11, 2 Hz reference")
+    # a loop without K does not name one; sample 0 is the nominal plant
+    other = timedomain.run_title(timedomain.RunMetrics(**(td[1] | {"outer_loop": 1})), 0,
+                                 text)
+    assert " with " not in other and "sample 0 (nominal), 2 Hz reference" in other

@@ -379,7 +379,8 @@ def run(out: Path = RESULTS_DIR / "design", sweep_dir: Path = RESULTS_DIR / "swe
         "T": robust.zpk_string(T), "certificate": cert,
     }
     if verify:
-        results["verification"] = _verify(out, gb, fmu_name, T, params)
+        results["verification"] = _verify(out, gb, fmu_name, T, params,
+                                          controller_text(fmu_name, K_fmu, syn.gamma))
     write_summary(out / "summary.json", settings, results)
     return results
 
@@ -439,12 +440,21 @@ def _thesis_reproduction(wPr) -> dict:
     return reproduction
 
 
-def _verify(out: Path, gb: dict, fmu_name: str, T, params) -> dict:
+def controller_text(name: str, K, gamma: float) -> str:
+    """Which controller, for figure titles: the thesis's K of eq. 4.22, or our candidate
+    ``name`` with its order and the gamma of the H-infinity synthesis it comes from."""
+    if name == "thesis":
+        return timedomain.THESIS_K_TEXT
+    return f"our K '{name}' (order {_order(K)}; synthesis at gamma = {gamma:.4f})"
+
+
+def _verify(out: Path, gb: dict, fmu_name: str, T, params, k_text: str) -> dict:
     """The FMU controller's verification: its gate (b) sweep against T (when run) and the
-    time-domain runs of sample 11 at 1, 2 and 4 Hz."""
+    time-domain runs of sample 11 at 1, 2 and 4 Hz (figures titled with ``k_text``)."""
     ver = _verification(gb[fmu_name]["points"], T, out / "gates" / fmu_name / "bode.png") \
         if fmu_name in gb else {}
-    rows = timedomain.run(out / "timedomain", 11, (1.0, 2.0, 4.0), (2,), controller=params)
+    rows = timedomain.run(out / "timedomain", 11, (1.0, 2.0, 4.0), (2,), controller=params,
+                          controller_text=k_text)
     ver["timedomain"] = [vars(m) for m in rows]
     return ver
 

@@ -376,10 +376,17 @@ def envelope(points: list[Point], exclude_nominal: bool = True) -> dict:
 
 
 def samples_text(points: list[Point]) -> str:
-    """'samples 1-12' / 'sample 0' / 'samples 0, 1, 4': the samples the points cover."""
-    ids = sorted({p.sample for p in points})
+    """'samples 1-12' / 'sample 0 (nominal)' / 'samples 0, 1, 4': the samples the points
+    cover."""
+    return sample_ids_text({p.sample for p in points})
+
+
+def sample_ids_text(ids) -> str:
+    """'samples 1-12' / 'sample 0 (nominal)' / 'sample 11' / 'samples 0, 1, 4': the sample
+    numbers ``ids`` of Table 4 (sample 0 is the nominal plant)."""
+    ids = sorted(ids)
     if len(ids) == 1:
-        return f"sample {ids[0]}"
+        return f"sample {ids[0]}" + (" (nominal)" if ids[0] == 0 else "")
     if len(ids) > 2 and ids == list(range(ids[0], ids[-1] + 1)):
         return f"samples {ids[0]}-{ids[-1]}"
     return "samples " + ", ".join(map(str, ids))

@@ -24,6 +24,7 @@ from orchestration.analysis.samples import table4
 from orchestration.cosim.master import Master, Result, SimulationError
 from orchestration.cosim.output import atomic_write, staged, write_text
 from orchestration.cosim.provenance import write_summary
+from orchestration.scenarios.sweep import sample_ids_text
 
 LOOPS = {0: "FL only (uR = qref)", 1: "unity feedback (uR = e)", 2: "robust K (uR = K e)",
          3: "robust K, feedforward (uR = qref + K e)", 4: "FL, feedforward (uR = qref)"}
@@ -33,6 +34,12 @@ LOOPS = {0: "FL only (uR = qref)", 1: "unity feedback (uR = e)", 2: "robust K (u
 #: verdicts, but its rows carry no thesis numbers.
 THESIS_LOOPS = (1, 2)
 CURRENT_LIMIT = 8.0  # A, the drives' saturation threshold of the thesis (section 4.4)
+#: The controller of the FMU's defaults, for titles.
+THESIS_K_TEXT = "the thesis's K of eq. 4.22, 1.7(s+24)/(s+0.025)"
+#: Titles' name of a K given by its parameters without a name.
+GIVEN_K_TEXT = "a K given by its K.b, K.a parameters"
+#: The outer loops that use K.
+K_LOOPS = (2, 3)
 
 
 @dataclass
@@ -117,7 +124,19 @@ def _legends_outside(fig, axes) -> None:
     fig.tight_layout()
 
 
-def plot_run(result: Result, m: RunMetrics, sample: int, path: Path) -> None:
+def run_title(m: RunMetrics, sample: int, controller_text: str = THESIS_K_TEXT) -> str:
+    """The title of one run's figure: the outer loop and (when the loop uses it) which K,
+    the sample, the frequency, the RMSE and whether the run stopped early."""
+    status = "" if m.completed else f" - stopped at t = {m.t_end:.3f} s"
+    k = f" with {controller_text}" if m.outer_loop in K_LOOPS else ""
+    return (f"{LOOPS[m.outer_loop]}{k}\n{sample_ids_text([sample])}, {m.f:g} Hz reference: "
+            f"RMSE {m.rmse_theta11:.4f} / {m.rmse_theta21:.4f} rad{status}")
+
+
+def plot_run(result: Result, m: RunMetrics, sample: int, path: Path,
+             controller_text: str = THESIS_K_TEXT) -> None:
+    """One run: both actuated joints against their references and the motor currents with
+    the drives' limit; the title from :func:`run_title`."""
     plt = _pyplot()
     t = result.time
     fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
@@ -126,9 +145,7 @@ def plot_run(result: Result, m: RunMetrics, sample: int, path: Path) -> None:
                      f"actuated joint theta{j}")
     _current_panel(ax[2], t, result["controller.i1"], result["controller.i2"],
                    "control effort")
-    status = "" if m.completed else f" - stopped at t = {m.t_end:.3f} s"
-    fig.suptitle(f"sample {sample}, {m.f:g} Hz, {LOOPS[m.outer_loop]}: RMSE "
-                 f"{m.rmse_theta11:.4f} / {m.rmse_theta21:.4f} rad{status}")
+    fig.suptitle(run_title(m, sample, controller_text))
     _legends_outside(fig, ax)
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -150,8 +167,8 @@ def plot_with_without(without: dict, with_k: dict, f: float, path: Path,
         if col:
             for a in ax[:, col]:
                 a.set_ylabel("")
-    fig.suptitle(f"sample {sample}, {f:g} Hz reference: without and with the robust "
-                 "controller K = 1.7(s+24)/(s+0.025)")
+    fig.suptitle(f"{sample_ids_text([sample])}, {f:g} Hz reference: without and with the "
+                 f"robust controller, {THESIS_K_TEXT}")
     _legends_outside(fig, ax[:, 1])
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -209,10 +226,13 @@ def table_markdown(rows: list[RunMetrics], i_max: float = 0.0) -> str:
 def run(out: Path, sample: int = 11, freqs=(1.0, 2.0, 4.0), loops=(0, 1, 2),
         model_source: int = 2, t_end: float = 2.0, h: float = 1e-3,
         samples: list[dict] | None = None, master: Master | None = None,
-        controller: dict | None = None, i_max: float = 0.0) -> list[RunMetrics]:
+        controller: dict | None = None, i_max: float = 0.0,
+        controller_text: str | None = None) -> list[RunMetrics]:
     """Run every (frequency, outer loop) pair and write CSVs, figures, the table, a summary.
 
-    ``controller``: extra controller parameters, e.g. the K.b, K.a of a designed K.
+    ``controller``: extra controller parameters, e.g. the K.b, K.a of a designed K;
+    ``controller_text``: which K that is, for the figures' titles (default: eq. 4.22's
+    without K parameters, else "a K given by its parameters").
     ``i_max`` > 0: the motors' current limit, in the plant and in the controller (whose
     anti-windup holds K's state while a command is limited); 0: none (the thesis's runs)."""
     samples = samples if samples is not None else table4()
@@ -221,6 +241,9 @@ def run(out: Path, sample: int = 11, freqs=(1.0, 2.0, 4.0), loops=(0, 1, 2),
     plant_params = dict(samples[sample])
     limit = {"i_max": i_max} if i_max > 0 else {}
     plant_params |= limit
+    if controller_text is None:
+        controller_text = GIVEN_K_TEXT if any(k.startswith("K.") for k in controller or {}) \
+            else THESIS_K_TEXT
     master = master or Master()
     out.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -240,7 +263,7 @@ def run(out: Path, sample: int = 11, freqs=(1.0, 2.0, 4.0), loops=(0, 1, 2),
                 result.write_csv(tmp)
             if len(result.time):
                 with staged(out / f"{stem}.png") as tmp:
-                    plot_run(result, m, sample, tmp)
+                    plot_run(result, m, sample, tmp, controller_text)
             rows.append(m)
             print(f"  {f:g} Hz, {LOOPS[loop]}: RMSE {m.rmse_theta11:.4f} / "
                   f"{m.rmse_theta21:.4f} rad" + ("" if m.completed else f" ({m.error})"))
