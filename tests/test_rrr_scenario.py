@@ -90,3 +90,31 @@ def test_uncertain_improvement_follows_the_linear_prediction(scenario):
     fl = [float(r["rmse"]) for r in rows if r["controller"] == "FL"]
     assert min(fl) > 5e-5  # the uncertainty is felt: ten times the nominal sampling level
     assert summary["improvement_min"] == pytest.approx(min(float(r["factor"]) for r in factors))
+
+
+def _limit_variables(fmu) -> list[str]:
+    """The FMU's variables that bound a current [A] or a torque [N.m]: a parameter named
+    like a limit (max, lim, sat), or an input/output with a declared min or max."""
+    from fmpy import read_model_description
+
+    found = []
+    for v in read_model_description(str(fmu)).modelVariables:
+        if v.unit not in ("A", "N.m"):
+            continue
+        named = any(w in v.name.lower() for w in ("max", "lim", "sat"))
+        if (v.causality == "parameter" and named) or (
+                v.causality in ("input", "output") and (v.min is not None or v.max is not None)):
+            found.append(v.name)
+    return found
+
+
+def test_no_torque_limit_is_defined_for_the_rrr_arm():
+    """The RRR torque figures draw no limit line because the FMUs define none (their
+    captions say so); the same check finds the five-bar's i_max, so it can fail."""
+    from orchestration.cosim.paths import CONTROLLER_FMU, PLANT_FMU
+
+    assert _limit_variables(RRR_PLANT_FMU) == []
+    assert _limit_variables(RRR_CONTROLLER_FMU) == []
+    assert _limit_variables(PLANT_FMU) == ["i_max"]
+    assert _limit_variables(CONTROLLER_FMU) == ["i_max", "i_ref_max"]
+    assert "no torque or current limit parameter" in rrr.NO_TORQUE_LIMIT

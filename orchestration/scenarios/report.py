@@ -615,7 +615,8 @@ def _item_figure29(ctx: Context) -> None:
     rep = ctx.rep
     rep.h(2, "Figure 29: THD mean and standard deviation over the samples")
     rep.figure(ctx.sw / "thd_comparison.png", "Figure 29: THD of theta11, mean +/- std over "
-               "samples 1-12, ours (solid) and the thesis's Tables 5-6 (dashed)")
+               "samples 1-12, ours (solid) and the thesis's Tables 5-6 (dashed). "
+               + sweep.NO_THD_LIMIT)
     rows, parts = [], []
     for cfg, what in (("fl_feedforward", "open loop (Table 5)"),
                       ("closed_loop", "robust loop (Table 6)")):
@@ -794,9 +795,10 @@ def _item_rrr(ctx: Context) -> None:
          + " (|1 + K(j 2 pi f)| in effect), so it depends on the reference's frequency, which "
          "the thesis does not give", subset=True)
     for f in med:
-        rep.figure(rr / f"fig11_{f}Hz.png", f"Figure 11: nominal arm, {f} Hz, FL and FL+K")
+        rep.figure(rr / f"fig11_{f}Hz.png", f"Figure 11: nominal arm, {f} Hz, FL and FL+K. "
+                   + rrr.NO_TORQUE_LIMIT)
         rep.figure(rr / f"fig12_{f}Hz.png", f"Figure 12: the 10 uncertain samples, {f} Hz, "
-                   "FL and FL+K")
+                   "FL and FL+K. " + rrr.NO_TORQUE_LIMIT)
 
 
 def _item_provenance(ctx: Context) -> None:
@@ -856,7 +858,7 @@ def _item_thd_examples(ctx: Context) -> None:
         rep.image(f"figures/fig{fig}.png", f"Figure {fig}{also}: "
                   f"periodogram of theta11 (Kaiser window, beta 38), sample {EXAMPLE_SAMPLE}, "
                   f"{', '.join(f'{f:g}' for f in freqs)} Hz, fundamental and harmonics 2-6 "
-                  "marked")
+                  f"marked. {sweep.NO_THD_LIMIT}")
         ours = [thd(records[f], 1 / EXAMPLE_STEP) for f in freqs]
         thesis = sweep.thesis_thd(cfg)
         a_same = assess(ours, [by[f] for f in freqs], 1e-6, "abs",

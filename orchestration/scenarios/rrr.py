@@ -181,9 +181,17 @@ def improvement(rows: Sequence[RunMetrics]) -> list[dict[str, float]]:
     return out
 
 
+#: Why the RRR torque figures (11-12) have no limit line (their captions say it): the
+#: RRR FMUs have no torque or current limit parameter and section 4.1 names none (the
+#: thesis's 8 A drives are the five-bar's).
+NO_TORQUE_LIMIT = ("No limit line: neither the RRR FMUs (no torque or current limit "
+                   "parameter) nor the thesis's section 4.1 define a torque limit for the arm.")
+
+
 def _plot(results: dict[tuple[str, int], Result], samples: Sequence[int], f: float,
           title: str, path: Path) -> None:
-    """Figs 11-12: torques of FL+K (a) and of FL (b), tracking errors of both (c)."""
+    """Figs 11-12: torques of FL+K (a) and of FL (b), tracking errors of both (c).  No
+    limit line: see :data:`NO_TORQUE_LIMIT`."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -474,7 +474,8 @@ def thd_table(points: list[Point], config: str, joint: int = 1) -> str:
 
 def plot_thd_comparison(open_loop: list[Point], closed: list[Point], path: Path) -> None:
     """Figure 29: mean and standard deviation of the THD over samples 1-12, per frequency,
-    ours (solid) beside the thesis's from Tables 5-6 (dashed)."""
+    ours (solid) beside the thesis's from Tables 5-6 (dashed).  No limit line: see
+    :data:`NO_THD_LIMIT`."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -506,10 +507,16 @@ def plot_thd_comparison(open_loop: list[Point], closed: list[Point], path: Path)
     save_figure(fig, path)
 
 
+#: Why the THD figures (16, 21, 28, 29) have no limit line (their captions say it).
+NO_THD_LIMIT = ("No limit line: the thesis defines no THD limit (Tables 5-6 and Figures "
+                "16, 21, 28-29 only report values) and neither do the models.")
+
+
 def plot_thd_spectra(records: dict[float, np.ndarray], fs: float, path: Path,
                      title: str) -> None:
     """Figures 16, 21, 28: the periodogram of each record (Kaiser window of MATLAB's thd)
-    with the fundamental and harmonics 2-6 marked and the THD in each panel's title."""
+    with the fundamental and harmonics 2-6 marked and the THD in each panel's title.
+    No limit line: see :data:`NO_THD_LIMIT`."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -96,10 +96,11 @@ def _pyplot():
 
 
 def _limit_lines(ax) -> None:
-    """The drives' +/-8 A threshold, labelled once."""
+    """The drives' +/-8 A threshold, labelled once with its value and source."""
     for s in (1, -1):
         ax.axhline(s * CURRENT_LIMIT, color="r", lw=0.8, ls=":",
-                   label=f"+/-{CURRENT_LIMIT:g} A drive limit" if s > 0 else None)
+                   label=f"+/-{CURRENT_LIMIT:g} A: drives' saturation (thesis, section 4.4)"
+                   if s > 0 else None)
 
 
 def _joint_panel(ax, t, ref, y, joint: str, title: str) -> None:
