@@ -27,7 +27,16 @@ FUZZ_EXAMPLES sets the number of sequences per FMU (200 in CI; ``make fuzz`` run
 The draws are reproducible: FUZZ_SEED (default below) seeds Hypothesis, so a CI failure is
 replayed by the same command; the example database tests/fuzz-db/ (committed) is replayed
 first in every run, read-only unless FUZZ_DB_WRITE=1 (``make fuzz`` sets it, so that a
-failure it finds is kept there and replayed by every later run).
+failure it finds is kept there and replayed by every later run).  Hypothesis writes only
+failing examples there (shrunk choice sequences, one file each): the database is empty
+until ``make fuzz`` finds a failure, and an entry is replayed only while the draws of the
+test are unchanged.  The corner sequences that must run every time are therefore pinned
+as scripts (``PINNED``, ``test_pinned_call_sequences``): a state saved, restored and freed;
+a state restored after fmi2Reset; serialize/deserialize round trips in Initialization Mode
+and after refused or failed steps; calls after fmi2Terminate; a double free of a state and
+fmi2FreeInstance with a state outstanding; the stop-time and communication-point
+tolerances and calls in the wrong state, each call checked against the same reference
+model as the drawn sequences.
 """
 
 from __future__ import annotations
@@ -428,6 +437,15 @@ class Fuzzer:
         else:
             self.call("fmi2FreeFMUstate", "illegal", self.lib.fmi2FreeFMUstate, None)
 
+    def op_free_state_twice(self):
+        """Free a saved state, then free it again through the same (now NULL) pointer: a
+        no-op (FMI 2.0: fmi2FreeFMUstate sets the pointer to NULL; NULL is ignored)."""
+        entry = self.choice(self.states)
+        self.call("fmi2FreeFMUstate", "ok", self.lib.fmi2FreeFMUstate, ct.byref(entry[0]))
+        assert entry[0].value is None
+        self.states.remove(entry)
+        self.call("fmi2FreeFMUstate", "ok", self.lib.fmi2FreeFMUstate, ct.byref(entry[0]))
+
     def op_serialize(self):
         if not self.states:
             self.call("fmi2SerializedFMUstateSize", "illegal",
@@ -597,6 +615,13 @@ class Fuzzer:
 
 
 # ------------------------------------------------------------------- legal sequences
+#: The inputs a legal sequence sets (offsets from their start values) and the offsets' bound.
+SEQUENCE_INPUTS = {"FiveBarPlant": (["i1", "i2"], 2.0),
+                   "FiveBarController": (["theta11", "theta21", "omega11", "omega21"], 0.02),
+                   "RRRSerialPlant": (["tau1", "tau2", "tau3"], 200.0),
+                   "RRRSerialController": (["q1", "q2", "q3", "qd1", "qd2", "qd3"], 0.05)}
+
+
 def legal_sequence(data, lib: Library) -> dict:
     """A random legal run: parameters (a Table 4 sample, or the defaults), inputs per step,
     step sizes and a number of steps."""
@@ -606,25 +631,19 @@ def legal_sequence(data, lib: Library) -> dict:
         if sample is not None:
             params.update(table4()[sample])
         params["vx_start"] = data.draw(st.sampled_from([-math.pi / 10, 0.0, 0.1]))
-        inputs = ["i1", "i2"]
-        bound = 2.0
     elif lib.identifier == "FiveBarController":
         params["outer_loop"] = data.draw(st.sampled_from([0, 1, 2, 3, 4]))
         params["model_source"] = data.draw(st.sampled_from([1, 2]))
         params["f_ref"] = data.draw(st.sampled_from([0.5, 1.0, 2.0]))
         params["ff_nodes"] = 64
-        inputs = ["theta11", "theta21", "omega11", "omega21"]
-        bound = 0.02
     else:  # the RRR arm: one of its uncertain samples, torques or measured states
         sample = data.draw(st.sampled_from([None, 1, 5, 10]), "sample")
         if sample is not None:
             params.update(rrr.uncertain_samples(10)[sample])
-        if lib.identifier == "RRRSerialPlant":
-            inputs, bound = ["tau1", "tau2", "tau3"], 200.0
-        else:
+        if lib.identifier == "RRRSerialController":
             params["outer_loop"] = data.draw(st.sampled_from([0, 1, 2, 3, 4]))
             params["model_source"] = data.draw(st.sampled_from([1, 2]))
-            inputs, bound = ["q1", "q2", "q3", "qd1", "qd2", "qd3"], 0.05
+    inputs, bound = SEQUENCE_INPUTS[lib.identifier]
     n = data.draw(st.integers(1, 15), "steps")
     h = data.draw(st.sampled_from([1e-3, 5e-4, 2e-3]), "h")
     offsets = data.draw(st.lists(st.lists(st.floats(-bound, bound), min_size=len(inputs),
@@ -697,21 +716,24 @@ def fuzz_one(libs, foreign_states, which: str, data) -> None:
         counts = COUNTS.setdefault(which, Counter())
         counts.update(sequences=1, calls=fz.calls, restores=fz.restores,
                       **{f"reached {s}": 1 for s in fz.reached})
-        if fz.freed:
-            return
-        # After fmi2Reset, a legal sequence is bit for bit that of a fresh instance.
-        assert lib.fmi2Reset(fz.inst.c) == OK, fz.inst.errors()
-        seq = legal_sequence(data, lib)
-        reused = play(fz.inst, seq)
-        fresh_inst = Instance(lib, "fresh")
-        try:
-            fresh = play(fresh_inst, seq)
-        finally:
-            fresh_inst.free()
-        assert reused[0] == fresh[0], "outputs after fmi2Reset differ from a fresh instance"
-        assert reused[1] == fresh[1], "FMU state after fmi2Reset differs from a fresh instance"
+        if not fz.freed:
+            reset_is_fresh(fz, legal_sequence(data, lib))
     finally:
         fz.close()
+
+
+def reset_is_fresh(fz: Fuzzer, seq: dict) -> None:
+    """After fmi2Reset, the legal sequence ``seq`` is bit for bit that of a fresh instance."""
+    lib = fz.lib
+    assert lib.fmi2Reset(fz.inst.c) == OK, fz.inst.errors()
+    reused = play(fz.inst, seq)
+    fresh_inst = Instance(lib, "fresh")
+    try:
+        fresh = play(fresh_inst, seq)
+    finally:
+        fresh_inst.free()
+    assert reused[0] == fresh[0], "outputs after fmi2Reset differ from a fresh instance"
+    assert reused[1] == fresh[1], "FMU state after fmi2Reset differs from a fresh instance"
 
 
 @pytest.mark.parametrize("which", list(OTHER))
@@ -741,6 +763,171 @@ def test_fuzzing_reached_every_state_and_restored_states(libs, foreign_states):
     if os.environ.get("FUZZ_STATS"):
         for key, n in sorted(CALLS.items()):
             print(" ".join(map(str, key)), n)
+
+
+# ------------------------------------------------------ pinned corner sequences
+class Pick:
+    """A scripted answer to a ``sampled_from`` draw chosen from its options: the k-th
+    option (``Pick(k)``) or the first variable of a causality (``Pick(causality="input")``)."""
+
+    def __init__(self, index: int = 0, causality: str | None = None):
+        self.index, self.causality = index, causality
+
+    def resolve(self, options: list):
+        if self.causality is None:
+            return options[self.index]
+        return next(o for o in options if o.causality == self.causality)
+
+
+class Script:
+    """Stands in for Hypothesis's ``data``: each draw of the fuzzer takes the next scripted
+    answer (a value, or a :class:`Pick`); an answer that is not among a ``sampled_from``'s
+    options, a draw with no answer left or an answer left over fails the case, so a script
+    that no longer matches the operations it drives cannot pass silently."""
+
+    def __init__(self):
+        self.answers: list = []
+
+    def draw(self, strategy, label=""):
+        assert self.answers, f"the script has no answer for the draw {label!r}"
+        answer = self.answers.pop(0)
+        options = getattr(strategy, "elements", None)
+        if options is None:
+            return answer
+        options = list(options)
+        if isinstance(answer, Pick):
+            return answer.resolve(options)
+        assert any(_same(answer, o) for o in options), (label, answer, options)
+        return answer
+
+
+def _same(a, b) -> bool:
+    """Equal, or both NaN (a scripted NaN matches an option computed as NaN)."""
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a is b or a == b
+
+
+NOW = ("op_step", "now", 1e-3)  # a legal step of 1 ms from the current time
+TO_STEP = [("op_setup", 0.0, False, 1.0, False, 1e-6), ("op_enter",), ("op_exit",), NOW]
+SET_INPUT = ("op_set_one", Pick(causality="input"), Pick(0))  # an input to its start value
+GET_OUTPUT = ("op_get", "Real", 1, "right", Pick(causality="output"), "exact")
+
+#: Corner sequences run on every FMU before (and whatever) the random draws: each entry is
+#: (operation, its scripted draws...); the Fuzzer checks every call against the reference
+#: model, and the case checks the model's final state, time and restore count.
+PINNED = {
+    "get, set, free a state": (
+        TO_STEP + [("op_get_state", "new"), NOW, NOW, ("op_set_state", "saved", Pick(0)),
+                   NOW, ("op_round_trip", 2, *NOW[1:], *NOW[1:]),
+                   ("op_free_state", "saved", Pick(0))],
+        "stepComplete", 2e-3, 2),
+    "restore a state after fmi2Reset": (
+        TO_STEP + [("op_get_state", "new"), ("op_reset",), ("op_set_state", "saved", Pick(0)),
+                   NOW, GET_OUTPUT, ("op_status", "fmi2GetRealStatus", 2, False)],
+        "stepComplete", 2e-3, 1),
+    "serialize round trip in Initialization Mode": (
+        [("op_setup", 0.0, False, 1.0, False, 1e-6), ("op_enter",), SET_INPUT,
+         ("op_get_state", "new"), ("op_serialize", Pick(0), "exact"),
+         ("op_deserialize", Pick(0), "intact", False),
+         ("op_deserialize", Pick(0), "flip", 100, 3, False),
+         ("op_deserialize", Pick(0), "truncated", 10, False),
+         ("op_deserialize", Pick(0), "longer", False),
+         ("op_set_state", "saved", Pick(1)), ("op_exit",), NOW],
+        "stepComplete", 1e-3, 1),
+    "serialize round trip after refused steps": (
+        TO_STEP + [("op_step", "now", -1e-3), ("op_step", "now", 0.0),
+                   ("op_step", "now", math.nan), ("op_step", "off", 1e-3),
+                   ("op_step", "behind", 1e-3), ("op_step", "ahead", 1e-3),
+                   ("op_get_state", "new"), ("op_serialize", Pick(0), "exact"),
+                   ("op_deserialize", Pick(0), "intact", True, Pick(0)), NOW, NOW,
+                   ("op_set_state", "saved", Pick(0)), NOW],
+        "stepComplete", 2e-3, 1),
+    "serialize round trip after a step on an implausible input": (
+        TO_STEP + [("op_set_one", Pick(causality="input"), 1e300), NOW,
+                   ("op_get_state", "new"), ("op_serialize", Pick(0), "exact"),
+                   ("op_deserialize", Pick(0), "intact", False),
+                   ("op_set_state", "saved", Pick(1)), ("op_reset",)] + TO_STEP,
+        "stepComplete", 1e-3, 1),
+    "calls after fmi2Terminate": (
+        TO_STEP + [("op_terminate",), NOW, SET_INPUT, GET_OUTPUT,
+                   ("op_status", "fmi2GetRealStatus", 2, False),
+                   ("op_status", "fmi2GetBooleanStatus", 3, False),
+                   ("op_terminate",), ("op_exit",), ("op_enter",),
+                   ("op_setup", 0.0, False, 1.0, False, 1e-6), ("op_get_state", "new"),
+                   ("op_serialize", Pick(0), "exact"), ("op_reset",),
+                   ("op_set_state", "saved", Pick(0)), NOW, ("op_reset",), ("op_enter",)],
+        "init", 0.0, 1),
+    "double free of a state, free instance with a state": (
+        TO_STEP + [("op_get_state", "new"), NOW, ("op_get_state", "new"),
+                   ("op_free_state_twice", Pick(0)), ("op_free_state", "null_ptr"),
+                   ("op_free_state", "null_arg"), ("op_set_state", "saved", Pick(0)),
+                   ("op_set_state", "null"), ("op_set_state", "garbage"),
+                   ("op_set_state", "foreign"), ("op_get_state", "null"), ("free",)],
+        "stepComplete", 2e-3, 1),
+    "stop time, communication points and wrong-state calls": (
+        [("op_setup", math.nan, False, math.nan, False, 1e-6),
+         ("op_setup", 0.0, True, -1.0, False, 1e-6),
+         ("op_setup", 0.0, False, 1.0, True, 0.0),
+         ("op_setup", 0.0, True, 0.01, True, 1e-6), ("op_exit",), ("op_enter",),
+         ("op_enter",), ("op_setup", 0.0, False, 1.0, False, 1e-6), SET_INPUT,
+         ("op_set", "Real", 0, "exact"), ("op_exit",),
+         ("op_set_one", Pick(causality="parameter"), Pick(0)),
+         ("op_step", "near", 1e-2), ("op_step", "now", 1e-5), ("op_step", "now", 1e-15),
+         ("op_status", "fmi2GetRealStatus", 2, False),
+         ("op_status", "fmi2GetIntegerStatus", 0, False),
+         ("op_status", "fmi2GetRealStatus", 2, True), ("op_unsupported", "cancel"),
+         ("op_get", "Real", 0, "exact"), ("op_get", "Real", 1, "unknown", 0, "exact")],
+        "stepComplete", (0.5 * comm_tolerance(0.0, 1e-2) + 1e-2) + 1e-15, 0),
+}
+
+
+def run_pinned(fz: Fuzzer, script: Script, steps: list) -> None:
+    """Drive the fuzzer's operations with scripted draws (see :data:`PINNED`)."""
+    for name, *answers in steps:
+        if name in ("op_set", "op_get"):  # the type is the operation's argument
+            type_, *answers = answers
+        script.answers = list(answers)
+        if name == "free":
+            fz.free()
+        elif name in ("op_set", "op_get"):
+            getattr(fz, name)(type_)
+        else:
+            getattr(fz, name)()
+        assert script.answers == [], f"{name}: answers left over {script.answers}"
+        fz.reached.add(fz.m.state)
+
+
+def fixed_sequence(lib: Library) -> dict:
+    """A legal sequence for the reset check of the pinned cases: default parameters, three
+    steps of 1 ms with the inputs at +/- half their fuzzing bound and at the start."""
+    inputs, bound = SEQUENCE_INPUTS[lib.identifier]
+    params = {"ff_nodes": 64} if lib.identifier == "FiveBarController" else {}
+    offsets = [[0.5 * bound] * len(inputs), [-0.5 * bound] * len(inputs), [0.0] * len(inputs)]
+    return {"params": params, "inputs": inputs, "h": 1e-3, "offsets": offsets}
+
+
+@pytest.mark.parametrize("case", list(PINNED))
+@pytest.mark.parametrize("which", list(OTHER))
+def test_pinned_call_sequences(libs, foreign_states, which, case):
+    """Each corner sequence of :data:`PINNED`, every call checked against the reference
+    model; then the model's end state, time and restores, and (unless the instance was
+    freed) that after fmi2Reset a legal run equals a fresh instance's."""
+    steps, state, time, restores = PINNED[case]
+    lib = libs[which]
+    script = Script()
+    fz = Fuzzer(lib, libs[OTHER[which]], script, foreign_states[OTHER[which]])
+    try:
+        run_pinned(fz, script, steps)
+        assert (fz.m.state, fz.m.time, fz.restores) == (state, time, restores), fz.log
+        if case == "serialize round trip after a step on an implausible input":
+            # measured: the plants' step fails on a 1e300 input (fmi2Error, Error state);
+            # the controllers refuse it as out of their measurement range
+            assert ("error" in fz.reached) == (which in ("plant", "rrr_plant")), fz.log
+        if not fz.freed:
+            reset_is_fresh(fz, fixed_sequence(lib))
+    finally:
+        fz.close()
 
 
 # ------------------------------------------------ regressions found by the fuzzer
