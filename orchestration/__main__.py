@@ -72,8 +72,12 @@ def _main(argv: list[str] | None = None) -> int:
 
 def write_error(e: OSError, files: list[Path]) -> str:
     """One line: the file not written and why, the files saved before it, summary.json."""
+    # an OSError that is not a ResultsWriteError did not come from a results file (those
+    # all go through output.staged); without a file name (a write through a file object,
+    # e.g. an FMU's extraction to the temp folder) it says so rather than "None"
+    target = e.filename if e.filename is not None else "a file outside the results folder"
     what = str(e) if isinstance(e, output.ResultsWriteError) else \
-        f"could not write {e.filename}: {e.strerror or e}"
+        f"could not write {target}: {e.strerror or e}"
     if not files:
         saved = "nothing saved"
     else:

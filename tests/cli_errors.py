@@ -231,9 +231,11 @@ def markdown(rows: list[tuple[Case, int, str]]) -> str:
         "status 2 and the one line below on stderr. Results files are written to a "
         "temporary file in the same folder and renamed (`orchestration/cosim/output.py`), "
         "so a failed run never replaces an earlier result; a write that fails (a "
-        "read-only folder, a full disk: injected in the tests) ends the command with exit "
-        "status 1 and one line naming the file, what was saved before it and whether "
-        "`summary.json` was written. Each row runs in a folder holding an earlier run's "
+        "read-only folder, a full disk: injected in the rows below; a real file size limit "
+        "(EFBIG) and real immutable results (`chattr +i`) in `tests/test_cli_errors.py`) "
+        "ends the command with exit status 1 and one line naming the file, what was saved "
+        "before it and whether `summary.json` was written (a real read-only results folder "
+        "is refused up front, exit 2). Each row runs in a folder holding an earlier run's "
         "results in `out/` (the test adds `--out out`), which stay byte-identical apart "
         "from the files the message says were saved.",
         "",

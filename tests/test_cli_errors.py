@@ -194,3 +194,114 @@ def test_an_os_error_while_writing_names_the_file_and_what_was_saved(tmp_path, m
     many = [Path(f"out/{i}.csv") for i in range(6)] + [Path("out/summary.json")]
     assert write_error(e, many).endswith("saved before it: out/0.csv, out/1.csv, out/2.csv, "
                                          "out/3.csv, 3 more; summary.json written")
+
+
+# ------------------------------------------------ real operating-system errors (not injected)
+#: A child process: a warm-up run of the command (the master's FMUs extracted, once per
+#: process; modules imported) into warm/, then the command itself with a file size limit
+#: of argv[1] bytes: a write past it fails with EFBIG (SIGXFSZ ignored).
+_LIMITED_CHILD = """
+import contextlib, io, resource, signal, sys
+from orchestration.__main__ import main
+warm = io.StringIO()
+with contextlib.redirect_stderr(warm), contextlib.redirect_stdout(io.StringIO()):
+    status = main(sys.argv[2:-1] + ["warm"])
+assert status == 0, warm.getvalue()
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+limit = int(sys.argv[1])
+resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+sys.exit(main(sys.argv[2:]))
+"""
+FREESWING = ["freeswing", "--stop-time", "0.02", "--out", "out"]
+TIMEDOMAIN = ["timedomain", "--freqs", "1", "--loops", "0", "--t-end", "0.02", "--out", "out"]
+
+
+def _limit_and_ignore_sigxfsz(limit: int):
+    """preexec_fn of a child whose files may not grow beyond ``limit`` bytes."""
+    import resource
+    import signal
+
+    def apply():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    return apply
+
+
+def _earlier_unchanged(out: Path, except_: tuple[str, ...] = ()) -> None:
+    for name, text in cli_errors.EARLIER.items():
+        if name not in except_:
+            assert (out / name).read_text(encoding="utf-8") == text, f"out/{name} changed"
+    leftovers = [p.name for p in out.iterdir() if p.name.startswith(".")]
+    assert leftovers == [], f"temporary files left behind: {leftovers}"
+
+
+def test_a_real_file_size_limit_keeps_what_was_saved_and_the_earlier_rest(tmp_path):
+    """A real EFBIG: the time-domain run's CSV (5.5 kB) fits under a 20 kB file size
+    limit, its figure (about 100 kB) does not; one line, exit 1, the CSV new, the earlier
+    table7.* and summary.json byte-identical."""
+    cli_errors.prepare(tmp_path)
+    p = subprocess.run([sys.executable, "-c", _LIMITED_CHILD, "20000", *TIMEDOMAIN],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 1, p.stderr
+    assert p.stderr.splitlines() == [
+        "error: could not write out/f1Hz_loop0.png: File too large; saved before it: "
+        "out/f1Hz_loop0.csv; summary.json not written"]
+    out = tmp_path / "out"
+    assert (out / "f1Hz_loop0.csv").read_text().startswith("time,")
+    assert not (out / "f1Hz_loop0.png").exists()
+    _earlier_unchanged(out)
+
+
+def test_a_real_file_size_limit_outside_the_results_is_named_so(tmp_path):
+    """The whole CLI process under a 20 kB limit: extracting the FMU to the temp folder
+    fails first (a real EFBIG from a write without a file name): one line that says the
+    file was not a results file, exit 1, the earlier results byte-identical."""
+    cli_errors.prepare(tmp_path)
+    p = subprocess.run([sys.executable, "-m", "orchestration", *FREESWING], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300,
+                       preexec_fn=_limit_and_ignore_sigxfsz(20000))
+    assert p.returncode == 1, p.stderr
+    assert p.stderr.splitlines() == [
+        "error: could not write a file outside the results folder: File too large; "
+        "nothing saved; summary.json not written"]
+    _earlier_unchanged(tmp_path / "out")
+
+
+def _chattr(flag: str, path: Path) -> None:
+    """``chattr +i`` / ``-i``; skips the test where the file system or the container does
+    not allow it (tmpfs, no CAP_LINUX_IMMUTABLE)."""
+    try:
+        subprocess.run(["chattr", flag, str(path)], check=True, capture_output=True)
+    except (OSError, subprocess.CalledProcessError) as e:
+        pytest.skip(f"chattr {flag} is not available here: {e}")
+
+
+def test_really_immutable_results_keep_the_earlier_run(tmp_path):
+    """Real read-only results (``chattr +i``: root cannot create or replace an entry of an
+    immutable folder, nor replace an immutable file, where chmod does not stop it).  An
+    immutable results folder is refused up front (exit 2, the option named); an immutable
+    earlier figure fails at its rename (EPERM) after the CSV was saved: one line, exit 1,
+    the figure and every other earlier file byte-identical, no temporary file left."""
+    fs = ("freeswing", "--stop-time", "0.02")
+    cli_errors.prepare(tmp_path)
+    out = tmp_path / "out"
+    _chattr("+i", out)
+    try:
+        status, err, _ = cli_errors.run(cli_errors.Case(fs, "--out"), tmp_path)
+    finally:
+        _chattr("-i", out)
+    assert (status, err.splitlines()) == (2, [
+        "python -m orchestration freeswing: error: argument --out: the results folder out "
+        "is not writable"])
+    _earlier_unchanged(out)
+    _chattr("+i", out / "freeswing.png")
+    try:
+        status, err, _ = cli_errors.run(cli_errors.Case(fs, "out/freeswing.png", status=1),
+                                        tmp_path)
+    finally:
+        _chattr("-i", out / "freeswing.png")
+    assert (status, err.splitlines()) == (1, [
+        "error: could not write out/freeswing.png: Operation not permitted; saved before "
+        "it: out/freeswing.csv; summary.json not written"])
+    assert (out / "freeswing.csv").read_text().startswith('"time","theta11"')
+    _earlier_unchanged(out, except_=("freeswing.csv",))
