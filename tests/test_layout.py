@@ -79,10 +79,9 @@ def test_the_check_sees_a_violation(tmp_path):
 #: The most code lines a function body may have: not blank, not a comment, not the docstring.
 MAX_CODE_LINES = 80
 TOOLS = PACKAGE.parent / "tools"
-#: Functions allowed over the limit for now, (file under orchestration/, qualified name).
-#: Both are being split on the lead's branch; remove each entry when it passes (the test
-#: fails on an entry that is no longer needed, so the list cannot go stale).
-EXEMPT = {("cosim/master.py", "Master.run"), ("scenarios/bench.py", "main")}
+#: Functions allowed over the limit, (file under orchestration/, qualified name): none
+#: today.  The test fails on an entry that is no longer needed, so the list cannot go stale.
+EXEMPT: set[tuple[str, str]] = set()
 
 
 def _code_lines(source: str) -> set[int]:

@@ -221,7 +221,8 @@ def _identification(out: Path, freqs, resp, G_zpk, lm_freqs, heldout_every: int,
 def _twotone(G_zpk, pairs, amplitudes, sample_ids, workers, cache: Path) -> dict:
     """The 2x2 relative errors per amplitude; the identification runs are kept in
     ``cache`` (keyed by the pairs, amplitude, samples, the plant FMU's checksum and the
-    sources of the two-tone run and the master: a changed run never reuses old numbers)."""
+    sources of the two-tone run, its native loop, the master and the mechanism model of its
+    references: a changed run never reuses old numbers)."""
     from orchestration.analysis.samples import table4
     from orchestration.cosim.master import fmu_checksum
     from orchestration.cosim.paths import PLANT_FMU
@@ -230,7 +231,9 @@ def _twotone(G_zpk, pairs, amplitudes, sample_ids, workers, cache: Path) -> dict
 
     out = {}
     store = json.loads(cache.read_text()) if cache.exists() else {}
-    code = code_version(("orchestration/scenarios/twotone.py", "orchestration/cosim/master.py"))
+    code = code_version(("orchestration/scenarios/twotone.py", "orchestration/cosim/master.py",
+                         "orchestration/cosim/fl_loop.py", "orchestration/models/fivebar.py",
+                         "common_src/mechanism.c", "common_src/mechanism_batch.c"))
     for a in amplitudes:
         key = json.dumps([fmu_checksum(PLANT_FMU), code, [list(p) for p in pairs], a,
                           list(sample_ids)])
