@@ -153,3 +153,28 @@ def test_the_length_count():
     assert function_lengths(src) == {"f": 6, "f.g": 1, "C.m": 1}
     many = "def h():\n" + "    x = 1\n" * (MAX_CODE_LINES + 1)
     assert function_lengths(many)["h"] == MAX_CODE_LINES + 1
+
+
+def test_every_mutant_of_make_mutation_still_applies():
+    """``make mutation`` (tools/mutation.py, not in CI) applies one-line bugs by text: each
+    mutant's line must occur exactly once in its file and each of its tests must exist, so
+    that a refactoring that moves the line is noticed here, not when the script stops."""
+    import importlib.util
+    import sys
+
+    spec = importlib.util.spec_from_file_location("mutation", TOOLS / "mutation.py")
+    mutation = importlib.util.module_from_spec(spec)
+    sys.modules["mutation"] = mutation  # (its dataclasses look their module up there)
+    try:
+        spec.loader.exec_module(mutation)
+    finally:
+        del sys.modules["mutation"]
+    root = PACKAGE.parent
+    stale = []
+    for m in mutation.MUTANTS:
+        found = (root / m.path).read_text(encoding="utf-8").count(m.old)
+        if found != 1:
+            stale.append(f"{m.name}: its line occurs {found} times in {m.path}")
+        stale += [f"{m.name}: no test file {t}" for t in m.tests
+                  if not (root / t.split("::")[0]).exists()]
+    assert stale == []
