@@ -55,6 +55,10 @@ from orchestration.cosim.paths import (
 
 T_SIM = 2.0
 H = 1e-3
+#: Runs of which each timing keeps the best, on both sides of a pair: the native C master
+#: (its command-line argument) and the master's runs, so that neither side gets more
+#: chances at a quiet moment than the other.
+BEST_OF = 20
 
 
 def native_host_args(plant_fmu: Path = PLANT_FMU,
@@ -80,7 +84,8 @@ def _closed_loop(host_args: list[str], with_setup: bool = False) -> tuple[float,
     output at the end); ``with_setup``: the microseconds per step including the run's
     set-up (set-up, Initialization Mode, the exchange of t = 0)."""
     args = [str(require(BUILD_DIR / "bench_closed_loop"))] + host_args
-    out = subprocess.run(args + ["20"], capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(args + [str(BEST_OF)], capture_output=True, text=True,
+                         check=True).stdout
     words = out.split()
     return float(words[2] if with_setup else words[0]), float(words[1])
 
@@ -119,8 +124,10 @@ def _best(fn, repeats: int = 5) -> float:
 
 
 def master_per_step(master: Master, output_interval: float | None) -> float:
+    """Microseconds per step of one 2 s run of the master, the best of BEST_OF."""
     n = int(round(T_SIM / H))
-    return 1e6 * _best(lambda: master.run(T_SIM, H, {}, {}, output_interval=output_interval)) / n
+    return 1e6 * _best(lambda: master.run(T_SIM, H, {}, {}, output_interval=output_interval),
+                       BEST_OF) / n
 
 
 def batch_per_step(master: Master, runs: int = 10) -> float:
