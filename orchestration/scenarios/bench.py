@@ -284,24 +284,20 @@ def reuse_cost(master: Master) -> tuple[float, float]:
 
 def controller_startup(master: Master, runs: int = 40) -> tuple[float, float]:
     """Milliseconds of the five-bar controller's start (its check of the whole reference and
-    the feedforward table), median thread time of ``runs`` from fmi2EnterInitializationMode
-    to the first output: ``(computed, from the start memo)``.  Computed: r_ref alternates
-    between two values, so no start has the parameters of the one before it."""
+    the feedforward table, made at the first output read in Initialization Mode), median
+    thread time of ``runs``: ``(computed, from the start memo)``.  Computed: r_ref
+    alternates between two values, so no start has the parameters of the one before it."""
     c = master.controller
     vr = [c.variables["i1"].valueReference]
 
     def start(r_ref: float) -> float:
-        c.slave.reset()
-        c.slave.setupExperiment(startTime=0.0)
-        c.slave.setReal([c.variables["r_ref"].valueReference], [r_ref])
+        c.start({"r_ref": r_ref})  # reset, set-up, parameters, Initialization Mode
         t0 = time.thread_time()
-        c.slave.enterInitializationMode()
         c.slave.getReal(vr)
         return time.thread_time() - t0
 
     computed = [start((0.05, 0.0499)[k % 2]) for k in range(runs)]
     memo = [start(0.05) for _ in range(runs)]
-    c._used = True  # in Initialization Mode: the next run resets it
     return 1e3 * float(np.median(computed)), 1e3 * float(np.median(memo))
 
 
